@@ -1,0 +1,308 @@
+//! The normalized effectiveness matrix A of eq. 6.3 and the outputs (rows of Kmix) it
+//! stands for.
+//!
+//! Each output is one normalized effector input δ/δmax in [−1, 1]. Its column of A holds the
+//! accelerations that a full-scale input produces: I_n⁻¹·V for the rotations (eq. 6.1) and
+//! U/m_v for the translations (eq. 6.2), restricted to the selected directions.
+
+use super::dof::{Dof, DofSet};
+use super::vehicle::{EngineSpec, GimbalSpec, Vehicle};
+use faer::Mat;
+
+/// What an output drives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum OutputKind {
+    /// Pitch deflection δy of a double-gimbal engine, rad.
+    PitchGimbal,
+    /// Yaw deflection δz of a double-gimbal engine, rad.
+    YawGimbal,
+    /// Deflection δγ of a single-gimbal engine along its skewed axis, rad.
+    SingleGimbal,
+    /// Throttle command D_Th, the thrust variation as a fraction of nominal thrust.
+    Throttle,
+    /// Deflection δcs of an aerosurface, rad.
+    Surface,
+}
+
+impl OutputKind {
+    /// The contract name (`pitch_gimbal`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            OutputKind::PitchGimbal => "pitch_gimbal",
+            OutputKind::YawGimbal => "yaw_gimbal",
+            OutputKind::SingleGimbal => "single_gimbal",
+            OutputKind::Throttle => "throttle",
+            OutputKind::Surface => "surface",
+        }
+    }
+
+    /// Unit of the command and of its limit.
+    pub fn unit(self) -> &'static str {
+        match self {
+            OutputKind::Throttle => "fraction",
+            _ => "rad",
+        }
+    }
+}
+
+/// Which effector of the vehicle an output belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum EffectorRef {
+    /// Index into the vehicle's engines.
+    Engine(usize),
+    /// Index into the vehicle's surfaces.
+    Surface(usize),
+}
+
+/// One row of Kmix: one effector command.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Output {
+    pub kind: OutputKind,
+    pub effector: EffectorRef,
+    /// The effector's name.
+    pub effector_name: String,
+    /// Flixan's label (`Dy(engine): 1 Pitch Deflection`); numbers are 1-based positions in
+    /// the vehicle's engine or surface list.
+    pub label: String,
+    /// The command's limit δmax: rad for gimbals and surfaces, a fraction for throttles.
+    /// The diagonal of D_max in eq. 6.4.
+    pub max: f64,
+}
+
+/// A over the selected directions, and the outputs in Flixan's order (section 7.7): pitch
+/// deflections of all double-gimbal engines in engine order, then their yaw deflections, then
+/// single-gimbal deflections, then throttles, then surfaces.
+#[derive(Debug, Clone)]
+pub struct Effectiveness {
+    pub dofs: DofSet,
+    pub outputs: Vec<Output>,
+    /// Rows: `dofs` in canonical order; columns: `outputs`.
+    pub matrix: Mat<f64>,
+}
+
+/// Forces (and the moments they cause) per unit normalized input, before I_n⁻¹ and 1/m_v.
+struct Column {
+    moment: [f64; 3],
+    force: [f64; 3],
+}
+
+/// The moment l × F of a force F acting at lever arm l from the CG: the skew matrix of
+/// eq. 1.5 times F.
+fn moment_of(lever: [f64; 3], force: [f64; 3]) -> [f64; 3] {
+    [
+        lever[1] * force[2] - lever[2] * force[1],
+        lever[2] * force[0] - lever[0] * force[2],
+        lever[0] * force[1] - lever[1] * force[0],
+    ]
+}
+
+fn scaled(vector: [f64; 3], factor: f64) -> [f64; 3] {
+    vector.map(|component| component * factor)
+}
+
+/// Mounting-angle sines and cosines of one engine, with its thrust and lever arm.
+struct EngineFrame {
+    thrust: f64,
+    lever: [f64; 3],
+    sin_e: f64,
+    cos_e: f64,
+    sin_z: f64,
+    cos_z: f64,
+}
+
+impl EngineFrame {
+    fn new(engine: &EngineSpec, cg: [f64; 3]) -> Self {
+        let (sin_e, cos_e) = engine.elevation_deg.to_radians().sin_cos();
+        let (sin_z, cos_z) = engine.azimuth_deg.to_radians().sin_cos();
+        Self {
+            thrust: engine.thrust,
+            lever: [
+                engine.position[0] - cg[0],
+                engine.position[1] - cg[1],
+                engine.position[2] - cg[2],
+            ],
+            sin_e,
+            cos_e,
+            sin_z,
+            cos_z,
+        }
+    }
+
+    fn column(&self, direction: [f64; 3], limit: f64) -> Column {
+        let force = scaled(direction, self.thrust * limit);
+        Column {
+            moment: moment_of(self.lever, force),
+            force,
+        }
+    }
+
+    /// Eq. 2.1 and 2.4, pitch column: F = T·δy,max·(−cΔZ·sΔE, −sΔZ·sΔE, −cΔE).
+    fn pitch_gimbal(&self, max_pitch_rad: f64) -> Column {
+        self.column(
+            [
+                -self.cos_z * self.sin_e,
+                -self.sin_z * self.sin_e,
+                -self.cos_e,
+            ],
+            max_pitch_rad,
+        )
+    }
+
+    /// Eq. 2.1 and 2.4, yaw column: F = T·δz,max·(−cΔE·sΔZ, cΔE·cΔZ, 0).
+    fn yaw_gimbal(&self, max_yaw_rad: f64) -> Column {
+        self.column(
+            [-self.cos_e * self.sin_z, self.cos_e * self.cos_z, 0.0],
+            max_yaw_rad,
+        )
+    }
+
+    /// Eq. 3.2 and 3.3: the pitch and yaw columns combined along γ,
+    /// F = T·δγ,max·(−cΔZ·sΔE·cγ − cΔE·sΔZ·sγ, −sΔZ·sΔE·cγ + cΔE·cΔZ·sγ, −cΔE·cγ).
+    fn single_gimbal(&self, direction_rad: f64, max_rad: f64) -> Column {
+        let (sin_g, cos_g) = direction_rad.sin_cos();
+        self.column(
+            [
+                -self.cos_z * self.sin_e * cos_g - self.cos_e * self.sin_z * sin_g,
+                -self.sin_z * self.sin_e * cos_g + self.cos_e * self.cos_z * sin_g,
+                -self.cos_e * cos_g,
+            ],
+            max_rad,
+        )
+    }
+
+    /// Eq. 4.1 and 4.2: F = D_Th,max·T·(cΔE·cΔZ, cΔE·sΔZ, −sΔE), the thrust direction of eq. 1.1.
+    fn throttle(&self, max_fraction: f64) -> Column {
+        self.column(
+            [
+                self.cos_e * self.cos_z,
+                self.cos_e * self.sin_z,
+                -self.sin_e,
+            ],
+            max_fraction,
+        )
+    }
+}
+
+/// Builds A (eq. 6.3) and the outputs for `vehicle` over `dofs`.
+pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
+    let spec = vehicle.spec();
+    let frames: Vec<EngineFrame> = spec
+        .engines
+        .iter()
+        .map(|e| EngineFrame::new(e, spec.cg))
+        .collect();
+    let mut outputs = Vec::new();
+    let mut columns = Vec::new();
+
+    let double_gimbals: Vec<(usize, f64, f64)> = spec
+        .engines
+        .iter()
+        .enumerate()
+        .filter_map(|(index, engine)| match engine.gimbal {
+            Some(GimbalSpec::Double {
+                max_pitch_deg,
+                max_yaw_deg,
+            }) => Some((index, max_pitch_deg.to_radians(), max_yaw_deg.to_radians())),
+            _ => None,
+        })
+        .collect();
+    for &(index, max_pitch_rad, _) in &double_gimbals {
+        let engine = &spec.engines[index];
+        outputs.push(Output {
+            kind: OutputKind::PitchGimbal,
+            effector: EffectorRef::Engine(index),
+            effector_name: engine.name.clone(),
+            label: format!("Dy(engine): {} Pitch Deflection", index + 1),
+            max: max_pitch_rad,
+        });
+        columns.push(frames[index].pitch_gimbal(max_pitch_rad));
+    }
+    for &(index, _, max_yaw_rad) in &double_gimbals {
+        let engine = &spec.engines[index];
+        outputs.push(Output {
+            kind: OutputKind::YawGimbal,
+            effector: EffectorRef::Engine(index),
+            effector_name: engine.name.clone(),
+            label: format!("Dz(engine): {} Yaw Deflection", index + 1),
+            max: max_yaw_rad,
+        });
+        columns.push(frames[index].yaw_gimbal(max_yaw_rad));
+    }
+    for (index, engine) in spec.engines.iter().enumerate() {
+        if let Some(GimbalSpec::Single {
+            max_pitch_deg,
+            max_yaw_deg,
+        }) = engine.gimbal
+        {
+            let direction_rad = max_yaw_deg.atan2(max_pitch_deg);
+            let max_rad = max_pitch_deg.hypot(max_yaw_deg).to_radians();
+            outputs.push(Output {
+                kind: OutputKind::SingleGimbal,
+                effector: EffectorRef::Engine(index),
+                effector_name: engine.name.clone(),
+                label: format!("Dg(engine): {} Single Gimbal Deflect", index + 1),
+                max: max_rad,
+            });
+            columns.push(frames[index].single_gimbal(direction_rad, max_rad));
+        }
+    }
+    for (index, engine) in spec.engines.iter().enumerate() {
+        if let Some(max_fraction) = engine.throttle_max_fraction {
+            outputs.push(Output {
+                kind: OutputKind::Throttle,
+                effector: EffectorRef::Engine(index),
+                effector_name: engine.name.clone(),
+                label: format!("Delta(throttle) of Engine No: {}", index + 1),
+                max: max_fraction,
+            });
+            columns.push(frames[index].throttle(max_fraction));
+        }
+    }
+    if let Some(aero) = spec.aero {
+        let pressure_area = aero.dynamic_pressure * aero.reference_area;
+        for (index, surface) in spec.surfaces.iter().enumerate() {
+            let max_rad = surface.max_deflection_deg.to_radians();
+            let scale = pressure_area * max_rad;
+            outputs.push(Output {
+                kind: OutputKind::Surface,
+                effector: EffectorRef::Surface(index),
+                effector_name: surface.name.clone(),
+                label: format!(
+                    "Control Surface: {} {} Deflection (radians)",
+                    index + 1,
+                    surface.name
+                ),
+                max: max_rad,
+            });
+            // Eq. 5.1 and 5.2: moments Q̄·S·δmax·(span·Cl, chord·Cm, span·Cn),
+            // forces Q̄·S·δmax·(−CA, CY, CZ).
+            columns.push(Column {
+                moment: [
+                    scale * aero.span * surface.cl,
+                    scale * aero.chord * surface.cm,
+                    scale * aero.span * surface.cn,
+                ],
+                force: [-scale * surface.ca, scale * surface.cy, scale * surface.cz],
+            });
+        }
+    }
+
+    let inertia_inverse = vehicle.inertia_inverse();
+    let inverse_mass = 1.0 / spec.mass;
+    let selected: Vec<Dof> = dofs.iter().collect();
+    let matrix = Mat::from_fn(selected.len(), columns.len(), |row, column| {
+        let Column { moment, force } = &columns[column];
+        let axis = selected[row].index();
+        if axis < 3 {
+            let r = &inertia_inverse[axis];
+            r[0] * moment[0] + r[1] * moment[1] + r[2] * moment[2]
+        } else {
+            force[axis - 3] * inverse_mass
+        }
+    });
+    Effectiveness {
+        dofs,
+        outputs,
+        matrix,
+    }
+}

@@ -1,0 +1,185 @@
+//! The pure domain core: vehicle model → effectiveness matrix → mixing logic, diagnostics
+//! and saturation. No I/O, no HTTP, no JSON: requests arrive as [`ProblemSpec`] and leave as
+//! [`MixingReport`] or [`MixingError`].
+//!
+//! Equation numbers refer to the specification, `effector-combination-logic.md` (Flixan's
+//! section 7).
+
+pub mod dof;
+pub mod effectiveness;
+pub mod input_error;
+pub mod mixing;
+pub mod saturation;
+pub mod tolerances;
+pub mod vehicle;
+
+use dof::{Dof, DofSet};
+use input_error::{Faults, FieldPath, InputErrors};
+use mixing::{Mixing, MixingError, MixingOptions};
+use saturation::SaturationCheck;
+use vehicle::{Vehicle, VehicleSpec};
+
+/// Numerical settings as requested, `None` meaning the default.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct OptionsSpec {
+    /// Relative rank tolerance, in (0, 1).
+    pub rank_tolerance: Option<f64>,
+    /// Condition-number warning level, > 1.
+    pub condition_warning: Option<f64>,
+}
+
+/// A mixing request as stated, not yet checked.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProblemSpec {
+    pub name: Option<String>,
+    pub title: Option<String>,
+    /// The directions as listed by the caller (any order).
+    pub dofs: Vec<Dof>,
+    pub vehicle: VehicleSpec,
+    pub options: OptionsSpec,
+    /// Demand vectors for saturation checks, each in the order of `dofs` as listed.
+    pub demands: Vec<Vec<f64>>,
+}
+
+/// A checked mixing request.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MixingProblem {
+    /// The matrix's short name (default `Kmix`).
+    pub name: String,
+    /// The matrix's title (default `Mixing Logic for <vehicle title>`).
+    pub title: String,
+    pub dofs: DofSet,
+    pub vehicle: Vehicle,
+    pub options: MixingOptions,
+    /// Demand vectors, each reordered to the canonical DOF order.
+    pub demands: Vec<Vec<f64>>,
+}
+
+impl MixingProblem {
+    /// Checks `spec`; faults carry paths from the request's root (`/vehicle/engines/2/thrust`).
+    pub fn new(spec: ProblemSpec) -> Result<Self, InputErrors> {
+        let mut faults = Faults::default();
+        let root = FieldPath::root();
+        let dofs = faults.take(&root.clone().key("dofs"), DofSet::new(&spec.dofs));
+        let vehicle_title = spec.vehicle.title.clone();
+        let vehicle = faults.take(&root.clone().key("vehicle"), Vehicle::new(spec.vehicle));
+        let options = check_options(&mut faults, spec.options);
+        let mut demands = Vec::with_capacity(spec.demands.len());
+        if let Some(dofs) = dofs {
+            for (index, demand) in spec.demands.iter().enumerate() {
+                let at = root.clone().key("demands").index(index);
+                if demand.len() != spec.dofs.len() {
+                    faults.push(
+                        at,
+                        format!(
+                            "has {} values; a demand has one per listed DOF ({})",
+                            demand.len(),
+                            spec.dofs.len()
+                        ),
+                    );
+                    continue;
+                }
+                let finite = demand.iter().enumerate().fold(true, |ok, (k, value)| {
+                    faults.finite(at.clone().index(k), *value) && ok
+                });
+                if finite {
+                    let mut canonical = vec![0.0; dofs.len()];
+                    for (listed, value) in spec.dofs.iter().zip(demand) {
+                        if let Some(position) = dofs.position(*listed) {
+                            canonical[position] = *value;
+                        }
+                    }
+                    demands.push(canonical);
+                }
+            }
+        }
+        let name = spec.name.unwrap_or_else(|| "Kmix".to_string());
+        let title = spec.title.unwrap_or_else(|| {
+            if vehicle_title.trim().is_empty() {
+                "Mixing Logic".to_string()
+            } else {
+                format!("Mixing Logic for {vehicle_title}")
+            }
+        });
+        match (dofs, vehicle) {
+            (Some(dofs), Some(vehicle)) if faults.is_empty() => Ok(Self {
+                name,
+                title,
+                dofs,
+                vehicle,
+                options,
+                demands,
+            }),
+            _ => faults.finish(|| unreachable!("faults were recorded for the missing parts")),
+        }
+    }
+}
+
+fn check_options(faults: &mut Faults, spec: OptionsSpec) -> MixingOptions {
+    let at = FieldPath::root().key("options");
+    let mut options = MixingOptions::default();
+    if let Some(tolerance) = spec.rank_tolerance
+        && faults.open_range(at.clone().key("rank_tolerance"), tolerance, 0.0, 1.0)
+    {
+        options.rank_tolerance = Some(tolerance);
+    }
+    if let Some(level) = spec.condition_warning
+        && faults.finite(at.clone().key("condition_warning"), level)
+    {
+        if level > 1.0 {
+            options.condition_warning = level;
+        } else {
+            faults.push(
+                at.key("condition_warning"),
+                format!("must be > 1, got {level}"),
+            );
+        }
+    }
+    options
+}
+
+/// Everything computed for one request.
+#[derive(Debug, Clone)]
+pub struct MixingReport {
+    pub name: String,
+    pub title: String,
+    pub mixing: Mixing,
+    /// One check per requested demand, in request order.
+    pub saturation: Vec<SaturationCheck>,
+    /// Warnings about the vehicle and the matrix.
+    pub warnings: Vec<String>,
+}
+
+/// Computes the mixing logic of `problem`: A (eq. 6.3), Kmix (eq. 6.4), diagnostics and the
+/// saturation checks of its demands.
+pub fn compute(problem: &MixingProblem) -> Result<MixingReport, MixingError> {
+    let effectiveness = effectiveness::effectiveness(&problem.vehicle, problem.dofs);
+    let mixing = mixing::mix(effectiveness, &problem.options)?;
+    let saturation = problem
+        .demands
+        .iter()
+        .map(|demand| mixing.saturation(demand))
+        .collect();
+    let mut warnings: Vec<String> = problem
+        .vehicle
+        .engines()
+        .iter()
+        .enumerate()
+        .filter(|(_, engine)| engine.gimbal.is_none() && engine.throttle_max_fraction.is_none())
+        .map(|(index, engine)| {
+            format!(
+                "engine {} `{}` has neither gimbal nor throttle: it produces no output",
+                index + 1,
+                engine.name
+            )
+        })
+        .collect();
+    warnings.extend(mixing.warnings(&problem.options));
+    Ok(MixingReport {
+        name: problem.name.clone(),
+        title: problem.title.clone(),
+        mixing,
+        saturation,
+        warnings,
+    })
+}

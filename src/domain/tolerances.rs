@@ -1,0 +1,34 @@
+//! Every numerical tolerance and input bound of the domain, in one place.
+
+/// Largest magnitude accepted for any input number (mass, thrust, lengths, inertia,
+/// coefficients). Values beyond it are not physical in any consistent unit system and would
+/// push the products of eq. 2.1 to 6.3 towards overflow.
+pub const MAX_ABS_INPUT: f64 = 1e15;
+
+/// Largest accepted magnitude of an engine's fixed mounting angle ΔE or ΔZ, in degrees.
+pub const MAX_MOUNTING_ANGLE_DEG: f64 = 360.0;
+
+/// Most effectors (engines plus surfaces) in one vehicle.
+pub const MAX_EFFECTORS: usize = 256;
+
+/// Relative tolerance of the positive-definiteness check on the inertia matrix: every
+/// Cholesky pivot must exceed this times the largest diagonal moment.
+pub const INERTIA_PIVOT_RELATIVE: f64 = 1e-12;
+
+/// Default relative rank tolerance factor: a singular value counts when it exceeds
+/// `max(m, n) · ε · σmax` (the LAPACK / numpy convention), ε the f64 machine epsilon.
+pub fn default_rank_tolerance(rows: usize, columns: usize) -> f64 {
+    rows.max(columns) as f64 * f64::EPSILON
+}
+
+/// Default condition number above which a result carries an ill-conditioning warning.
+pub const DEFAULT_CONDITION_WARNING: f64 = 1e6;
+
+/// An output counts as saturated when its utilization |δ|/δmax exceeds `1 + this`; the
+/// slack keeps an effector sitting exactly at its limit (utilization 1 up to rounding) from
+/// being reported.
+pub const SATURATION_SLACK: f64 = 1e-9;
+
+/// A component of an unreachable direction smaller than this (the direction being a unit
+/// vector) is left out of its description.
+pub const DIRECTION_COMPONENT_SHOWN: f64 = 5e-3;

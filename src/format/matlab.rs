@@ -1,0 +1,49 @@
+//! A MATLAB `.m` assignment of Kmix with its labels as comments.
+
+use crate::domain::MixingReport;
+use std::fmt::Write;
+
+/// A valid MATLAB identifier made from `name` (letters, digits, underscores, starting with a
+/// letter).
+fn identifier(name: &str) -> String {
+    let mut text: String = name
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    if !text.starts_with(|c: char| c.is_ascii_alphabetic()) {
+        text.insert_str(0, "K_");
+    }
+    text
+}
+
+/// `% title`, `% columns: ...`, then `Kmix = [ ... ];` with each row's label as a comment.
+pub fn to_matlab(report: &MixingReport) -> String {
+    let mixing = &report.mixing;
+    let matrix = &mixing.matrix;
+    let name = identifier(&report.name);
+    let mut text = String::new();
+    let _ = writeln!(text, "% {}", report.title.replace('\n', " "));
+    let _ = writeln!(
+        text,
+        "% {name}: {} outputs x {} inputs",
+        matrix.nrows(),
+        matrix.ncols()
+    );
+    let columns: Vec<&str> = mixing.dofs().iter().map(|dof| dof.name()).collect();
+    let _ = writeln!(text, "% columns: {}", columns.join(", "));
+    let _ = writeln!(text, "{name} = [");
+    for (i, output) in mixing.effectiveness.outputs.iter().enumerate() {
+        let row: Vec<String> = (0..matrix.ncols())
+            .map(|j| format!("{:?}", matrix[(i, j)]))
+            .collect();
+        let _ = writeln!(
+            text,
+            "  {};  % {} ({})",
+            row.join(" "),
+            output.label,
+            output.effector_name
+        );
+    }
+    let _ = writeln!(text, "];");
+    text
+}

@@ -1,0 +1,14 @@
+//! mixlogic: flight-vehicle mixing-logic (control-allocation) matrices, after Flixan's
+//! effector combination logic.
+//!
+//! - [`domain`]: the pure core (vehicle model, effectiveness, pseudo-inverse, diagnostics,
+//!   saturation). No I/O.
+//! - [`wire`]: the v1 JSON contract: request and result documents and their conversion to
+//!   and from the domain.
+//! - [`cli`]: the `mixlogic compute` command.
+//! - [`format`]: text renderings of a result (Flixan listing, CSV, MATLAB).
+
+pub mod cli;
+pub mod domain;
+pub mod format;
+pub mod wire;

@@ -1,0 +1,6 @@
+//! The v1 JSON contract: request documents, their parsing into the domain with JSON-pointer
+//! faults, and result documents.
+
+pub mod parse;
+pub mod request;
+pub mod result;

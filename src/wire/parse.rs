@@ -1,0 +1,92 @@
+//! From request bytes to a checked domain problem, with every fault located by JSON pointer.
+
+use crate::domain::input_error::{FieldPath, InputError, InputErrors};
+use crate::domain::{MixingProblem, ProblemSpec};
+use serde::de::DeserializeOwned;
+use serde_json::error::Category;
+
+/// Why a request body was refused.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RequestError {
+    /// The body is not JSON at all (or is cut short): no field can be named.
+    Syntax {
+        message: String,
+        line: usize,
+        column: usize,
+    },
+    /// The body is JSON but breaks the schema or the rules; every fault has its pointer.
+    Invalid(InputErrors),
+}
+
+/// Parses `bytes` as a document of type `T`, naming the field of the first type or schema
+/// fault by pointer.
+pub fn parse_document<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, RequestError> {
+    let mut deserializer = serde_json::Deserializer::from_slice(bytes);
+    let document: T = serde_path_to_error::deserialize(&mut deserializer).map_err(located)?;
+    // Anything but white space after the document is not JSON.
+    deserializer.end().map_err(|error| syntax(&error))?;
+    Ok(document)
+}
+
+/// Parses and checks a mixing request.
+pub fn parse_problem<T>(bytes: &[u8]) -> Result<MixingProblem, RequestError>
+where
+    T: DeserializeOwned + Into<ProblemSpec>,
+{
+    let document: T = parse_document(bytes)?;
+    MixingProblem::new(document.into()).map_err(RequestError::Invalid)
+}
+
+fn syntax(error: &serde_json::Error) -> RequestError {
+    RequestError::Syntax {
+        message: message_without_position(error),
+        line: error.line(),
+        column: error.column(),
+    }
+}
+
+/// serde_json appends ` at line L column C` to its messages; the pointer says it better.
+fn message_without_position(error: &serde_json::Error) -> String {
+    let text = error.to_string();
+    match text.rfind(" at line ") {
+        Some(cut) => text[..cut].to_string(),
+        None => text,
+    }
+}
+
+fn located(error: serde_path_to_error::Error<serde_json::Error>) -> RequestError {
+    let inner = error.inner();
+    let message = message_without_position(inner);
+    let out_of_range = message.starts_with("number out of range");
+    if inner.classify() != Category::Data && !out_of_range {
+        return syntax(inner);
+    }
+    let mut path = FieldPath::root();
+    for segment in error.path().iter() {
+        path = match segment {
+            serde_path_to_error::Segment::Seq { index } => path.index(*index),
+            serde_path_to_error::Segment::Map { key } => path.key(key.as_str()),
+            serde_path_to_error::Segment::Enum { variant } => path.key(variant.as_str()),
+            serde_path_to_error::Segment::Unknown => path,
+        };
+    }
+    // A missing or unknown field is reported at its parent; name the field itself.
+    for prefix in ["missing field `", "unknown field `"] {
+        if let Some(rest) = message.strip_prefix(prefix)
+            && let Some(name) = rest.split('`').next()
+            && !path_ends_with(&path, name)
+        {
+            path = path.key(name);
+        }
+    }
+    let message = if out_of_range {
+        "number out of range: it does not fit a 64-bit float".to_string()
+    } else {
+        message
+    };
+    RequestError::Invalid(vec![InputError::new(path, message)])
+}
+
+fn path_ends_with(path: &FieldPath, name: &str) -> bool {
+    matches!(path.segments().last(), Some(crate::domain::input_error::PathSegment::Key(last)) if last == name)
+}

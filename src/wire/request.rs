@@ -1,0 +1,295 @@
+//! The v1 request document, exactly as clients send it.
+//!
+//! Every struct refuses unknown fields, so a misspelt optional field is an error rather than
+//! a silent default. Conversion into the domain applies the documented defaults.
+
+use crate::domain::dof::Dof;
+use crate::domain::vehicle::{
+    AeroSpec, EngineSpec, GimbalSpec, InertiaSpec, SurfaceSpec, VehicleSpec,
+};
+use crate::domain::{OptionsSpec, ProblemSpec};
+use serde::Deserialize;
+
+/// A controlled direction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DofName {
+    /// Roll acceleration about body x, rad/s².
+    Roll,
+    /// Pitch acceleration about body y, rad/s².
+    Pitch,
+    /// Yaw acceleration about body z, rad/s².
+    Yaw,
+    /// Acceleration along body x (forward), length/s².
+    Ax,
+    /// Acceleration along body y (right), length/s².
+    Ay,
+    /// Acceleration along body z (down), length/s².
+    Az,
+}
+
+impl From<DofName> for Dof {
+    fn from(name: DofName) -> Self {
+        match name {
+            DofName::Roll => Dof::Roll,
+            DofName::Pitch => Dof::Pitch,
+            DofName::Yaw => Dof::Yaw,
+            DofName::Ax => Dof::Ax,
+            DofName::Ay => Dof::Ay,
+            DofName::Az => Dof::Az,
+        }
+    }
+}
+
+/// `POST /v1/mixing` and `mixlogic compute`: a vehicle and the directions to control.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MixingRequest {
+    /// Short name of the matrix (default `Kmix`).
+    pub name: Option<String>,
+    /// Title of the matrix (default `Mixing Logic for <vehicle title>`).
+    pub title: Option<String>,
+    /// 1 to 6 of roll, pitch, yaw, ax, ay, az, no duplicates, any order.
+    pub dofs: Vec<DofName>,
+    pub vehicle: VehicleDocument,
+    /// Numerical settings.
+    pub options: Option<OptionsDocument>,
+    /// Demand vectors for saturation checks, each in the order of `dofs` as listed.
+    #[serde(default)]
+    pub demands: Vec<Vec<f64>>,
+}
+
+/// Numerical settings; every field optional.
+#[derive(Debug, Clone, Copy, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OptionsDocument {
+    /// Relative rank tolerance in (0, 1): σ counts when σ > rank_tolerance·σmax.
+    /// Default max(m, n)·ε.
+    pub rank_tolerance: Option<f64>,
+    /// Condition number above which a warning is given (> 1, default 1e6).
+    pub condition_warning: Option<f64>,
+}
+
+/// The vehicle: mass properties, effectors, flight condition. Units are the caller's but
+/// consistent (the examples use ft, slug, lbf, slug·ft²); angles in degrees.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleDocument {
+    /// Free text (default empty).
+    #[serde(default)]
+    pub title: String,
+    /// Mass, > 0.
+    pub mass: f64,
+    /// Centre of gravity [x, y, z]: body axes x forward, y right, z down, one common origin.
+    pub cg: [f64; 3],
+    pub inertia: InertiaDocument,
+    /// Aerodynamic reference data; required when there are surfaces.
+    pub aero: Option<AeroDocument>,
+    #[serde(default)]
+    pub engines: Vec<EngineDocument>,
+    #[serde(default)]
+    pub surfaces: Vec<SurfaceDocument>,
+}
+
+/// Moments (> 0) and products (default 0) of inertia about the CG, mass·length². The matrix
+/// is [[Ixx,-Ixy,-Ixz],[-Ixy,Iyy,-Iyz],[-Ixz,-Iyz,Izz]] and must be positive definite.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InertiaDocument {
+    pub ixx: f64,
+    pub iyy: f64,
+    pub izz: f64,
+    #[serde(default)]
+    pub ixy: f64,
+    #[serde(default)]
+    pub ixz: f64,
+    #[serde(default)]
+    pub iyz: f64,
+}
+
+/// Aerodynamic reference data and dynamic pressure.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AeroDocument {
+    /// Q̄, force/area, >= 0.
+    pub dynamic_pressure: f64,
+    /// S_ref, area, > 0.
+    pub reference_area: f64,
+    /// Mean aerodynamic chord, length, > 0 (scales pitch moments).
+    pub chord: f64,
+    /// Span, length, > 0 (scales roll and yaw moments).
+    pub span: f64,
+}
+
+/// An engine or RCS jet (a jet: a throttle and no gimbal).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EngineDocument {
+    /// Unique among all effectors.
+    pub name: String,
+    /// Nominal thrust, force; > 0 when the engine gimbals or throttles.
+    pub thrust: f64,
+    /// Gimbal position [x, y, z], body axes.
+    pub position: [f64; 3],
+    /// Fixed mounting angle ΔE in pitch, degrees (default 0). Thrust direction
+    /// [cosE cosZ, cosE sinZ, -sinE].
+    #[serde(default)]
+    pub elevation_deg: f64,
+    /// Fixed mounting angle ΔZ in yaw, degrees (default 0).
+    #[serde(default)]
+    pub azimuth_deg: f64,
+    /// Absent: fixed nozzle.
+    pub gimbal: Option<GimbalDocument>,
+    /// Absent: fixed thrust.
+    pub throttle: Option<ThrottleDocument>,
+}
+
+/// How the nozzle gimbals.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum GimbalKind {
+    /// Pitch and yaw, each within its own maximum.
+    Double,
+    /// Along one skewed axis, the direction (max_pitch_deg, max_yaw_deg).
+    Single,
+}
+
+/// Gimbal limits, degrees. `double`: each maximum in (0, 90). `single`: the axis is the
+/// vector (max_pitch_deg, max_yaw_deg), γ = atan2(max_yaw, max_pitch), and
+/// hypot(max_pitch, max_yaw) in (0, 90) is the deflection limit; signs matter.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GimbalDocument {
+    pub kind: GimbalKind,
+    pub max_pitch_deg: f64,
+    pub max_yaw_deg: f64,
+}
+
+/// Throttle authority.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThrottleDocument {
+    /// Thrust varies by ± this fraction of nominal, in (0, 1].
+    pub max_fraction: f64,
+}
+
+/// An aerosurface with per-radian control derivatives (each default 0).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SurfaceDocument {
+    /// Unique among all effectors.
+    pub name: String,
+    /// Maximum deflection, degrees, in (0, 90).
+    pub max_deflection_deg: f64,
+    /// Roll moment derivative, per rad (moment Q̄·S·span·cl).
+    #[serde(default)]
+    pub cl: f64,
+    /// Pitch moment derivative, per rad (moment Q̄·S·chord·cm).
+    #[serde(default)]
+    pub cm: f64,
+    /// Yaw moment derivative, per rad (moment Q̄·S·span·cn).
+    #[serde(default)]
+    pub cn: f64,
+    /// Axial force derivative, per rad (x force −Q̄·S·ca).
+    #[serde(default)]
+    pub ca: f64,
+    /// Side force derivative, per rad (y force Q̄·S·cy).
+    #[serde(default)]
+    pub cy: f64,
+    /// Normal force derivative, per rad (z force Q̄·S·cz).
+    #[serde(default)]
+    pub cz: f64,
+}
+
+impl From<VehicleDocument> for VehicleSpec {
+    fn from(vehicle: VehicleDocument) -> Self {
+        let InertiaDocument {
+            ixx,
+            iyy,
+            izz,
+            ixy,
+            ixz,
+            iyz,
+        } = vehicle.inertia;
+        VehicleSpec {
+            title: vehicle.title,
+            mass: vehicle.mass,
+            cg: vehicle.cg,
+            inertia: InertiaSpec {
+                ixx,
+                iyy,
+                izz,
+                ixy,
+                ixz,
+                iyz,
+            },
+            aero: vehicle.aero.map(|aero| AeroSpec {
+                dynamic_pressure: aero.dynamic_pressure,
+                reference_area: aero.reference_area,
+                chord: aero.chord,
+                span: aero.span,
+            }),
+            engines: vehicle.engines.into_iter().map(EngineSpec::from).collect(),
+            surfaces: vehicle
+                .surfaces
+                .into_iter()
+                .map(SurfaceSpec::from)
+                .collect(),
+        }
+    }
+}
+
+impl From<EngineDocument> for EngineSpec {
+    fn from(engine: EngineDocument) -> Self {
+        EngineSpec {
+            name: engine.name,
+            thrust: engine.thrust,
+            position: engine.position,
+            elevation_deg: engine.elevation_deg,
+            azimuth_deg: engine.azimuth_deg,
+            gimbal: engine.gimbal.map(|gimbal| match gimbal.kind {
+                GimbalKind::Double => GimbalSpec::Double {
+                    max_pitch_deg: gimbal.max_pitch_deg,
+                    max_yaw_deg: gimbal.max_yaw_deg,
+                },
+                GimbalKind::Single => GimbalSpec::Single {
+                    max_pitch_deg: gimbal.max_pitch_deg,
+                    max_yaw_deg: gimbal.max_yaw_deg,
+                },
+            }),
+            throttle_max_fraction: engine.throttle.map(|throttle| throttle.max_fraction),
+        }
+    }
+}
+
+impl From<SurfaceDocument> for SurfaceSpec {
+    fn from(surface: SurfaceDocument) -> Self {
+        SurfaceSpec {
+            name: surface.name,
+            max_deflection_deg: surface.max_deflection_deg,
+            cl: surface.cl,
+            cm: surface.cm,
+            cn: surface.cn,
+            ca: surface.ca,
+            cy: surface.cy,
+            cz: surface.cz,
+        }
+    }
+}
+
+impl From<MixingRequest> for ProblemSpec {
+    fn from(request: MixingRequest) -> Self {
+        let options = request.options.unwrap_or_default();
+        ProblemSpec {
+            name: request.name,
+            title: request.title,
+            dofs: request.dofs.into_iter().map(Dof::from).collect(),
+            vehicle: request.vehicle.into(),
+            options: OptionsSpec {
+                rank_tolerance: options.rank_tolerance,
+                condition_warning: options.condition_warning,
+            },
+            demands: request.demands,
+        }
+    }
+}

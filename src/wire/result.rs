@@ -1,0 +1,226 @@
+//! The result document: what `POST /v1/mixing` and `mixlogic compute` return, and the body
+//! of a rank-deficiency refusal.
+
+use crate::domain::MixingReport;
+use crate::domain::dof::{Dof, DofSet};
+use crate::domain::mixing::{Direction, Mixing, RankReport};
+use crate::domain::saturation::SaturationCheck;
+use faer::Mat;
+use serde::Serialize;
+use serde::ser::SerializeMap;
+
+/// One value per DOF, serialized as a JSON object in canonical DOF order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PerDof<T>(pub Vec<(Dof, T)>);
+
+impl<T: Serialize> Serialize for PerDof<T> {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let mut map = serializer.serialize_map(Some(self.0.len()))?;
+        for (dof, value) in &self.0 {
+            map.serialize_entry(dof.name(), value)?;
+        }
+        map.end()
+    }
+}
+
+/// One row of Kmix.
+#[derive(Debug, Clone, Serialize)]
+pub struct OutputDocument {
+    /// Flixan's label, e.g. `Dy(engine): 1 Pitch Deflection`.
+    pub label: String,
+    /// Name of the engine or surface.
+    pub effector: String,
+    /// `pitch_gimbal`, `yaw_gimbal`, `single_gimbal`, `throttle` or `surface`.
+    pub kind: &'static str,
+    /// The command's limit δmax, in `unit`.
+    pub max: f64,
+    /// `rad` (gimbals, surfaces) or `fraction` (throttles, of nominal thrust).
+    pub unit: &'static str,
+}
+
+/// Diagnostics of a mixing matrix.
+#[derive(Debug, Clone, Serialize)]
+pub struct DiagnosticsDocument {
+    /// Numerical rank of A.
+    pub rank: usize,
+    /// Singular values of A, largest first.
+    pub singular_values: Vec<f64>,
+    /// The absolute threshold a singular value had to exceed to count toward the rank.
+    pub rank_threshold: f64,
+    /// σmax/σmin.
+    pub condition_number: f64,
+    /// max |A·Kn − I| (eq. 6.5).
+    pub identity_residual: f64,
+    /// Per DOF, the largest demand Kmix serves on that axis alone before the first effector
+    /// reaches its limit, in the DOF's acceleration unit.
+    pub max_demand: PerDof<f64>,
+    /// Per DOF, the effector that reaches its limit first.
+    pub limiting_effector: PerDof<String>,
+    /// Per DOF, the label of the output that reaches its limit first.
+    pub limiting_output: PerDof<String>,
+}
+
+/// The saturation check of one demand.
+#[derive(Debug, Clone, Serialize)]
+pub struct SaturationDocument {
+    /// The demand, in the order of the result's `dofs`.
+    pub demand: Vec<f64>,
+    /// Kmix·demand per output, rad or fraction, unclipped.
+    pub commands: Vec<f64>,
+    /// |command| / max per output.
+    pub utilization: Vec<f64>,
+    /// Labels of the outputs whose utilization exceeds 1.
+    pub saturated: Vec<String>,
+    /// 1 / max utilization: how far the demand scales before the first saturation; null for
+    /// a zero demand.
+    pub scale_to_first_saturation: Option<f64>,
+    /// A·clip(Kn·demand): accelerations achieved with every command held within its limit,
+    /// in the order of `dofs`.
+    pub achieved: Vec<f64>,
+}
+
+/// The result of a mixing request.
+#[derive(Debug, Clone, Serialize)]
+pub struct MixingDocument {
+    pub name: String,
+    pub title: String,
+    /// The controlled directions in canonical order (roll, pitch, yaw, ax, ay, az): the
+    /// columns of `matrix`.
+    pub dofs: Vec<&'static str>,
+    /// Flixan's input labels, one per DOF.
+    pub inputs: Vec<&'static str>,
+    /// One per row of `matrix`.
+    pub outputs: Vec<OutputDocument>,
+    /// Kmix = D_max·Aᵀ(AAᵀ)⁻¹ (eq. 6.4): rows = outputs, columns = dofs; rad or fraction per
+    /// unit demand.
+    pub matrix: Vec<Vec<f64>>,
+    /// Kn = Aᵀ(AAᵀ)⁻¹: normalized commands per unit demand, same shape as `matrix`.
+    pub normalized_matrix: Vec<Vec<f64>>,
+    /// A (eq. 6.3): rows = dofs, columns = outputs; accelerations per full-scale input.
+    pub effectiveness: Vec<Vec<f64>>,
+    pub diagnostics: DiagnosticsDocument,
+    pub warnings: Vec<String>,
+    /// One check per requested demand; absent when no demand was given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub saturation: Option<Vec<SaturationDocument>>,
+}
+
+/// Row-major nested vectors of a matrix.
+pub fn rows_of(matrix: &Mat<f64>) -> Vec<Vec<f64>> {
+    (0..matrix.nrows())
+        .map(|i| (0..matrix.ncols()).map(|j| matrix[(i, j)]).collect())
+        .collect()
+}
+
+fn per_dof<T>(dofs: DofSet, values: impl IntoIterator<Item = T>) -> PerDof<T> {
+    PerDof(dofs.iter().zip(values).collect())
+}
+
+impl SaturationDocument {
+    pub fn new(mixing: &Mixing, check: &SaturationCheck) -> Self {
+        let outputs = &mixing.effectiveness.outputs;
+        Self {
+            demand: check.demand.clone(),
+            commands: check.commands.clone(),
+            utilization: check.utilization.clone(),
+            saturated: check
+                .saturated
+                .iter()
+                .map(|&i| outputs[i].label.clone())
+                .collect(),
+            scale_to_first_saturation: check.scale_to_first_saturation,
+            achieved: check.achieved.clone(),
+        }
+    }
+}
+
+impl MixingDocument {
+    pub fn new(report: &MixingReport) -> Self {
+        let mixing = &report.mixing;
+        let dofs = mixing.dofs();
+        let outputs = &mixing.effectiveness.outputs;
+        let diagnostics = &mixing.diagnostics;
+        Self {
+            name: report.name.clone(),
+            title: report.title.clone(),
+            dofs: dofs.iter().map(Dof::name).collect(),
+            inputs: dofs.iter().map(Dof::input_label).collect(),
+            outputs: outputs
+                .iter()
+                .map(|output| OutputDocument {
+                    label: output.label.clone(),
+                    effector: output.effector_name.clone(),
+                    kind: output.kind.name(),
+                    max: output.max,
+                    unit: output.kind.unit(),
+                })
+                .collect(),
+            matrix: rows_of(&mixing.matrix),
+            normalized_matrix: rows_of(&mixing.normalized),
+            effectiveness: rows_of(&mixing.effectiveness.matrix),
+            diagnostics: DiagnosticsDocument {
+                rank: diagnostics.rank.rank,
+                singular_values: diagnostics.rank.singular_values.clone(),
+                rank_threshold: diagnostics.rank.rank_threshold,
+                condition_number: diagnostics.condition_number,
+                identity_residual: diagnostics.identity_residual,
+                max_demand: per_dof(dofs, diagnostics.max_demand.iter().copied()),
+                limiting_effector: per_dof(
+                    dofs,
+                    diagnostics
+                        .limiting_output
+                        .iter()
+                        .map(|&i| outputs[i].effector_name.clone()),
+                ),
+                limiting_output: per_dof(
+                    dofs,
+                    diagnostics
+                        .limiting_output
+                        .iter()
+                        .map(|&i| outputs[i].label.clone()),
+                ),
+            },
+            warnings: report.warnings.clone(),
+            saturation: (!report.saturation.is_empty()).then(|| {
+                report
+                    .saturation
+                    .iter()
+                    .map(|check| SaturationDocument::new(mixing, check))
+                    .collect()
+            }),
+        }
+    }
+}
+
+/// The diagnostics carried by a rank-deficiency refusal.
+#[derive(Debug, Clone, Serialize)]
+pub struct RankDeficiencyDocument {
+    pub rank: usize,
+    /// How many directions were demanded.
+    pub required_rank: usize,
+    pub singular_values: Vec<f64>,
+    pub rank_threshold: f64,
+    /// σmax/σmin; null when infinite.
+    pub condition_number: Option<f64>,
+    /// The directions no effector reaches, in DOF terms (`roll`, `0.71 roll - 0.71 yaw`).
+    pub unreachable: Vec<String>,
+    /// The same directions as unit vectors over the demanded DOFs.
+    pub unreachable_directions: Vec<PerDof<f64>>,
+}
+
+impl RankDeficiencyDocument {
+    pub fn new(report: &RankReport, unreachable: &[Direction], required_rank: usize) -> Self {
+        Self {
+            rank: report.rank,
+            required_rank,
+            singular_values: report.singular_values.clone(),
+            rank_threshold: report.rank_threshold,
+            condition_number: report.condition_number,
+            unreachable: unreachable.iter().map(Direction::describe).collect(),
+            unreachable_directions: unreachable
+                .iter()
+                .map(|d| PerDof(d.components.clone()))
+                .collect(),
+        }
+    }
+}
