@@ -7,8 +7,16 @@
 //!   and from the domain.
 //! - [`cli`]: the `mixlogic compute` command.
 //! - [`format`]: text renderings of a result (Flixan listing, CSV, MATLAB).
+//! - [`cache`]: the flight-condition cache of results and its canonical key.
+//! - [`http`]: the HTTP service (`mixlogic serve`): routes, errors, metrics, OpenAPI.
+//! - [`config`], [`telemetry`], [`startup`]: the service's settings, logging and lifecycle.
 
+pub mod cache;
 pub mod cli;
+pub mod config;
 pub mod domain;
 pub mod format;
+pub mod http;
+pub mod startup;
+pub mod telemetry;
 pub mod wire;

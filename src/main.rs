@@ -2,8 +2,14 @@
 
 use clap::{Parser, Subcommand};
 use mixlogic::cli::{ComputeFormat, compute_text};
+use mixlogic::config::ServeArgs;
 use std::path::PathBuf;
 use std::process::ExitCode;
+
+/// mimalloc: under load the service allocates and frees response-sized buffers on every
+/// worker thread, where glibc's allocator took a third of the CPU time.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 #[derive(Parser)]
 #[command(
@@ -27,6 +33,10 @@ enum Command {
         #[arg(long, value_enum, default_value = "json")]
         format: ComputeFormat,
     },
+    /// Serves the HTTP API until SIGTERM or SIGINT, then finishes the requests in flight.
+    Serve(ServeArgs),
+    /// Prints the OpenAPI spec of the HTTP API (the content of `openapi/openapi.json`).
+    Openapi,
 }
 
 fn main() -> ExitCode {
@@ -50,6 +60,17 @@ fn main() -> ExitCode {
                 }
             }
             status
+        }
+        Command::Serve(args) => match mixlogic::startup::run(&args) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(error) => {
+                eprintln!("mixlogic serve: {error}");
+                ExitCode::from(1)
+            }
+        },
+        Command::Openapi => {
+            print!("{}", mixlogic::http::openapi_json());
+            ExitCode::SUCCESS
         }
     }
 }

@@ -8,10 +8,11 @@ use crate::domain::vehicle::{
     AeroSpec, EngineSpec, GimbalSpec, InertiaSpec, SurfaceSpec, VehicleSpec,
 };
 use crate::domain::{OptionsSpec, ProblemSpec};
-use serde::Deserialize;
+use serde::{Deserialize, Deserializer};
+use utoipa::ToSchema;
 
 /// A controlled direction.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, ToSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum DofName {
     /// Roll acceleration about body x, rad/s².
@@ -42,7 +43,7 @@ impl From<DofName> for Dof {
 }
 
 /// `POST /v1/mixing` and `mixlogic compute`: a vehicle and the directions to control.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MixingRequest {
     /// Short name of the matrix (default `Kmix`).
@@ -51,16 +52,47 @@ pub struct MixingRequest {
     pub title: Option<String>,
     /// 1 to 6 of roll, pitch, yaw, ax, ay, az, no duplicates, any order.
     pub dofs: Vec<DofName>,
+    /// The vehicle: mass properties, effectors and flight condition.
     pub vehicle: VehicleDocument,
     /// Numerical settings.
     pub options: Option<OptionsDocument>,
-    /// Demand vectors for saturation checks, each in the order of `dofs` as listed.
+    /// Demand vectors for saturation checks, each in the order of `dofs` as listed, in each
+    /// DOF's acceleration unit (rad/s² for rotations, length/s² for translations).
     #[serde(default)]
     pub demands: Vec<Vec<f64>>,
 }
 
+/// `POST /v1/saturation`: a vehicle, the directions to control and the demands to check.
+#[derive(Debug, Clone, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SaturationRequest {
+    /// 1 to 6 of roll, pitch, yaw, ax, ay, az, no duplicates, any order.
+    pub dofs: Vec<DofName>,
+    /// The vehicle: mass properties, effectors and flight condition.
+    pub vehicle: VehicleDocument,
+    /// Numerical settings.
+    pub options: Option<OptionsDocument>,
+    /// At least one demand vector, each in the order of `dofs` as listed, in each DOF's
+    /// acceleration unit (rad/s² for rotations, length/s² for translations).
+    #[serde(deserialize_with = "at_least_one")]
+    #[schema(min_items = 1)]
+    pub demands: Vec<Vec<f64>>,
+}
+
+/// Refuses an empty list of demands: a saturation check of nothing is a mistake.
+fn at_least_one<'de, D: Deserializer<'de>>(deserializer: D) -> Result<Vec<Vec<f64>>, D::Error> {
+    let demands = Vec::<Vec<f64>>::deserialize(deserializer)?;
+    if demands.is_empty() {
+        Err(serde::de::Error::custom(
+            "must list at least one demand vector",
+        ))
+    } else {
+        Ok(demands)
+    }
+}
+
 /// Numerical settings; every field optional.
-#[derive(Debug, Clone, Copy, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct OptionsDocument {
     /// Relative rank tolerance in (0, 1): σ counts when σ > rank_tolerance·σmax.
@@ -72,43 +104,53 @@ pub struct OptionsDocument {
 
 /// The vehicle: mass properties, effectors, flight condition. Units are the caller's but
 /// consistent (the examples use ft, slug, lbf, slug·ft²); angles in degrees.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct VehicleDocument {
     /// Free text (default empty).
     #[serde(default)]
     pub title: String,
-    /// Mass, > 0.
+    /// Mass, > 0 (slug in the examples).
     pub mass: f64,
-    /// Centre of gravity [x, y, z]: body axes x forward, y right, z down, one common origin.
+    /// Centre of gravity [x, y, z], length: body axes x forward, y right, z down, one common
+    /// origin.
     pub cg: [f64; 3],
+    /// Moments and products of inertia about the CG, mass·length².
     pub inertia: InertiaDocument,
     /// Aerodynamic reference data; required when there are surfaces.
     pub aero: Option<AeroDocument>,
+    /// Engines and RCS jets (default none).
     #[serde(default)]
     pub engines: Vec<EngineDocument>,
+    /// Aerodynamic control surfaces (default none).
     #[serde(default)]
     pub surfaces: Vec<SurfaceDocument>,
 }
 
 /// Moments (> 0) and products (default 0) of inertia about the CG, mass·length². The matrix
 /// is [[Ixx,-Ixy,-Ixz],[-Ixy,Iyy,-Iyz],[-Ixz,-Iyz,Izz]] and must be positive definite.
-#[derive(Debug, Clone, Copy, Deserialize)]
+#[derive(Debug, Clone, Copy, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct InertiaDocument {
+    /// Roll moment of inertia Ixx, mass·length², > 0.
     pub ixx: f64,
+    /// Pitch moment of inertia Iyy, mass·length², > 0.
     pub iyy: f64,
+    /// Yaw moment of inertia Izz, mass·length², > 0.
     pub izz: f64,
+    /// Product of inertia Ixy, mass·length² (default 0).
     #[serde(default)]
     pub ixy: f64,
+    /// Product of inertia Ixz, mass·length² (default 0).
     #[serde(default)]
     pub ixz: f64,
+    /// Product of inertia Iyz, mass·length² (default 0).
     #[serde(default)]
     pub iyz: f64,
 }
 
 /// Aerodynamic reference data and dynamic pressure.
-#[derive(Debug, Clone, Copy, Deserialize)]
+#[derive(Debug, Clone, Copy, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct AeroDocument {
     /// Q̄, force/area, >= 0.
@@ -122,7 +164,7 @@ pub struct AeroDocument {
 }
 
 /// An engine or RCS jet (a jet: a throttle and no gimbal).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct EngineDocument {
     /// Unique among all effectors.
@@ -145,7 +187,7 @@ pub struct EngineDocument {
 }
 
 /// How the nozzle gimbals.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, ToSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum GimbalKind {
     /// Pitch and yaw, each within its own maximum.
@@ -157,16 +199,21 @@ pub enum GimbalKind {
 /// Gimbal limits, degrees. `double`: each maximum in (0, 90). `single`: the axis is the
 /// vector (max_pitch_deg, max_yaw_deg), γ = atan2(max_yaw, max_pitch), and
 /// hypot(max_pitch, max_yaw) in (0, 90) is the deflection limit; signs matter.
-#[derive(Debug, Clone, Copy, Deserialize)]
+#[derive(Debug, Clone, Copy, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct GimbalDocument {
+    /// `double` (pitch and yaw) or `single` (one skewed axis).
     pub kind: GimbalKind,
+    /// `double`: pitch deflection limit, degrees, in (0, 90). `single`: the axis's pitch
+    /// component, degrees.
     pub max_pitch_deg: f64,
+    /// `double`: yaw deflection limit, degrees, in (0, 90). `single`: the axis's yaw
+    /// component, degrees.
     pub max_yaw_deg: f64,
 }
 
 /// Throttle authority.
-#[derive(Debug, Clone, Copy, Deserialize)]
+#[derive(Debug, Clone, Copy, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ThrottleDocument {
     /// Thrust varies by ± this fraction of nominal, in (0, 1].
@@ -174,7 +221,7 @@ pub struct ThrottleDocument {
 }
 
 /// An aerosurface with per-radian control derivatives (each default 0).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SurfaceDocument {
     /// Unique among all effectors.
@@ -291,5 +338,26 @@ impl From<MixingRequest> for ProblemSpec {
             },
             demands: request.demands,
         }
+    }
+}
+
+/// A saturation request is a mixing request with the default name and title.
+impl From<SaturationRequest> for ProblemSpec {
+    fn from(request: SaturationRequest) -> Self {
+        let SaturationRequest {
+            dofs,
+            vehicle,
+            options,
+            demands,
+        } = request;
+        MixingRequest {
+            name: None,
+            title: None,
+            dofs,
+            vehicle,
+            options,
+            demands,
+        }
+        .into()
     }
 }

@@ -8,6 +8,9 @@ use crate::domain::saturation::SaturationCheck;
 use faer::Mat;
 use serde::Serialize;
 use serde::ser::SerializeMap;
+use utoipa::openapi::RefOr;
+use utoipa::openapi::schema::{AdditionalProperties, ObjectBuilder, Schema};
+use utoipa::{PartialSchema, ToSchema};
 
 /// One value per DOF, serialized as a JSON object in canonical DOF order.
 #[derive(Debug, Clone, PartialEq)]
@@ -23,8 +26,46 @@ impl<T: Serialize> Serialize for PerDof<T> {
     }
 }
 
+/// The schema of a [`PerDof`] whose values have the schema `value`: an object with one
+/// optional member per DOF.
+fn per_dof_schema(value: RefOr<Schema>, meaning: &str) -> Schema {
+    let mut object = ObjectBuilder::new().description(Some(format!(
+        "{meaning}: one member per DOF of the result (roll, pitch, yaw, ax, ay, az), keyed by \
+         the DOF's name."
+    )));
+    for dof in Dof::ALL {
+        object = object.property(dof.name(), value.clone());
+    }
+    object
+        .additional_properties(Some(AdditionalProperties::FreeForm(false)))
+        .into()
+}
+
+/// The schema of a `PerDof<f64>`.
+fn per_dof_numbers() -> Schema {
+    per_dof_schema(f64::schema(), "Numbers")
+}
+
+/// The schema of a list of `PerDof<f64>` unit vectors.
+fn unit_directions() -> Schema {
+    utoipa::openapi::schema::ArrayBuilder::new()
+        .description(Some(
+            "The same directions as unit vectors over the demanded DOFs, keyed by DOF name.",
+        ))
+        .items(RefOr::T(per_dof_schema(
+            f64::schema(),
+            "Unit-vector components",
+        )))
+        .into()
+}
+
+/// The schema of a `PerDof<String>`.
+fn per_dof_names() -> Schema {
+    per_dof_schema(String::schema(), "Names")
+}
+
 /// One row of Kmix.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct OutputDocument {
     /// Flixan's label, e.g. `Dy(engine): 1 Pitch Deflection`.
     pub label: String,
@@ -39,7 +80,7 @@ pub struct OutputDocument {
 }
 
 /// Diagnostics of a mixing matrix.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct DiagnosticsDocument {
     /// Numerical rank of A.
     pub rank: usize,
@@ -47,21 +88,24 @@ pub struct DiagnosticsDocument {
     pub singular_values: Vec<f64>,
     /// The absolute threshold a singular value had to exceed to count toward the rank.
     pub rank_threshold: f64,
-    /// σmax/σmin.
+    /// σmax/σmin, dimensionless.
     pub condition_number: f64,
     /// max |A·Kn − I| (eq. 6.5).
     pub identity_residual: f64,
     /// Per DOF, the largest demand Kmix serves on that axis alone before the first effector
     /// reaches its limit, in the DOF's acceleration unit.
+    #[schema(schema_with = per_dof_numbers)]
     pub max_demand: PerDof<f64>,
     /// Per DOF, the effector that reaches its limit first.
+    #[schema(schema_with = per_dof_names)]
     pub limiting_effector: PerDof<String>,
     /// Per DOF, the label of the output that reaches its limit first.
+    #[schema(schema_with = per_dof_names)]
     pub limiting_output: PerDof<String>,
 }
 
 /// The saturation check of one demand.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct SaturationDocument {
     /// The demand, in the order of the result's `dofs`.
     pub demand: Vec<f64>,
@@ -80,9 +124,11 @@ pub struct SaturationDocument {
 }
 
 /// The result of a mixing request.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct MixingDocument {
+    /// Short name of the matrix (`Kmix` unless the request named it).
     pub name: String,
+    /// Title of the matrix (`Mixing Logic for <vehicle title>` unless the request gave one).
     pub title: String,
     /// The controlled directions in canonical order (roll, pitch, yaw, ax, ay, az): the
     /// columns of `matrix`.
@@ -98,7 +144,10 @@ pub struct MixingDocument {
     pub normalized_matrix: Vec<Vec<f64>>,
     /// A (eq. 6.3): rows = dofs, columns = outputs; accelerations per full-scale input.
     pub effectiveness: Vec<Vec<f64>>,
+    /// Rank, conditioning, open-loop check and per-DOF authority of the matrix.
     pub diagnostics: DiagnosticsDocument,
+    /// Sentences about the vehicle and the matrix worth a look (an effector that produces
+    /// no output, an ill-conditioned matrix).
     pub warnings: Vec<String>,
     /// One check per requested demand; absent when no demand was given.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -193,18 +242,22 @@ impl MixingDocument {
 }
 
 /// The diagnostics carried by a rank-deficiency refusal.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct RankDeficiencyDocument {
+    /// Numerical rank of A: how many independent directions the effectors reach.
     pub rank: usize,
     /// How many directions were demanded.
     pub required_rank: usize,
+    /// Singular values of A, largest first.
     pub singular_values: Vec<f64>,
+    /// The absolute threshold a singular value had to exceed to count toward the rank.
     pub rank_threshold: f64,
     /// σmax/σmin; null when infinite.
     pub condition_number: Option<f64>,
     /// The directions no effector reaches, in DOF terms (`roll`, `0.71 roll - 0.71 yaw`).
     pub unreachable: Vec<String>,
     /// The same directions as unit vectors over the demanded DOFs.
+    #[schema(schema_with = unit_directions)]
     pub unreachable_directions: Vec<PerDof<f64>>,
 }
 

@@ -1,0 +1,80 @@
+#!/usr/bin/env bash
+# HTTP benchmark of `POST /v1/mixing` with the multi_boost_6dof fixture, on this machine:
+# builds in release, starts `mixlogic serve` on a loopback port, and drives it with wrk at
+# 16 connections, (a) every request a different flight condition (cache misses) and (b) the
+# same request (cache hits). Prints each run and the medians of RUNS runs.
+#
+# Settings (environment): PORT (default 18181), RUNS (3), DURATION (10s), THREADS (wrk
+# threads, 2), CONNECTIONS (16). Installs wrk (Debian package) when missing.
+# Targets on the 2-core machine: >= 15,000 req/s on misses, >= 25,000 on hits, p99 < 5 ms.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+PORT="${PORT:-18181}"
+RUNS="${RUNS:-3}"
+DURATION="${DURATION:-10s}"
+THREADS="${THREADS:-2}"
+CONNECTIONS="${CONNECTIONS:-16}"
+ADDR="127.0.0.1:${PORT}"
+
+if ! command -v wrk >/dev/null; then
+    echo "== installing wrk"
+    apt-get update -qq && apt-get install -y -qq wrk >/dev/null
+fi
+
+echo "== cargo build --release"
+cargo build --release --locked --quiet
+
+echo "== starting mixlogic serve on ${ADDR}"
+./target/release/mixlogic serve --addr "${ADDR}" --log-format json --log-level warn \
+    --max-concurrent-requests 4096 &
+SERVER=$!
+trap 'kill "${SERVER}" 2>/dev/null; wait "${SERVER}" 2>/dev/null || true' EXIT
+for _ in $(seq 100); do
+    if curl -fsS "http://${ADDR}/readyz" >/dev/null 2>&1; then break; fi
+    sleep 0.1
+done
+curl -fsS "http://${ADDR}/readyz" >/dev/null
+
+# Prints "<requests/s> <p99 ms> <non-2xx>" of one wrk run.
+run_wrk() {
+    local script="$1" output
+    output="$(wrk -t"${THREADS}" -c"${CONNECTIONS}" -d"${DURATION}" --latency \
+        -s "${script}" "http://${ADDR}/v1/mixing")"
+    echo "${output}" >&2
+    awk '
+        /Requests\/sec:/ { rps = $2 }
+        /^ +99%/ {
+            v = $2
+            if (v ~ /us$/) { sub(/us$/, "", v); p99 = v / 1000 }
+            else if (v ~ /ms$/) { sub(/ms$/, "", v); p99 = v }
+            else if (v ~ /s$/) { sub(/s$/, "", v); p99 = v * 1000 }
+        }
+        /Non-2xx or 3xx responses:/ { bad = $NF }
+        END { printf "%s %s %d\n", rps, p99, bad }
+    ' <<<"${output}"
+}
+
+median() { sort -g | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }'; }
+
+declare -A RPS P99
+for kind in miss hit; do
+    rps_list=() p99_list=()
+    for run in $(seq "${RUNS}"); do
+        echo "== ${kind} run ${run}/${RUNS}"
+        read -r rps p99 bad < <(run_wrk "bench/http_bench_${kind}.lua")
+        if [ "${bad}" != "0" ]; then
+            echo "!! ${bad} responses were not 2xx" >&2
+            exit 1
+        fi
+        echo "   ${rps} req/s, p99 ${p99} ms"
+        rps_list+=("${rps}") p99_list+=("${p99}")
+    done
+    RPS[$kind]="$(printf '%s\n' "${rps_list[@]}" | median)"
+    P99[$kind]="$(printf '%s\n' "${p99_list[@]}" | median)"
+done
+
+echo "== medians of ${RUNS} runs (${CONNECTIONS} connections, ${THREADS} wrk threads, ${DURATION})"
+printf 'misses: %s req/s, p99 %s ms (target >= 15000 req/s, p99 < 5 ms)\n' "${RPS[miss]}" "${P99[miss]}"
+printf 'hits:   %s req/s, p99 %s ms (target >= 25000 req/s, p99 < 5 ms)\n' "${RPS[hit]}" "${P99[hit]}"
+curl -fsS "http://${ADDR}/metrics" | grep -E '^mixlogic_(cache|computations)' || true

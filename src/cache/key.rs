@@ -1,0 +1,387 @@
+//! The cache key of a mixing problem: a BLAKE3 hash of a canonical encoding of the
+//! *validated* problem.
+//!
+//! The encoding sees the problem after every default was applied and after the DOFs became
+//! a canonical set (and the demands were reordered to match), so key order, white space,
+//! number spelling (`1`, `1.0`, `1e0`), omitted defaults and the order of `dofs` never change
+//! the key, while any value that changes the result does. Floats enter by their bit pattern
+//! with −0.0 folded into 0.0. Every struct is destructured without `..`, so a field added to
+//! the domain fails to compile here until the encoding takes it in.
+//!
+//! The key depends on nothing but the problem and [`METHOD_VERSION`]: it is the same across
+//! restarts, machines and replicas.
+
+use crate::domain::MixingProblem;
+use crate::domain::dof::{Dof, DofSet};
+use crate::domain::mixing::MixingOptions;
+use crate::domain::vehicle::{
+    AeroSpec, EngineSpec, GimbalSpec, InertiaSpec, SurfaceSpec, VehicleSpec,
+};
+use std::fmt;
+use std::str::FromStr;
+
+/// The version of the method and of the result document. Bump it whenever the maths or the
+/// document changes for the same problem, so that no replica serves a result computed the
+/// old way under a new key's name.
+pub const METHOD_VERSION: &str = "mixlogic effector-combination-logic v1";
+
+/// A 256-bit BLAKE3 digest, written as 64 lower-case hex digits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct CacheKey([u8; 32]);
+
+impl CacheKey {
+    /// The key of `problem`.
+    pub fn of(problem: &MixingProblem) -> Self {
+        let mut encoder = Encoder(blake3::Hasher::new());
+        encoder.text(METHOD_VERSION);
+        encoder.problem(problem);
+        Self(*encoder.0.finalize().as_bytes())
+    }
+}
+
+impl fmt::Display for CacheKey {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for byte in self.0 {
+            write!(f, "{byte:02x}")?;
+        }
+        Ok(())
+    }
+}
+
+/// A BLAKE3 digest of a request body's bytes, exactly as received: equal bytes make equal
+/// problems, so a body seen before names its [`CacheKey`] without being parsed again.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct BodyDigest([u8; 32]);
+
+impl BodyDigest {
+    /// The digest of `body`.
+    pub fn of(body: &[u8]) -> Self {
+        Self(*blake3::hash(body).as_bytes())
+    }
+}
+
+/// Why a string is not a cache key.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct NotACacheKey;
+
+/// Parses 64 hex digits (either case).
+impl FromStr for CacheKey {
+    type Err = NotACacheKey;
+
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        let digits = text.as_bytes();
+        if digits.len() != 64 {
+            return Err(NotACacheKey);
+        }
+        let mut bytes = [0u8; 32];
+        for (byte, pair) in bytes.iter_mut().zip(digits.chunks_exact(2)) {
+            let pair = std::str::from_utf8(pair).map_err(|_| NotACacheKey)?;
+            *byte = u8::from_str_radix(pair, 16).map_err(|_| NotACacheKey)?;
+        }
+        Ok(Self(bytes))
+    }
+}
+
+/// Feeds the canonical encoding into the hasher: fixed-width little-endian integers,
+/// length-prefixed strings and lists, a tag byte before every optional or enum value.
+struct Encoder(blake3::Hasher);
+
+impl Encoder {
+    fn tag(&mut self, tag: u8) {
+        self.0.update(&[tag]);
+    }
+
+    fn length(&mut self, length: usize) {
+        self.0.update(&(length as u64).to_le_bytes());
+    }
+
+    fn text(&mut self, text: &str) {
+        self.length(text.len());
+        self.0.update(text.as_bytes());
+    }
+
+    fn number(&mut self, value: f64) {
+        // −0.0 == 0.0, so this folds −0.0 into +0.0 and leaves every other value alone.
+        let value = if value == 0.0 { 0.0 } else { value };
+        self.0.update(&value.to_bits().to_le_bytes());
+    }
+
+    fn numbers(&mut self, values: &[f64]) {
+        self.length(values.len());
+        for value in values {
+            self.number(*value);
+        }
+    }
+
+    fn optional_number(&mut self, value: Option<f64>) {
+        match value {
+            None => self.tag(0),
+            Some(value) => {
+                self.tag(1);
+                self.number(value);
+            }
+        }
+    }
+
+    fn problem(&mut self, problem: &MixingProblem) {
+        let MixingProblem {
+            name,
+            title,
+            dofs,
+            vehicle,
+            options,
+            demands,
+        } = problem;
+        self.text(name);
+        self.text(title);
+        self.dofs(*dofs);
+        self.vehicle(vehicle.spec());
+        self.options(options);
+        self.length(demands.len());
+        for demand in demands {
+            self.numbers(demand);
+        }
+    }
+
+    fn dofs(&mut self, dofs: DofSet) {
+        let mask = Dof::ALL
+            .iter()
+            .filter(|dof| dofs.contains(**dof))
+            .fold(0u8, |mask, dof| mask | 1 << dof.index());
+        self.tag(mask);
+    }
+
+    fn options(&mut self, options: &MixingOptions) {
+        let MixingOptions {
+            rank_tolerance,
+            condition_warning,
+        } = options;
+        self.optional_number(*rank_tolerance);
+        self.number(*condition_warning);
+    }
+
+    fn vehicle(&mut self, vehicle: &VehicleSpec) {
+        let VehicleSpec {
+            title,
+            mass,
+            cg,
+            inertia,
+            aero,
+            engines,
+            surfaces,
+        } = vehicle;
+        self.text(title);
+        self.number(*mass);
+        self.numbers(cg);
+        let InertiaSpec {
+            ixx,
+            iyy,
+            izz,
+            ixy,
+            ixz,
+            iyz,
+        } = inertia;
+        self.numbers(&[*ixx, *iyy, *izz, *ixy, *ixz, *iyz]);
+        match aero {
+            None => self.tag(0),
+            Some(AeroSpec {
+                dynamic_pressure,
+                reference_area,
+                chord,
+                span,
+            }) => {
+                self.tag(1);
+                self.numbers(&[*dynamic_pressure, *reference_area, *chord, *span]);
+            }
+        }
+        self.length(engines.len());
+        for engine in engines {
+            self.engine(engine);
+        }
+        self.length(surfaces.len());
+        for surface in surfaces {
+            self.surface(surface);
+        }
+    }
+
+    fn engine(&mut self, engine: &EngineSpec) {
+        let EngineSpec {
+            name,
+            thrust,
+            position,
+            elevation_deg,
+            azimuth_deg,
+            gimbal,
+            throttle_max_fraction,
+        } = engine;
+        self.text(name);
+        self.number(*thrust);
+        self.numbers(position);
+        self.number(*elevation_deg);
+        self.number(*azimuth_deg);
+        match gimbal {
+            None => self.tag(0),
+            Some(GimbalSpec::Double {
+                max_pitch_deg,
+                max_yaw_deg,
+            }) => {
+                self.tag(1);
+                self.numbers(&[*max_pitch_deg, *max_yaw_deg]);
+            }
+            Some(GimbalSpec::Single {
+                max_pitch_deg,
+                max_yaw_deg,
+            }) => {
+                self.tag(2);
+                self.numbers(&[*max_pitch_deg, *max_yaw_deg]);
+            }
+        }
+        self.optional_number(*throttle_max_fraction);
+    }
+
+    fn surface(&mut self, surface: &SurfaceSpec) {
+        let SurfaceSpec {
+            name,
+            max_deflection_deg,
+            cl,
+            cm,
+            cn,
+            ca,
+            cy,
+            cz,
+        } = surface;
+        self.text(name);
+        self.numbers(&[*max_deflection_deg, *cl, *cm, *cn, *ca, *cy, *cz]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wire::parse::parse_problem;
+    use crate::wire::request::MixingRequest;
+
+    fn key(json: &str) -> CacheKey {
+        CacheKey::of(&parse_problem::<MixingRequest>(json.as_bytes()).expect("valid request"))
+    }
+
+    const BASE: &str = r#"{"dofs": ["roll", "pitch", "yaw"], "vehicle": {"title": "T", "mass": 100,
+        "cg": [0, 0, 0], "inertia": {"ixx": 10, "iyy": 20, "izz": 30},
+        "engines": [{"name": "E1", "thrust": 1000, "position": [-10, 1, 0],
+                     "gimbal": {"kind": "double", "max_pitch_deg": 5, "max_yaw_deg": 5}},
+                    {"name": "E2", "thrust": 1000, "position": [-10, -1, 0],
+                     "gimbal": {"kind": "double", "max_pitch_deg": 5, "max_yaw_deg": 5}}]}}"#;
+
+    #[test]
+    fn key_order_and_white_space_do_not_matter() {
+        let reordered = r#"{"vehicle":{"engines":[{"position":[-10,1,0],"thrust":1000,"name":"E1",
+            "gimbal":{"max_yaw_deg":5,"max_pitch_deg":5,"kind":"double"}},{"gimbal":{"kind":
+            "double","max_yaw_deg":5,"max_pitch_deg":5},"name":"E2","position":[-10,-1,0],
+            "thrust":1000}],"inertia":{"izz":30,"iyy":20,"ixx":10},"cg":[0,0,0],"mass":100,
+            "title":"T"},"dofs":["roll","pitch","yaw"]}"#;
+        assert_eq!(key(BASE), key(reordered));
+    }
+
+    #[test]
+    fn number_spelling_does_not_matter() {
+        let spelt = BASE.replace(r#""mass": 100"#, r#""mass": 1.0e2"#);
+        let decimal = BASE.replace(r#""mass": 100"#, r#""mass": 100.000"#);
+        assert_eq!(key(BASE), key(&spelt));
+        assert_eq!(key(BASE), key(&decimal));
+        let one = BASE.replace(r#""max_pitch_deg": 5"#, r#""max_pitch_deg": 5e0"#);
+        assert_eq!(key(BASE), key(&one));
+    }
+
+    #[test]
+    fn omitted_defaults_equal_stated_defaults() {
+        let stated = BASE
+            .replace(
+                r#"{"dofs""#,
+                r#"{"name": "Kmix", "title": "Mixing Logic for T", "options": {"condition_warning": 1e6}, "demands": [], "dofs""#,
+            )
+            .replace(
+                r#""izz": 30}"#,
+                r#""izz": 30, "ixy": 0, "ixz": 0.0, "iyz": 0e0}"#,
+            )
+            .replace(
+                r#""thrust": 1000,"#,
+                r#""thrust": 1000, "elevation_deg": 0, "azimuth_deg": 0,"#,
+            )
+            .replace(r#""mass": 100"#, r#""mass": 100, "surfaces": []"#);
+        assert_ne!(stated, BASE);
+        assert_eq!(key(BASE), key(&stated));
+    }
+
+    #[test]
+    fn negative_zero_equals_zero() {
+        let negative = BASE.replace(r#""cg": [0, 0, 0]"#, r#""cg": [-0.0, 0, -0]"#);
+        assert_eq!(key(BASE), key(&negative));
+    }
+
+    #[test]
+    fn dof_order_does_not_matter_when_demands_follow_it() {
+        let listed = BASE.replace(
+            r#""dofs": ["roll", "pitch", "yaw"]"#,
+            r#""dofs": ["roll", "pitch", "yaw"], "demands": [[0.1, 0.2, 0.3]]"#,
+        );
+        let shuffled = BASE.replace(
+            r#""dofs": ["roll", "pitch", "yaw"]"#,
+            r#""dofs": ["yaw", "roll", "pitch"], "demands": [[0.3, 0.1, 0.2]]"#,
+        );
+        assert_eq!(key(&listed), key(&shuffled));
+    }
+
+    #[test]
+    fn every_real_change_changes_the_key() {
+        let base = key(BASE);
+        let changes = [
+            (r#""thrust": 1000"#, r#""thrust": 1000.0000001"#),
+            (r#""mass": 100"#, r#""mass": 101"#),
+            (r#""title": "T""#, r#""title": "U""#),
+            (
+                r#""dofs": ["roll", "pitch", "yaw"]"#,
+                r#""dofs": ["roll", "pitch"]"#,
+            ),
+            (r#""kind": "double""#, r#""kind": "single""#),
+            (r#""izz": 30}"#, r#""izz": 30, "ixy": 1}"#),
+            (r#""name": "E1""#, r#""name": "E9""#),
+            (
+                r#"{"dofs""#,
+                r#"{"options": {"rank_tolerance": 1e-9}, "dofs""#,
+            ),
+            (r#"{"dofs""#, r#"{"name": "K2", "dofs""#),
+            (r#"{"dofs""#, r#"{"demands": [[0.1, 0, 0]], "dofs""#),
+        ];
+        for (from, to) in changes {
+            let changed = BASE.replacen(from, to, 1);
+            assert_ne!(changed, BASE, "{from} not found");
+            assert_ne!(base, key(&changed), "{from} -> {to} kept the key");
+        }
+    }
+
+    #[test]
+    fn the_key_is_stable_across_releases() {
+        // Replicas and restarts must agree on keys: this value changes only with the
+        // encoding or METHOD_VERSION, and then on purpose.
+        assert_eq!(
+            key(BASE).to_string(),
+            "fe41fe288a920f45bc5313d9b3f8175560f70c8a59fa07e708c9ef48d7499df4"
+        );
+    }
+
+    #[test]
+    fn keys_round_trip_through_hex() {
+        let original = key(BASE);
+        let text = original.to_string();
+        assert_eq!(text.len(), 64);
+        assert!(
+            text.bytes()
+                .all(|b| b.is_ascii_hexdigit() && !b.is_ascii_uppercase())
+        );
+        assert_eq!(text.parse::<CacheKey>(), Ok(original));
+        assert_eq!(text.to_uppercase().parse::<CacheKey>(), Ok(original));
+        assert_eq!("abc".parse::<CacheKey>(), Err(NotACacheKey));
+        assert_eq!("g".repeat(64).parse::<CacheKey>(), Err(NotACacheKey));
+        assert_eq!("é".repeat(32).parse::<CacheKey>(), Err(NotACacheKey));
+    }
+}

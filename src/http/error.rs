@@ -1,0 +1,372 @@
+//! The one error type of the API and its RFC 9457 `application/problem+json` body. Every
+//! refusal of the service, axum's own rejections included, is made here.
+
+use crate::domain::input_error::InputErrors;
+use crate::wire::parse::RequestError;
+use crate::wire::result::RankDeficiencyDocument;
+use axum::Json;
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use serde::Serialize;
+use utoipa::openapi::RefOr;
+use utoipa::openapi::schema::{AnyOfBuilder, Ref, Schema};
+use utoipa::{PartialSchema, ToSchema};
+
+/// Seconds a client is asked to wait after a 503 before it tries again.
+pub const RETRY_AFTER_SECONDS: u32 = 1;
+
+/// Why a request was not answered with a result.
+#[derive(Debug, Clone)]
+pub enum AppError {
+    /// 400: the body is not JSON at all.
+    NotJson {
+        /// What the JSON parser said.
+        message: String,
+        /// Line of the fault, from 1.
+        line: usize,
+        /// Column of the fault, from 1.
+        column: usize,
+    },
+    /// 400: the query string names an unknown parameter or value.
+    BadQuery(String),
+    /// 400: the body could not be read (the client stopped sending it).
+    BodyUnreadable,
+    /// 404: no such route, or no such cached result.
+    NotFound(String),
+    /// 405: the route exists, the method does not.
+    MethodNotAllowed,
+    /// 406: none of the `Accept`ed media types can be produced.
+    NotAcceptable,
+    /// 408: the request took longer than the request timeout.
+    Timeout,
+    /// 413: the body exceeds the limit, in bytes.
+    PayloadTooLarge { limit: usize },
+    /// 415: the body is not declared as JSON.
+    UnsupportedMediaType { found: Option<String> },
+    /// 422: the JSON breaks the schema or the rules.
+    Invalid(InputErrors),
+    /// 422: the effectors cannot reach every demanded direction.
+    RankDeficient(Box<RankDeficiencyDocument>),
+    /// 503: too many requests at once.
+    Overloaded,
+    /// 500: a bug. The cause is logged, never sent.
+    Internal(String),
+}
+
+/// One input fault.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct FieldError {
+    /// RFC 6901 JSON pointer to the faulty value in the request body (`/vehicle/mass`);
+    /// the empty string is the whole body.
+    pub pointer: String,
+    /// What is wrong, as a sentence fragment a user can act on (`must be > 0, got -3`).
+    pub message: String,
+}
+
+/// An RFC 9457 problem document: the body of every error response.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct ProblemDocument {
+    /// A URI naming the kind of problem (`urn:mixlogic:problem:invalid-request`); stable,
+    /// for programs to switch on.
+    #[serde(rename = "type")]
+    pub problem_type: &'static str,
+    /// A short summary of the kind of problem, the same for every occurrence.
+    pub title: &'static str,
+    /// The HTTP status code.
+    pub status: u16,
+    /// What went wrong in this request.
+    pub detail: String,
+    /// The input faults, each located by JSON pointer; empty when the problem is not
+    /// about a field.
+    pub errors: Vec<FieldError>,
+}
+
+/// The problem document of `urn:mixlogic:problem:rank-deficient`: the problem members and
+/// the rank diagnostics with the directions no effector reaches.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct RankDeficientProblem {
+    /// The problem members.
+    #[serde(flatten)]
+    pub problem: ProblemDocument,
+    /// The rank diagnostics.
+    #[serde(flatten)]
+    pub diagnostics: RankDeficiencyDocument,
+}
+
+/// The body of an error response.
+#[derive(Debug, Clone, Serialize)]
+#[serde(untagged)]
+pub enum ProblemBody {
+    /// Every problem but rank deficiency.
+    Plain(ProblemDocument),
+    /// A rank-deficient request.
+    RankDeficient(RankDeficientProblem),
+}
+
+/// `anyOf` rather than the `oneOf` an untagged enum derives: a rank-deficient problem is a
+/// problem document too, so it matches both.
+impl PartialSchema for ProblemBody {
+    fn schema() -> RefOr<Schema> {
+        AnyOfBuilder::new()
+            .item(Ref::from_schema_name(ProblemDocument::name()))
+            .item(Ref::from_schema_name(RankDeficientProblem::name()))
+            .description(Some(
+                "A problem document; a rank-deficient request's also carries the rank \
+                 diagnostics.",
+            ))
+            .into()
+    }
+}
+
+impl ToSchema for ProblemBody {
+    fn schemas(schemas: &mut Vec<(String, RefOr<Schema>)>) {
+        schemas.push((ProblemDocument::name().into(), ProblemDocument::schema()));
+        <ProblemDocument as ToSchema>::schemas(schemas);
+        schemas.push((
+            RankDeficientProblem::name().into(),
+            RankDeficientProblem::schema(),
+        ));
+        <RankDeficientProblem as ToSchema>::schemas(schemas);
+    }
+}
+
+impl ProblemBody {
+    /// The problem members.
+    pub fn problem(&self) -> &ProblemDocument {
+        match self {
+            ProblemBody::Plain(problem) => problem,
+            ProblemBody::RankDeficient(document) => &document.problem,
+        }
+    }
+}
+
+impl From<RequestError> for AppError {
+    fn from(error: RequestError) -> Self {
+        match error {
+            RequestError::Syntax {
+                message,
+                line,
+                column,
+            } => AppError::NotJson {
+                message,
+                line,
+                column,
+            },
+            RequestError::Invalid(errors) => AppError::Invalid(errors),
+        }
+    }
+}
+
+impl AppError {
+    /// The HTTP status of this error.
+    pub fn status(&self) -> StatusCode {
+        match self {
+            AppError::NotJson { .. } | AppError::BadQuery(_) | AppError::BodyUnreadable => {
+                StatusCode::BAD_REQUEST
+            }
+            AppError::NotFound(_) => StatusCode::NOT_FOUND,
+            AppError::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
+            AppError::NotAcceptable => StatusCode::NOT_ACCEPTABLE,
+            AppError::Timeout => StatusCode::REQUEST_TIMEOUT,
+            AppError::PayloadTooLarge { .. } => StatusCode::PAYLOAD_TOO_LARGE,
+            AppError::UnsupportedMediaType { .. } => StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            AppError::Invalid(_) | AppError::RankDeficient(_) => StatusCode::UNPROCESSABLE_ENTITY,
+            AppError::Overloaded => StatusCode::SERVICE_UNAVAILABLE,
+            AppError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
+        }
+    }
+
+    /// The problem document of this error.
+    pub fn document(&self) -> ProblemBody {
+        let (problem_type, title, detail) = match self {
+            AppError::NotJson {
+                message,
+                line,
+                column,
+            } => (
+                "urn:mixlogic:problem:not-json",
+                "The body is not JSON",
+                format!("not valid JSON at line {line} column {column}: {message}"),
+            ),
+            AppError::BadQuery(detail) => (
+                "urn:mixlogic:problem:bad-query",
+                "Bad query string",
+                detail.clone(),
+            ),
+            AppError::BodyUnreadable => (
+                "urn:mixlogic:problem:body-unreadable",
+                "The body could not be read",
+                "the connection ended before the whole body arrived".to_string(),
+            ),
+            AppError::NotFound(detail) => (
+                "urn:mixlogic:problem:not-found",
+                "Not found",
+                detail.clone(),
+            ),
+            AppError::MethodNotAllowed => (
+                "urn:mixlogic:problem:method-not-allowed",
+                "Method not allowed",
+                "this route does not answer this method; see the Allow header".to_string(),
+            ),
+            AppError::NotAcceptable => (
+                "urn:mixlogic:problem:not-acceptable",
+                "Not acceptable",
+                "the result is available as application/json, text/csv, text/x-matlab or \
+                 text/plain (Flixan listing)"
+                    .to_string(),
+            ),
+            AppError::Timeout => (
+                "urn:mixlogic:problem:timeout",
+                "Request timeout",
+                "the request was not complete within the request timeout".to_string(),
+            ),
+            AppError::PayloadTooLarge { limit } => (
+                "urn:mixlogic:problem:payload-too-large",
+                "Payload too large",
+                format!("the body exceeds the limit of {limit} bytes"),
+            ),
+            AppError::UnsupportedMediaType { found } => (
+                "urn:mixlogic:problem:unsupported-media-type",
+                "Unsupported media type",
+                match found {
+                    Some(found) => format!("the body must be application/json, not `{found}`"),
+                    None => "the body must be application/json; the request has no \
+                             Content-Type"
+                        .to_string(),
+                },
+            ),
+            AppError::Invalid(errors) => (
+                "urn:mixlogic:problem:invalid-request",
+                "The request breaks the schema or the rules",
+                format!("{} fault(s) in the request; see `errors`", errors.len()),
+            ),
+            AppError::RankDeficient(document) => (
+                "urn:mixlogic:problem:rank-deficient",
+                "The effectors cannot reach every demanded direction",
+                format!(
+                    "rank {} of {} required; unreachable: {}",
+                    document.rank,
+                    document.required_rank,
+                    document.unreachable.join(", ")
+                ),
+            ),
+            AppError::Overloaded => (
+                "urn:mixlogic:problem:overloaded",
+                "Service overloaded",
+                format!("too many requests at once; try again in {RETRY_AFTER_SECONDS} second(s)"),
+            ),
+            AppError::Internal(_) => (
+                "urn:mixlogic:problem:internal",
+                "Internal server error",
+                "the service failed on this request; the failure was logged".to_string(),
+            ),
+        };
+        let errors = match self {
+            AppError::Invalid(errors) => errors
+                .iter()
+                .map(|error| FieldError {
+                    pointer: error.path.to_string(),
+                    message: error.message.clone(),
+                })
+                .collect(),
+            _ => Vec::new(),
+        };
+        let problem = ProblemDocument {
+            problem_type,
+            title,
+            status: self.status().as_u16(),
+            detail,
+            errors,
+        };
+        match self {
+            AppError::RankDeficient(diagnostics) => {
+                ProblemBody::RankDeficient(RankDeficientProblem {
+                    problem,
+                    diagnostics: diagnostics.as_ref().clone(),
+                })
+            }
+            _ => ProblemBody::Plain(problem),
+        }
+    }
+}
+
+impl IntoResponse for AppError {
+    fn into_response(self) -> Response {
+        if let AppError::Internal(cause) = &self {
+            tracing::error!(%cause, "internal error");
+        }
+        let status = self.status();
+        let mut response = (status, Json(self.document())).into_response();
+        let headers = response.headers_mut();
+        headers.insert(
+            header::CONTENT_TYPE,
+            HeaderValue::from_static("application/problem+json"),
+        );
+        if let AppError::Overloaded = self {
+            headers.insert(header::RETRY_AFTER, HeaderValue::from(RETRY_AFTER_SECONDS));
+        }
+        response
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use http_body_util::BodyExt;
+
+    async fn body_of(error: AppError) -> (StatusCode, String, serde_json::Value) {
+        let response = error.into_response();
+        let status = response.status();
+        let content_type = response.headers()[header::CONTENT_TYPE]
+            .to_str()
+            .unwrap()
+            .to_string();
+        let bytes = response.into_body().collect().await.unwrap().to_bytes();
+        (
+            status,
+            content_type,
+            serde_json::from_slice(&bytes).unwrap(),
+        )
+    }
+
+    #[tokio::test]
+    async fn internal_errors_do_not_leak_their_cause() {
+        let (status, content_type, body) =
+            body_of(AppError::Internal("secret path /etc/x".to_string())).await;
+        assert_eq!(status, StatusCode::INTERNAL_SERVER_ERROR);
+        assert_eq!(content_type, "application/problem+json");
+        assert_eq!(body["status"], 500);
+        assert_eq!(body["type"], "urn:mixlogic:problem:internal");
+        assert!(!body.to_string().contains("secret"));
+        assert_eq!(body["errors"], serde_json::json!([]));
+    }
+
+    #[tokio::test]
+    async fn every_problem_has_its_own_type() {
+        let errors = [
+            AppError::NotJson {
+                message: String::new(),
+                line: 1,
+                column: 1,
+            },
+            AppError::BadQuery(String::new()),
+            AppError::BodyUnreadable,
+            AppError::NotFound(String::new()),
+            AppError::MethodNotAllowed,
+            AppError::NotAcceptable,
+            AppError::Timeout,
+            AppError::PayloadTooLarge { limit: 1 },
+            AppError::UnsupportedMediaType { found: None },
+            AppError::Invalid(Vec::new()),
+            AppError::Overloaded,
+            AppError::Internal(String::new()),
+        ];
+        let mut types: Vec<&str> = errors
+            .iter()
+            .map(|e| e.document().problem().problem_type)
+            .collect();
+        types.sort_unstable();
+        types.dedup();
+        assert_eq!(types.len(), errors.len());
+    }
+}

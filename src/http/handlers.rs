@@ -1,0 +1,173 @@
+//! The route handlers: each hands its extracted input to the results service and returns
+//! what it says. No validation or maths here.
+
+use super::AppState;
+use super::documents::{MixingResponse, SaturationResponse, StatusDocument};
+use super::error::{AppError, ProblemBody, ProblemDocument};
+use super::extract::{CheckedProblem, IfNoneMatch, JsonBody, KeyPath, Representation};
+use crate::wire::request::{MixingRequest, SaturationRequest};
+use axum::Json;
+use axum::extract::State;
+use axum::http::header;
+use axum::response::{IntoResponse, Response};
+
+/// Computes the mixing logic Kmix of a vehicle for the requested directions.
+///
+/// The result is cached by flight condition: the same validated request (whatever its key
+/// order, spelling of numbers or omitted defaults) gets the same `cache_key`, and is
+/// computed once however many clients ask at the same time. `?format=` or `Accept`
+/// choose JSON or a text rendering (CSV, MATLAB, Flixan listing).
+#[utoipa::path(
+    post,
+    path = "/v1/mixing",
+    tag = "mixing",
+    params(
+        ("format" = Option<String>, Query,
+         description = "`json`, `csv`, `matlab` or `flixan`; overrides `Accept`."),
+        ("If-None-Match" = Option<String>, Header,
+         description = "An `ETag` of this result received before: answered with 304 and no body."),
+    ),
+    request_body(content = MixingRequest, content_type = "application/json",
+                 description = "The v1 mixing request."),
+    responses(
+        (status = 200, description = "The mixing logic.",
+         content(
+             (MixingResponse = "application/json"),
+             (String = "text/csv"),
+             (String = "text/x-matlab"),
+             (String = "text/plain"),
+         ),
+         headers(
+             ("ETag" = String, description = "The `cache_key`, quoted (with `-csv`, `-matlab` or `-flixan` for a text rendering)."),
+             ("X-Cache" = String, description = "`hit` when the result came from the cache, `miss` when it was computed for this request."),
+         )),
+        (status = 304, description = "The result named by `If-None-Match` is unchanged."),
+        (status = 400, description = "The body is not JSON, or the query string is faulty.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 406, description = "No acceptable representation.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 413, description = "The body exceeds the body limit.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 415, description = "The body is not declared `application/json`.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 422, description = "The request breaks the schema or the rules (every fault in `errors`), or is rank deficient (diagnostics and `unreachable` directions).", body = ProblemBody, content_type = "application/problem+json"),
+        (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
+    ),
+)]
+pub async fn post_mixing(
+    State(state): State<AppState>,
+    representation: Representation,
+    if_none_match: IfNoneMatch,
+    JsonBody(body): JsonBody,
+) -> Result<Response, AppError> {
+    state
+        .results
+        .mixing(&body, representation, &if_none_match)
+        .await
+}
+
+/// Fetches a cached result again by its `cache_key`.
+#[utoipa::path(
+    get,
+    path = "/v1/mixing/{cache_key}",
+    tag = "mixing",
+    params(
+        ("cache_key" = String, Path, description = "The `cache_key` of an earlier result: 64 hex digits."),
+        ("format" = Option<String>, Query,
+         description = "`json`, `csv`, `matlab` or `flixan`; overrides `Accept`."),
+        ("If-None-Match" = Option<String>, Header,
+         description = "An `ETag` of this result received before: answered with 304 and no body."),
+    ),
+    responses(
+        (status = 200, description = "The cached result.",
+         content(
+             (MixingResponse = "application/json"),
+             (String = "text/csv"),
+             (String = "text/x-matlab"),
+             (String = "text/plain"),
+         ),
+         headers(
+             ("ETag" = String, description = "The `cache_key`, quoted (with `-csv`, `-matlab` or `-flixan` for a text rendering)."),
+             ("X-Cache" = String, description = "Always `hit`."),
+         )),
+        (status = 304, description = "The result named by `If-None-Match` is unchanged."),
+        (status = 400, description = "The query string is faulty.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 404, description = "No result is cached under this key (or no longer).", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 406, description = "No acceptable representation.", body = ProblemDocument, content_type = "application/problem+json"),
+    ),
+)]
+pub async fn get_mixing(
+    State(state): State<AppState>,
+    KeyPath(key): KeyPath,
+    representation: Representation,
+    if_none_match: IfNoneMatch,
+) -> Result<Response, AppError> {
+    state
+        .results
+        .cached(key, representation, &if_none_match)
+        .await
+}
+
+/// Checks demands against the effectors' limits: per demand the commands, utilization,
+/// saturated outputs, scale to the first saturation and the achieved accelerations.
+#[utoipa::path(
+    post,
+    path = "/v1/saturation",
+    tag = "mixing",
+    request_body(content = SaturationRequest, content_type = "application/json",
+                 description = "A vehicle, its directions and the demands to check.",
+                 example = json!(super::documents::saturation_example())),
+    responses(
+        (status = 200, description = "One check per demand.", body = SaturationResponse),
+        (status = 400, description = "The body is not JSON.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 413, description = "The body exceeds the body limit.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 415, description = "The body is not declared `application/json`.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 422, description = "The request breaks the schema or the rules, or is rank deficient.", body = ProblemBody, content_type = "application/problem+json"),
+        (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
+    ),
+)]
+pub async fn post_saturation(
+    State(state): State<AppState>,
+    request: CheckedProblem<SaturationRequest>,
+) -> Result<Json<SaturationResponse>, AppError> {
+    state.results.saturation(&request.problem)
+}
+
+/// Liveness: the process answers.
+#[utoipa::path(get, path = "/healthz", tag = "operations",
+    responses((status = 200, description = "Alive.", body = StatusDocument)))]
+pub async fn healthz() -> Json<StatusDocument> {
+    Json(StatusDocument { status: "ok" })
+}
+
+/// Readiness: the listener is up and the cache is built, so requests are served.
+#[utoipa::path(get, path = "/readyz", tag = "operations",
+    responses((status = 200, description = "Ready to serve.", body = StatusDocument)))]
+pub async fn readyz() -> Json<StatusDocument> {
+    Json(StatusDocument { status: "ready" })
+}
+
+/// Prometheus metrics: request counts and latency histograms by route and status, and the
+/// cache's hits, misses, evictions, computations, entries and bytes.
+#[utoipa::path(get, path = "/metrics", tag = "operations",
+    responses((status = 200, description = "Prometheus text exposition format 0.0.4.",
+               body = String, content_type = "text/plain; version=0.0.4")))]
+pub async fn metrics(State(state): State<AppState>) -> Response {
+    let snapshot = state.results.cache().snapshot().await;
+    (
+        [(
+            header::CONTENT_TYPE,
+            "text/plain; version=0.0.4; charset=utf-8",
+        )],
+        state.metrics.render(&snapshot),
+    )
+        .into_response()
+}
+
+/// Every path that is no route.
+pub async fn not_found() -> AppError {
+    AppError::NotFound("no such route; see /openapi.json".to_string())
+}
+
+/// Every method a route does not answer.
+pub async fn method_not_allowed() -> AppError {
+    AppError::MethodNotAllowed
+}

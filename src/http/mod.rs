@@ -1,0 +1,219 @@
+//! The HTTP service: the router with its middleware, shared by `mixlogic serve` and the
+//! tests, and the OpenAPI spec derived from it.
+//!
+//! - [`handlers`]: thin route handlers.
+//! - [`extract`]: body, representation, path and precondition extractors.
+//! - [`results`]: the engine behind the cache, and the responses it makes.
+//! - [`error`]: [`AppError`], the one error type, as RFC 9457 problem documents.
+//! - [`documents`]: response bodies beyond the v1 result document.
+//! - [`metrics`]: request metrics and the Prometheus exposition.
+
+pub mod documents;
+pub mod error;
+pub mod extract;
+pub mod handlers;
+pub mod metrics;
+pub mod results;
+
+pub use error::AppError;
+
+use crate::cache::ResultCache;
+use crate::config::Config;
+use axum::Router;
+use axum::error_handling::HandleErrorLayer;
+use axum::http::{HeaderName, HeaderValue, Method, Request, header};
+use axum::response::IntoResponse;
+use metrics::Metrics;
+use results::{Results, X_CACHE};
+use std::sync::Arc;
+use tower::ServiceBuilder;
+use tower::limit::GlobalConcurrencyLimitLayer;
+use tower::load_shed::LoadShedLayer;
+use tower::load_shed::error::Overloaded;
+use tower::timeout::TimeoutLayer;
+use tower::timeout::error::Elapsed;
+use tower_http::catch_panic::CatchPanicLayer;
+use tower_http::compression::CompressionLayer;
+use tower_http::cors::{AllowOrigin, CorsLayer};
+use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
+use tower_http::trace::{DefaultOnResponse, TraceLayer};
+use utoipa::OpenApi;
+use utoipa::openapi::example::ExampleBuilder;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
+use utoipa_swagger_ui::SwaggerUi;
+
+/// What every handler can reach.
+#[derive(Debug, Clone)]
+pub struct AppState {
+    /// The engine behind the cache.
+    pub results: Results,
+    /// Request metrics.
+    pub metrics: Arc<Metrics>,
+    /// Largest accepted request body, bytes.
+    pub body_limit_bytes: usize,
+}
+
+#[derive(OpenApi)]
+#[openapi(
+    info(
+        title = "mixlogic",
+        description = "Flight-vehicle mixing-logic (control-allocation) matrices after Flixan's \
+                       effector combination logic. Units are the caller's but consistent; \
+                       angles in degrees in requests, commands in radians or fractions of \
+                       nominal thrust in results. Every error is an RFC 9457 \
+                       `application/problem+json` document."
+    ),
+    tags(
+        (name = "mixing", description = "Mixing-logic matrices and saturation checks."),
+        (name = "operations", description = "Health, readiness and metrics."),
+    )
+)]
+struct ApiDoc;
+
+/// The API routes and the OpenAPI spec utoipa derives from them, with the shipped examples
+/// as request examples of `POST /v1/mixing`.
+fn api() -> (Router<AppState>, utoipa::openapi::OpenApi) {
+    let (router, mut spec) = OpenApiRouter::with_openapi(ApiDoc::openapi())
+        .routes(routes!(handlers::post_mixing))
+        .routes(routes!(handlers::get_mixing))
+        .routes(routes!(handlers::post_saturation))
+        .routes(routes!(handlers::healthz))
+        .routes(routes!(handlers::readyz))
+        .routes(routes!(handlers::metrics))
+        .split_for_parts();
+    let body = spec
+        .paths
+        .paths
+        .get_mut("/v1/mixing")
+        .and_then(|item| item.post.as_mut())
+        .and_then(|operation| match operation.request_body.as_mut() {
+            Some(utoipa::openapi::RefOr::T(body)) => body.content.get_mut("application/json"),
+            _ => None,
+        })
+        .and_then(|content| match content {
+            utoipa::openapi::RefOr::T(content) => Some(content),
+            utoipa::openapi::RefOr::Ref(_) => None,
+        });
+    if let Some(content) = body {
+        for (name, text) in documents::REQUEST_EXAMPLES {
+            let value: serde_json::Value = serde_json::from_str(text).unwrap_or_default();
+            let summary = value["vehicle"]["title"]
+                .as_str()
+                .unwrap_or(name)
+                .to_string();
+            content.examples.insert(
+                name.to_string(),
+                ExampleBuilder::new()
+                    .summary(summary)
+                    .value(Some(value))
+                    .build()
+                    .into(),
+            );
+        }
+    }
+    (router, spec)
+}
+
+/// The OpenAPI spec of the service.
+pub fn openapi() -> utoipa::openapi::OpenApi {
+    api().1
+}
+
+/// The OpenAPI spec as committed in `openapi/openapi.json`: pretty JSON and a final newline.
+pub fn openapi_json() -> String {
+    let mut text = openapi()
+        .to_pretty_json()
+        .unwrap_or_else(|error| format!("{{\"error\": \"{error}\"}}"));
+    text.push('\n');
+    text
+}
+
+/// The service's router: the API, `/openapi.json`, `/docs` (Swagger UI, assets built in),
+/// problem-document fallbacks for unknown routes and methods, and the middleware.
+pub fn app(config: &Config) -> Router {
+    let state = AppState {
+        results: Results::new(ResultCache::new(config.cache)),
+        metrics: Arc::new(Metrics::default()),
+        body_limit_bytes: config.body_limit_bytes,
+    };
+    let (router, spec) = api();
+    let x_request_id = HeaderName::from_static("x-request-id");
+    let middleware = ServiceBuilder::new()
+        .layer(SetRequestIdLayer::new(
+            x_request_id.clone(),
+            MakeRequestUuid,
+        ))
+        .layer(
+            TraceLayer::new_for_http()
+                .make_span_with(|request: &Request<_>| {
+                    let request_id = request
+                        .headers()
+                        .get("x-request-id")
+                        .and_then(|value| value.to_str().ok())
+                        .unwrap_or("");
+                    tracing::info_span!(
+                        "request",
+                        method = %request.method(),
+                        uri = %request.uri(),
+                        request_id
+                    )
+                })
+                .on_response(DefaultOnResponse::new().level(tracing::Level::INFO)),
+        )
+        .layer(PropagateRequestIdLayer::new(x_request_id.clone()))
+        .option_layer(cors(&config.cors_allow_origins, &x_request_id))
+        .layer(CompressionLayer::new())
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            metrics::track,
+        ))
+        .layer(CatchPanicLayer::custom(|_| {
+            AppError::Internal("a handler panicked".to_string()).into_response()
+        }))
+        .layer(HandleErrorLayer::new(|error: tower::BoxError| async move {
+            if error.is::<Overloaded>() {
+                AppError::Overloaded
+            } else if error.is::<Elapsed>() {
+                AppError::Timeout
+            } else {
+                AppError::Internal(format!("middleware: {error}"))
+            }
+        }))
+        .layer(LoadShedLayer::new())
+        .layer(GlobalConcurrencyLimitLayer::new(
+            config.max_concurrent_requests,
+        ))
+        .layer(TimeoutLayer::new(config.request_timeout));
+    router
+        .merge(SwaggerUi::new("/docs").url("/openapi.json", spec))
+        .fallback(handlers::not_found)
+        .method_not_allowed_fallback(handlers::method_not_allowed)
+        .layer(middleware)
+        .with_state(state)
+}
+
+/// The CORS layer for `origins` (`*`: any); none when no origin is allowed.
+fn cors(origins: &[String], x_request_id: &HeaderName) -> Option<CorsLayer> {
+    if origins.is_empty() {
+        return None;
+    }
+    let allow = if origins.iter().any(|origin| origin == "*") {
+        AllowOrigin::any()
+    } else {
+        AllowOrigin::list(origins.iter().filter_map(|origin| {
+            let value = HeaderValue::from_str(origin);
+            if value.is_err() {
+                tracing::warn!(%origin, "ignoring a CORS origin that is no header value");
+            }
+            value.ok()
+        }))
+    };
+    Some(
+        CorsLayer::new()
+            .allow_origin(allow)
+            .allow_methods([Method::GET, Method::POST])
+            .allow_headers([header::CONTENT_TYPE, header::ACCEPT, header::IF_NONE_MATCH])
+            .expose_headers([header::ETAG, X_CACHE, x_request_id.clone()]),
+    )
+}

@@ -1,0 +1,186 @@
+//! Between the handlers and the engine: computes or fetches a result through the cache and
+//! writes it in the negotiated representation with its cache headers.
+
+use super::documents::{SaturationResponse, with_cache_fields};
+use super::error::AppError;
+use super::extract::{IfNoneMatch, Representation, check};
+use crate::cache::{BodyDigest, CacheKey, CachedResult, Lookup, ResultCache};
+use crate::domain::mixing::MixingError;
+use crate::domain::{MixingProblem, MixingReport, compute};
+use crate::wire::request::MixingRequest;
+use crate::wire::result::{MixingDocument, RankDeficiencyDocument};
+use axum::Json;
+use axum::body::Body;
+use axum::http::{HeaderName, HeaderValue, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use std::sync::Arc;
+
+/// `X-Cache`: `hit` or `miss`.
+pub const X_CACHE: HeaderName = HeaderName::from_static("x-cache");
+
+/// The results service: the engine behind the cache.
+#[derive(Debug, Clone)]
+pub struct Results {
+    cache: ResultCache,
+}
+
+impl Results {
+    /// A service over `cache`.
+    pub fn new(cache: ResultCache) -> Self {
+        Self { cache }
+    }
+
+    /// The cache, for its metrics.
+    pub fn cache(&self) -> &ResultCache {
+        &self.cache
+    }
+
+    /// The result of the mixing request `body` in `representation`: 304 when
+    /// `if_none_match` names it already (without computing anything), else from the cache
+    /// or computed once.
+    ///
+    /// A body received before (byte for byte) is not parsed again: its digest names its key.
+    pub async fn mixing(
+        &self,
+        body: &[u8],
+        representation: Representation,
+        if_none_match: &IfNoneMatch,
+    ) -> Result<Response, AppError> {
+        let digest = BodyDigest::of(body);
+        if let Some(key) = self.cache.key_of_body(&digest).await {
+            let etag = entity_tag(&key, representation);
+            if if_none_match.matches(&etag) {
+                return Ok(not_modified(&etag));
+            }
+            if let Some(result) = self.cache.hit(&key).await {
+                return Ok(represent(&key, &result, true, representation, etag));
+            }
+        }
+        let problem = check::<MixingRequest>(body)?;
+        let key = CacheKey::of(&problem);
+        let etag = entity_tag(&key, representation);
+        if if_none_match.matches(&etag) {
+            return Ok(not_modified(&etag));
+        }
+        let lookup = self
+            .cache
+            .get_or_compute(key, || computed(&problem))
+            .await
+            .map_err(|error| error.as_ref().clone())?;
+        self.cache.remember_body(digest, key).await;
+        let (result, cached) = match lookup {
+            Lookup::Hit(result) => (result, true),
+            Lookup::Miss(result) => (result, false),
+        };
+        Ok(represent(&key, &result, cached, representation, etag))
+    }
+
+    /// The cached result under `key` in `representation`, or 404.
+    pub async fn cached(
+        &self,
+        key: CacheKey,
+        representation: Representation,
+        if_none_match: &IfNoneMatch,
+    ) -> Result<Response, AppError> {
+        let result = self.cache.get(&key).await.ok_or_else(|| {
+            AppError::NotFound(format!("no result is cached under {key} (or no longer)"))
+        })?;
+        let etag = entity_tag(&key, representation);
+        if if_none_match.matches(&etag) {
+            return Ok(not_modified(&etag));
+        }
+        Ok(represent(&key, &result, true, representation, etag))
+    }
+
+    /// The saturation checks of `problem`'s demands; not cached, as a saturation request is
+    /// usually one of a kind.
+    pub fn saturation(
+        &self,
+        problem: &MixingProblem,
+    ) -> Result<Json<SaturationResponse>, AppError> {
+        let report = report(problem)?;
+        Ok(Json(SaturationResponse::new(&report)))
+    }
+}
+
+/// Computes `problem`. A computation takes microseconds, less than handing it to a blocking
+/// thread would cost, so it runs inline on the async worker without stalling it.
+fn report(problem: &MixingProblem) -> Result<MixingReport, AppError> {
+    compute(problem).map_err(|error| match error {
+        MixingError::RankDeficient {
+            report,
+            unreachable,
+        } => AppError::RankDeficient(Box::new(RankDeficiencyDocument::new(
+            &report,
+            &unreachable,
+            problem.dofs.len(),
+        ))),
+        MixingError::NoConvergence => {
+            AppError::Internal("the singular value decomposition did not converge".to_string())
+        }
+    })
+}
+
+/// The cache entry of `problem`.
+fn computed(problem: &MixingProblem) -> Result<CachedResult, AppError> {
+    let report = report(problem)?;
+    let document = serde_json::to_vec(&MixingDocument::new(&report))
+        .map_err(|error| AppError::Internal(format!("result document: {error}")))?;
+    Ok(CachedResult {
+        document: document.into(),
+        report,
+    })
+}
+
+/// The entity tag of a result's representation: the cache key for JSON, the key and the
+/// format's name for a text rendering.
+fn entity_tag(key: &CacheKey, representation: Representation) -> String {
+    match representation {
+        Representation::Json => format!("\"{key}\""),
+        Representation::Text(_) => format!("\"{key}-{}\"", representation.name()),
+    }
+}
+
+fn not_modified(etag: &str) -> Response {
+    let mut response = StatusCode::NOT_MODIFIED.into_response();
+    set_entity_headers(&mut response, etag);
+    response
+}
+
+fn set_entity_headers(response: &mut Response, etag: &str) {
+    let headers = response.headers_mut();
+    if let Ok(value) = HeaderValue::from_str(etag) {
+        headers.insert(header::ETAG, value);
+    }
+    headers.insert(header::VARY, HeaderValue::from_static("accept"));
+}
+
+fn represent(
+    key: &CacheKey,
+    result: &Arc<CachedResult>,
+    cached: bool,
+    representation: Representation,
+    etag: String,
+) -> Response {
+    let (content_type, body) = match representation {
+        Representation::Json => (
+            "application/json",
+            Body::new(with_cache_fields(&result.document, key, cached)),
+        ),
+        Representation::Text(format) => (
+            match format {
+                crate::format::TextFormat::Csv => "text/csv; charset=utf-8",
+                crate::format::TextFormat::Matlab => "text/x-matlab; charset=utf-8",
+                crate::format::TextFormat::Flixan => "text/plain; charset=utf-8",
+            },
+            Body::from(format.render(&result.report)),
+        ),
+    };
+    let mut response = ([(header::CONTENT_TYPE, content_type)], body).into_response();
+    set_entity_headers(&mut response, &etag);
+    response.headers_mut().insert(
+        X_CACHE,
+        HeaderValue::from_static(if cached { "hit" } else { "miss" }),
+    );
+    response
+}

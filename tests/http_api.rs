@@ -1,0 +1,929 @@
+//! The HTTP service end to end: the real server on an ephemeral port, a real HTTP client
+//! (and raw TCP where a client must misbehave on purpose).
+
+use mixlogic::cache::CacheLimits;
+use mixlogic::config::Config;
+use mixlogic::domain::compute;
+use mixlogic::format::TextFormat;
+use mixlogic::http::app;
+use mixlogic::startup::serve;
+use mixlogic::wire::parse::parse_problem;
+use mixlogic::wire::request::MixingRequest;
+use mixlogic::wire::result::MixingDocument;
+use reqwest::StatusCode;
+use serde_json::{Value, json};
+use std::net::SocketAddr;
+use std::path::Path;
+use std::time::Duration;
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tokio::net::{TcpListener, TcpStream};
+use tokio::sync::oneshot;
+use tokio::task::JoinHandle;
+
+/// A running server and the means to stop it.
+struct Server {
+    addr: SocketAddr,
+    client: reqwest::Client,
+    stop: Option<oneshot::Sender<()>>,
+    task: JoinHandle<std::io::Result<()>>,
+}
+
+impl Server {
+    async fn start(config: Config) -> Self {
+        let listener = TcpListener::bind("127.0.0.1:0").await.expect("bind");
+        let addr = listener.local_addr().expect("address");
+        let (stop, stopped) = oneshot::channel::<()>();
+        let task = tokio::spawn(serve(listener, app(&config), async move {
+            let _ = stopped.await;
+        }));
+        Self {
+            addr,
+            client: reqwest::Client::new(),
+            stop: Some(stop),
+            task,
+        }
+    }
+
+    async fn default() -> Self {
+        Self::start(Config::default()).await
+    }
+
+    fn url(&self, path: &str) -> String {
+        format!("http://{}{path}", self.addr)
+    }
+
+    async fn post_json(&self, path: &str, body: impl Into<reqwest::Body>) -> reqwest::Response {
+        self.client
+            .post(self.url(path))
+            .header("content-type", "application/json")
+            .body(body)
+            .send()
+            .await
+            .expect("request sent")
+    }
+
+    async fn get(&self, path: &str) -> reqwest::Response {
+        self.client
+            .get(self.url(path))
+            .send()
+            .await
+            .expect("request sent")
+    }
+
+    /// The value of the integer metric `name`.
+    async fn metric(&self, name: &str) -> u64 {
+        let text = self.get("/metrics").await.text().await.expect("metrics");
+        text.lines()
+            .find_map(|line| line.strip_prefix(name)?.strip_prefix(' ')?.parse().ok())
+            .unwrap_or_else(|| panic!("no metric {name} in\n{text}"))
+    }
+
+    /// Stops accepting, waits for the requests in flight and returns how serving ended.
+    async fn shut_down(mut self) -> std::io::Result<()> {
+        if let Some(stop) = self.stop.take() {
+            let _ = stop.send(());
+        }
+        self.task.await.expect("server task")
+    }
+}
+
+fn fixture_names() -> Vec<String> {
+    let mut names: Vec<String> =
+        std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures"))
+            .expect("fixtures/")
+            .filter_map(|entry| {
+                let name = entry.ok()?.file_name().into_string().ok()?;
+                name.strip_suffix(".request.json").map(str::to_string)
+            })
+            .collect();
+    names.sort();
+    names
+}
+
+fn fixture(name: &str) -> Vec<u8> {
+    std::fs::read(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("fixtures")
+            .join(format!("{name}.request.json")),
+    )
+    .expect("fixture")
+}
+
+fn multi_boost() -> Value {
+    serde_json::from_slice(&fixture("multi_boost_6dof")).expect("JSON")
+}
+
+async fn json_of(response: reqwest::Response) -> Value {
+    let bytes = response.bytes().await.expect("body");
+    serde_json::from_slice(&bytes)
+        .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&bytes)))
+}
+
+fn header(response: &reqwest::Response, name: &str) -> String {
+    response
+        .headers()
+        .get(name)
+        .and_then(|value| value.to_str().ok())
+        .unwrap_or_default()
+        .to_string()
+}
+
+/// Asserts an RFC 9457 problem body of `status`, and returns it.
+async fn problem(response: reqwest::Response, status: StatusCode) -> Value {
+    assert_eq!(response.status(), status);
+    assert_eq!(
+        header(&response, "content-type"),
+        "application/problem+json"
+    );
+    let body = json_of(response).await;
+    assert_eq!(body["status"], status.as_u16(), "{body}");
+    assert!(
+        body["type"]
+            .as_str()
+            .is_some_and(|t| t.starts_with("urn:mixlogic:problem:"))
+    );
+    assert!(
+        body["title"].is_string() && body["detail"].is_string(),
+        "{body}"
+    );
+    assert!(body["errors"].is_array(), "{body}");
+    body
+}
+
+/// The engine's own result document for `bytes`.
+fn engine_document(bytes: &[u8]) -> (Value, mixlogic::domain::MixingReport) {
+    let problem = parse_problem::<MixingRequest>(bytes).expect("valid");
+    let report = compute(&problem).expect("computes");
+    (
+        serde_json::to_value(MixingDocument::new(&report)).expect("serializes"),
+        report,
+    )
+}
+
+/// Reads from `stream` until `needle` arrives or the stream ends.
+async fn read_until(stream: &mut TcpStream, needle: &str) -> String {
+    let mut seen = Vec::new();
+    let mut buffer = [0u8; 4096];
+    while !String::from_utf8_lossy(&seen).contains(needle) {
+        let read = stream.read(&mut buffer).await.expect("read");
+        if read == 0 {
+            break;
+        }
+        seen.extend_from_slice(&buffer[..read]);
+    }
+    String::from_utf8_lossy(&seen).into_owned()
+}
+
+/// Opens a connection and sends the head of a `POST /v1/mixing` of `length` body bytes that
+/// waits for `100 Continue`, and returns once the server's handler is reading the body.
+async fn in_flight_post(addr: SocketAddr, length: usize) -> TcpStream {
+    let mut stream = TcpStream::connect(addr).await.expect("connect");
+    let head = format!(
+        "POST /v1/mixing HTTP/1.1\r\nhost: test\r\ncontent-type: application/json\r\n\
+         content-length: {length}\r\nexpect: 100-continue\r\nconnection: close\r\n\r\n"
+    );
+    stream.write_all(head.as_bytes()).await.expect("write");
+    let interim = read_until(&mut stream, "\r\n\r\n").await;
+    assert!(interim.starts_with("HTTP/1.1 100 Continue"), "{interim}");
+    stream
+}
+
+#[tokio::test]
+async fn health_readiness_and_request_ids() {
+    let server = Server::default().await;
+    let health = server.get("/healthz").await;
+    assert_eq!(health.status(), StatusCode::OK);
+    assert!(!header(&health, "x-request-id").is_empty());
+    assert_eq!(json_of(health).await, json!({"status": "ok"}));
+    let ready = server
+        .client
+        .get(server.url("/readyz"))
+        .header("x-request-id", "trace-me-42")
+        .send()
+        .await
+        .expect("sent");
+    assert_eq!(ready.status(), StatusCode::OK);
+    assert_eq!(header(&ready, "x-request-id"), "trace-me-42");
+    assert_eq!(json_of(ready).await, json!({"status": "ready"}));
+}
+
+#[tokio::test]
+async fn metrics_count_requests_by_route_and_status() {
+    let server = Server::default().await;
+    server
+        .post_json("/v1/mixing", fixture("multi_boost_6dof"))
+        .await;
+    server
+        .post_json("/v1/mixing", fixture("multi_boost_6dof"))
+        .await;
+    server.post_json("/v1/mixing", "{").await;
+    server.get("/nowhere").await;
+    let response = server.get("/metrics").await;
+    assert_eq!(response.status(), StatusCode::OK);
+    assert!(header(&response, "content-type").starts_with("text/plain; version=0.0.4"));
+    let text = response.text().await.expect("text");
+    for line in [
+        r#"mixlogic_http_requests_total{route="/v1/mixing",status="200"} 2"#,
+        r#"mixlogic_http_requests_total{route="/v1/mixing",status="400"} 1"#,
+        r#"mixlogic_http_requests_total{route="unmatched",status="404"} 1"#,
+        r#"mixlogic_http_request_duration_seconds_count{route="/v1/mixing",status="200"} 2"#,
+        "# TYPE mixlogic_http_request_duration_seconds histogram",
+        "mixlogic_cache_hits_total 1",
+        "mixlogic_cache_misses_total 1",
+        "mixlogic_cache_evictions_total 0",
+        "mixlogic_computations_total 1",
+        "mixlogic_cache_entries 1",
+    ] {
+        assert!(text.lines().any(|l| l == line), "missing {line}\n{text}");
+    }
+    assert!(server.metric("mixlogic_cache_bytes").await > 10_000);
+}
+
+#[tokio::test]
+async fn the_spec_and_the_docs_are_served() {
+    let server = Server::default().await;
+    let spec = server.get("/openapi.json").await;
+    assert_eq!(spec.status(), StatusCode::OK);
+    let spec = json_of(spec).await;
+    assert_eq!(
+        spec,
+        serde_json::to_value(mixlogic::http::openapi()).expect("spec")
+    );
+    let docs = server.get("/docs/").await;
+    assert_eq!(docs.status(), StatusCode::OK);
+    assert!(docs.text().await.expect("html").contains("swagger"));
+    // The assets are built in: the page needs no other host.
+    let script = server.get("/docs/swagger-ui-bundle.js").await;
+    assert_eq!(script.status(), StatusCode::OK);
+    assert!(script.bytes().await.expect("js").len() > 100_000);
+    let initializer = server.get("/docs/swagger-initializer.js").await;
+    assert!(
+        initializer
+            .text()
+            .await
+            .expect("js")
+            .contains("/openapi.json")
+    );
+}
+
+#[tokio::test]
+async fn every_fixture_through_http_equals_the_engine() {
+    let server = Server::default().await;
+    for name in fixture_names() {
+        let bytes = fixture(&name);
+        let (expected, _) = engine_document(&bytes);
+        let response = server.post_json("/v1/mixing", bytes).await;
+        assert_eq!(response.status(), StatusCode::OK, "{name}");
+        assert_eq!(header(&response, "content-type"), "application/json");
+        let mut body = json_of(response).await;
+        let object = body.as_object_mut().expect("object");
+        assert_eq!(object.remove("cached"), Some(json!(false)), "{name}");
+        assert!(
+            object
+                .remove("cache_key")
+                .is_some_and(|k| k.as_str().map(str::len) == Some(64))
+        );
+        // Exactly the engine's numbers: floats survive the round trip bit for bit.
+        assert_eq!(body, expected, "{name}");
+    }
+}
+
+#[tokio::test]
+async fn text_formats_by_accept_and_by_query() {
+    let server = Server::default().await;
+    let bytes = fixture("shuttle_ascent_3rot");
+    let (_, report) = engine_document(&bytes);
+    let cases = [
+        ("text/csv", "", TextFormat::Csv, "text/csv; charset=utf-8"),
+        (
+            "text/x-matlab",
+            "",
+            TextFormat::Matlab,
+            "text/x-matlab; charset=utf-8",
+        ),
+        (
+            "text/plain",
+            "",
+            TextFormat::Flixan,
+            "text/plain; charset=utf-8",
+        ),
+        (
+            "application/json",
+            "?format=csv",
+            TextFormat::Csv,
+            "text/csv; charset=utf-8",
+        ),
+        (
+            "*/*",
+            "?format=matlab",
+            TextFormat::Matlab,
+            "text/x-matlab; charset=utf-8",
+        ),
+        (
+            "",
+            "?format=flixan",
+            TextFormat::Flixan,
+            "text/plain; charset=utf-8",
+        ),
+    ];
+    for (accept, query, format, content_type) in cases {
+        let mut request = server
+            .client
+            .post(server.url(&format!("/v1/mixing{query}")))
+            .header("content-type", "application/json")
+            .body(bytes.clone());
+        if !accept.is_empty() {
+            request = request.header("accept", accept);
+        }
+        let response = request.send().await.expect("sent");
+        assert_eq!(response.status(), StatusCode::OK, "{accept} {query}");
+        assert_eq!(header(&response, "content-type"), content_type);
+        assert!(header(&response, "etag").ends_with(&format!(
+            "-{}\"",
+            match format {
+                TextFormat::Csv => "csv",
+                TextFormat::Matlab => "matlab",
+                TextFormat::Flixan => "flixan",
+            }
+        )));
+        assert_eq!(response.text().await.expect("text"), format.render(&report));
+    }
+    let json = server
+        .client
+        .post(server.url("/v1/mixing?format=json"))
+        .header("content-type", "application/json")
+        .header("accept", "text/csv")
+        .body(bytes)
+        .send()
+        .await
+        .expect("sent");
+    assert_eq!(header(&json, "content-type"), "application/json");
+}
+
+#[tokio::test]
+async fn a_miss_then_a_hit_under_the_same_key() {
+    let server = Server::default().await;
+    let first = server
+        .post_json("/v1/mixing", fixture("multi_boost_6dof"))
+        .await;
+    assert_eq!(header(&first, "x-cache"), "miss");
+    let etag = header(&first, "etag");
+    let first = json_of(first).await;
+    assert_eq!(first["cached"], false);
+    let key = first["cache_key"].as_str().expect("key").to_string();
+    assert_eq!(etag, format!("\"{key}\""));
+
+    let second = server
+        .post_json("/v1/mixing", fixture("multi_boost_6dof"))
+        .await;
+    assert_eq!(header(&second, "x-cache"), "hit");
+    assert_eq!(header(&second, "etag"), etag);
+    let second = json_of(second).await;
+    assert_eq!(second["cached"], true);
+    assert_eq!(second["cache_key"], key.as_str());
+    let mut unflagged = second.clone();
+    unflagged["cached"] = json!(false);
+    assert_eq!(unflagged, first);
+
+    let fetched = server.get(&format!("/v1/mixing/{key}")).await;
+    assert_eq!(fetched.status(), StatusCode::OK);
+    assert_eq!(header(&fetched, "x-cache"), "hit");
+    assert_eq!(json_of(fetched).await, second);
+    let csv = server.get(&format!("/v1/mixing/{key}?format=csv")).await;
+    assert_eq!(header(&csv, "content-type"), "text/csv; charset=utf-8");
+    assert_eq!(server.metric("mixlogic_computations_total").await, 1);
+}
+
+#[tokio::test]
+async fn the_key_follows_the_flight_condition_not_the_spelling() {
+    let server = Server::default().await;
+    let original = multi_boost();
+    let key_of = |response: Value| response["cache_key"].as_str().expect("key").to_string();
+    let base = key_of(
+        json_of(
+            server
+                .post_json("/v1/mixing", fixture("multi_boost_6dof"))
+                .await,
+        )
+        .await,
+    );
+
+    // Reordered members, no white space, numbers spelt differently, defaults stated, the
+    // DOFs listed in another order.
+    let mut restated = original.clone();
+    restated["vehicle"]["mass"] = json!(1.01e5);
+    restated["vehicle"]["inertia"]["ixx"] = json!(31_000_000);
+    restated["vehicle"]["surfaces"] = json!([]);
+    restated["options"] = json!({"condition_warning": 1e6});
+    restated["dofs"] = json!(["az", "ay", "ax", "yaw", "pitch", "roll"]);
+    let mut text = String::from("{");
+    let object = restated.as_object().expect("object");
+    let mut members: Vec<_> = object.iter().collect();
+    members.reverse();
+    for (index, (name, value)) in members.into_iter().enumerate() {
+        if index > 0 {
+            text.push(',');
+        }
+        text.push_str(&format!("{}:{}", json!(name), value));
+    }
+    text.push('}');
+    let restated_key = key_of(json_of(server.post_json("/v1/mixing", text).await).await);
+    assert_eq!(restated_key, base);
+
+    let mut thrust = original;
+    thrust["vehicle"]["engines"][0]["thrust"] = json!(470_001.0);
+    let thrust_key = key_of(
+        json_of(
+            server
+                .post_json("/v1/mixing", serde_json::to_vec(&thrust).expect("JSON"))
+                .await,
+        )
+        .await,
+    );
+    assert_ne!(thrust_key, base);
+}
+
+#[tokio::test]
+async fn if_none_match_answers_304() {
+    let server = Server::default().await;
+    let first = server
+        .post_json("/v1/mixing", fixture("multi_boost_6dof"))
+        .await;
+    let etag = header(&first, "etag");
+    let key = json_of(first).await["cache_key"]
+        .as_str()
+        .expect("key")
+        .to_string();
+    let again = server
+        .client
+        .post(server.url("/v1/mixing"))
+        .header("content-type", "application/json")
+        .header("if-none-match", &etag)
+        .body(fixture("multi_boost_6dof"))
+        .send()
+        .await
+        .expect("sent");
+    assert_eq!(again.status(), StatusCode::NOT_MODIFIED);
+    assert_eq!(header(&again, "etag"), etag);
+    assert!(again.bytes().await.expect("body").is_empty());
+    let fetched = server
+        .client
+        .get(server.url(&format!("/v1/mixing/{key}")))
+        .header("if-none-match", format!("\"other\", {etag}"))
+        .send()
+        .await
+        .expect("sent");
+    assert_eq!(fetched.status(), StatusCode::NOT_MODIFIED);
+    let other = server
+        .client
+        .get(server.url(&format!("/v1/mixing/{key}")))
+        .header("if-none-match", "\"other\"")
+        .send()
+        .await
+        .expect("sent");
+    assert_eq!(other.status(), StatusCode::OK);
+}
+
+#[tokio::test]
+async fn saturation_checks_every_demand() {
+    let server = Server::default().await;
+    let vehicle = multi_boost();
+    let demands = json!([
+        [0.1, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.5, 0.0, 0.0, 0.0, 2.0]
+    ]);
+    let request =
+        json!({"vehicle": vehicle["vehicle"], "dofs": vehicle["dofs"], "demands": demands});
+    let response = server
+        .post_json(
+            "/v1/saturation",
+            serde_json::to_vec(&request).expect("JSON"),
+        )
+        .await;
+    assert_eq!(response.status(), StatusCode::OK);
+    let body = json_of(response).await;
+    let mut mixing = vehicle.clone();
+    mixing["demands"] = demands;
+    mixing.as_object_mut().expect("object").remove("name");
+    let (expected, _) = engine_document(&serde_json::to_vec(&mixing).expect("JSON"));
+    assert_eq!(body["saturation"], expected["saturation"]);
+    assert_eq!(body["outputs"], expected["outputs"]);
+    assert_eq!(body["dofs"], expected["dofs"]);
+    assert_eq!(body["saturation"].as_array().map(Vec::len), Some(2));
+
+    let empty = json!({"vehicle": vehicle["vehicle"], "dofs": vehicle["dofs"], "demands": []});
+    let refused = problem(
+        server
+            .post_json("/v1/saturation", serde_json::to_vec(&empty).expect("JSON"))
+            .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+    )
+    .await;
+    assert_eq!(refused["errors"][0]["pointer"], "/demands");
+}
+
+#[tokio::test]
+async fn faulty_requests_get_problem_documents() {
+    let server = Server::start(Config {
+        body_limit_bytes: 64 * 1024,
+        ..Config::default()
+    })
+    .await;
+
+    let not_json = problem(
+        server.post_json("/v1/mixing", "{\"dofs\": [").await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
+    assert_eq!(not_json["type"], "urn:mixlogic:problem:not-json");
+    assert!(
+        not_json["detail"]
+            .as_str()
+            .is_some_and(|d| d.contains("line 1"))
+    );
+
+    let bad_query = problem(
+        server
+            .post_json("/v1/mixing?format=xml", fixture("multi_boost_6dof"))
+            .await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
+    assert!(
+        bad_query["detail"]
+            .as_str()
+            .is_some_and(|d| d.contains("xml"))
+    );
+
+    let wrong_type = server
+        .client
+        .post(server.url("/v1/mixing"))
+        .header("content-type", "text/plain")
+        .body(fixture("multi_boost_6dof"))
+        .send()
+        .await
+        .expect("sent");
+    problem(wrong_type, StatusCode::UNSUPPORTED_MEDIA_TYPE).await;
+    let no_type = server
+        .client
+        .post(server.url("/v1/mixing"))
+        .body(fixture("multi_boost_6dof"))
+        .send()
+        .await
+        .expect("sent");
+    problem(no_type, StatusCode::UNSUPPORTED_MEDIA_TYPE).await;
+
+    // Declared too large, and too large without a declared length (chunked).
+    let declared = server.post_json("/v1/mixing", vec![b' '; 100 * 1024]).await;
+    problem(declared, StatusCode::PAYLOAD_TOO_LARGE).await;
+    let chunked = chunked_post(server.addr, 128 * 1024).await;
+    assert!(chunked.starts_with("HTTP/1.1 413"), "{chunked}");
+    assert!(
+        chunked.contains("urn:mixlogic:problem:payload-too-large"),
+        "{chunked}"
+    );
+
+    let mut rules = multi_boost();
+    rules["vehicle"]["mass"] = json!(-1.0);
+    rules["vehicle"]["engines"][2]["gimbal"]["max_pitch_deg"] = json!(95.0);
+    let invalid = problem(
+        server
+            .post_json("/v1/mixing", serde_json::to_vec(&rules).expect("JSON"))
+            .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+    )
+    .await;
+    let pointers: Vec<&str> = invalid["errors"]
+        .as_array()
+        .expect("errors")
+        .iter()
+        .map(|e| e["pointer"].as_str().expect("pointer"))
+        .collect();
+    assert!(pointers.contains(&"/vehicle/mass"), "{invalid}");
+    assert!(
+        pointers.contains(&"/vehicle/engines/2/gimbal/max_pitch_deg"),
+        "{invalid}"
+    );
+    assert!(invalid["errors"][0]["message"].is_string());
+
+    let mut unknown = multi_boost();
+    unknown["vehicle"]["engines"][0]["thrsut"] = json!(1.0);
+    let unknown = problem(
+        server
+            .post_json("/v1/mixing", serde_json::to_vec(&unknown).expect("JSON"))
+            .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+    )
+    .await;
+    assert_eq!(unknown["errors"][0]["pointer"], "/vehicle/engines/0/thrsut");
+
+    let mut wrong = multi_boost();
+    wrong["vehicle"]["mass"] = json!("heavy");
+    let wrong = problem(
+        server
+            .post_json("/v1/mixing", serde_json::to_vec(&wrong).expect("JSON"))
+            .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+    )
+    .await;
+    assert_eq!(wrong["errors"][0]["pointer"], "/vehicle/mass");
+
+    // One gimballed engine cannot roll the vehicle.
+    let mut deficient = multi_boost();
+    deficient["vehicle"]["engines"] = json!([deficient["vehicle"]["engines"][0]]);
+    deficient["dofs"] = json!(["roll", "pitch", "yaw"]);
+    let deficient = problem(
+        server
+            .post_json("/v1/mixing", serde_json::to_vec(&deficient).expect("JSON"))
+            .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+    )
+    .await;
+    assert_eq!(deficient["type"], "urn:mixlogic:problem:rank-deficient");
+    assert_eq!(deficient["required_rank"], 3);
+    assert!(deficient["rank"].as_u64().is_some_and(|rank| rank < 3));
+    assert!(
+        deficient["unreachable"]
+            .as_array()
+            .is_some_and(|u| !u.is_empty()),
+        "{deficient}"
+    );
+    assert!(deficient["singular_values"].is_array());
+    assert!(deficient["unreachable_directions"].is_array());
+
+    let not_found = problem(server.get("/v2/anything").await, StatusCode::NOT_FOUND).await;
+    assert_eq!(not_found["type"], "urn:mixlogic:problem:not-found");
+    problem(
+        server.get(&format!("/v1/mixing/{}", "0".repeat(64))).await,
+        StatusCode::NOT_FOUND,
+    )
+    .await;
+    problem(
+        server.get("/v1/mixing/not-a-key").await,
+        StatusCode::NOT_FOUND,
+    )
+    .await;
+
+    let method = server
+        .client
+        .delete(server.url("/v1/mixing"))
+        .send()
+        .await
+        .expect("sent");
+    assert_eq!(header(&method, "allow"), "POST");
+    problem(method, StatusCode::METHOD_NOT_ALLOWED).await;
+    let method = server
+        .client
+        .put(server.url("/healthz"))
+        .send()
+        .await
+        .expect("sent");
+    problem(method, StatusCode::METHOD_NOT_ALLOWED).await;
+
+    let not_acceptable = server
+        .client
+        .post(server.url("/v1/mixing"))
+        .header("content-type", "application/json")
+        .header("accept", "image/png")
+        .body(fixture("multi_boost_6dof"))
+        .send()
+        .await
+        .expect("sent");
+    problem(not_acceptable, StatusCode::NOT_ACCEPTABLE).await;
+}
+
+/// Sends a chunked `POST /v1/mixing` of `total` blank bytes without declaring its length,
+/// and returns the response.
+async fn chunked_post(addr: SocketAddr, total: usize) -> String {
+    let mut stream = TcpStream::connect(addr).await.expect("connect");
+    let head = "POST /v1/mixing HTTP/1.1\r\nhost: test\r\ncontent-type: application/json\r\n\
+                transfer-encoding: chunked\r\nconnection: close\r\n\r\n";
+    stream.write_all(head.as_bytes()).await.expect("write");
+    let chunk = format!("{:x}\r\n{}\r\n", 16 * 1024, " ".repeat(16 * 1024));
+    for _ in 0..total / (16 * 1024) {
+        // The server may answer and close before the whole body is sent.
+        if stream.write_all(chunk.as_bytes()).await.is_err() {
+            break;
+        }
+    }
+    let _ = stream.write_all(b"0\r\n\r\n").await;
+    read_until(&mut stream, "}").await
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn fifty_concurrent_identical_requests_compute_once() {
+    let server = Server::default().await;
+    let mut requests = Vec::new();
+    for _ in 0..50 {
+        let client = server.client.clone();
+        let url = server.url("/v1/mixing");
+        requests.push(tokio::spawn(async move {
+            let response = client
+                .post(url)
+                .header("content-type", "application/json")
+                .body(fixture("multi_boost_6dof"))
+                .send()
+                .await
+                .expect("sent");
+            assert_eq!(response.status(), StatusCode::OK);
+            header(&response, "x-cache")
+        }));
+    }
+    let mut misses = 0;
+    for request in requests {
+        if request.await.expect("task") == "miss" {
+            misses += 1;
+        }
+    }
+    assert_eq!(misses, 1);
+    assert_eq!(server.metric("mixlogic_computations_total").await, 1);
+    assert_eq!(server.metric("mixlogic_cache_misses_total").await, 1);
+    assert_eq!(server.metric("mixlogic_cache_hits_total").await, 49);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_cache_stays_within_its_entries() {
+    let server = Server::start(Config {
+        cache: CacheLimits {
+            max_entries: 2,
+            max_bytes: 1 << 30,
+            time_to_live: None,
+        },
+        ..Config::default()
+    })
+    .await;
+    let mut bodies = Vec::new();
+    for step in 0..6 {
+        let mut request = multi_boost();
+        request["vehicle"]["mass"] = json!(100_000.0 + f64::from(step));
+        let bytes = serde_json::to_vec(&request).expect("JSON");
+        let response = server.post_json("/v1/mixing", bytes.clone()).await;
+        assert_eq!(response.status(), StatusCode::OK);
+        let key = json_of(response).await["cache_key"]
+            .as_str()
+            .expect("key")
+            .to_string();
+        bodies.push((key, bytes));
+    }
+    assert!(server.metric("mixlogic_cache_entries").await <= 2);
+    assert!(server.metric("mixlogic_cache_evictions_total").await >= 4);
+    assert_eq!(server.metric("mixlogic_computations_total").await, 6);
+    let mut evicted = Vec::new();
+    for (key, bytes) in &bodies {
+        let fetched = server.get(&format!("/v1/mixing/{key}")).await;
+        if fetched.status() == StatusCode::NOT_FOUND {
+            evicted.push(bytes.clone());
+        }
+    }
+    assert!(evicted.len() >= 4, "{} of 6 evicted", evicted.len());
+    // An evicted body again: it is computed anew, and right.
+    let again = server.post_json("/v1/mixing", evicted[0].clone()).await;
+    assert_eq!(header(&again, "x-cache"), "miss");
+    let (expected, _) = engine_document(&evicted[0]);
+    let mut body = json_of(again).await;
+    let object = body.as_object_mut().expect("object");
+    object.remove("cache_key");
+    object.remove("cached");
+    assert_eq!(body, expected);
+    assert_eq!(server.metric("mixlogic_computations_total").await, 7);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn slow_and_oversize_clients_do_not_hold_up_others() {
+    let server = Server::start(Config {
+        body_limit_bytes: 64 * 1024,
+        ..Config::default()
+    })
+    .await;
+    let body = fixture("multi_boost_6dof");
+    // A client that sends the head and a little of its body, then stalls.
+    let mut slow = in_flight_post(server.addr, body.len()).await;
+    slow.write_all(&body[..10]).await.expect("write");
+    // A client that sends far too much.
+    let oversize = server
+        .post_json("/v1/mixing", vec![b' '; 1024 * 1024])
+        .await;
+    problem(oversize, StatusCode::PAYLOAD_TOO_LARGE).await;
+    for _ in 0..20 {
+        let response = server.post_json("/v1/mixing", body.clone()).await;
+        assert_eq!(response.status(), StatusCode::OK);
+        assert_eq!(server.get("/healthz").await.status(), StatusCode::OK);
+    }
+    // The slow client is still served once it finishes.
+    slow.write_all(&body[10..]).await.expect("write");
+    let response = read_until(&mut slow, "\"cached\":true}").await;
+    assert!(response.starts_with("HTTP/1.1 200 OK"), "{response}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_request_slower_than_the_timeout_gets_408() {
+    let server = Server::start(Config {
+        request_timeout: Duration::from_millis(300),
+        ..Config::default()
+    })
+    .await;
+    let mut stalled = in_flight_post(server.addr, 1000).await;
+    let response = read_until(&mut stalled, "}").await;
+    assert!(response.starts_with("HTTP/1.1 408"), "{response}");
+    assert!(response.contains("application/problem+json"));
+    assert!(response.contains("urn:mixlogic:problem:timeout"));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn overload_is_shed_with_503_and_retry_after() {
+    let server = Server::start(Config {
+        max_concurrent_requests: 1,
+        ..Config::default()
+    })
+    .await;
+    let body = fixture("multi_boost_6dof");
+    // This request holds the only slot while its body is pending.
+    let mut holder = in_flight_post(server.addr, body.len()).await;
+    let shed = server.post_json("/v1/mixing", body.clone()).await;
+    assert_eq!(header(&shed, "retry-after"), "1");
+    let shed = problem(shed, StatusCode::SERVICE_UNAVAILABLE).await;
+    assert_eq!(shed["type"], "urn:mixlogic:problem:overloaded");
+    holder.write_all(&body).await.expect("write");
+    let response = read_until(&mut holder, "\"cached\":false}").await;
+    assert!(response.starts_with("HTTP/1.1 200 OK"), "{response}");
+    assert_eq!(server.get("/healthz").await.status(), StatusCode::OK);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn graceful_shutdown_finishes_the_requests_in_flight() {
+    let server = Server::default().await;
+    let addr = server.addr;
+    let body = fixture("multi_boost_6dof");
+    let mut in_flight = in_flight_post(addr, body.len()).await;
+    let stopped = tokio::spawn(server.shut_down());
+    // Wait until the server no longer accepts connections: shutdown has begun.
+    let mut refused = false;
+    for _ in 0..500 {
+        if TcpStream::connect(addr).await.is_err() {
+            refused = true;
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    assert!(
+        refused,
+        "the listener kept accepting after the shutdown signal"
+    );
+    assert!(
+        !stopped.is_finished(),
+        "the server stopped with a request in flight"
+    );
+    in_flight.write_all(&body).await.expect("write");
+    let response = read_until(&mut in_flight, "\"cached\":false}").await;
+    assert!(response.starts_with("HTTP/1.1 200 OK"), "{response}");
+    stopped
+        .await
+        .expect("task")
+        .expect("the server ended cleanly");
+}
+
+#[tokio::test]
+async fn gzip_and_cors_when_asked() {
+    let server = Server::start(Config {
+        cors_allow_origins: vec!["https://tools.test".to_string()],
+        ..Config::default()
+    })
+    .await;
+    let response = server
+        .client
+        .post(server.url("/v1/mixing"))
+        .header("content-type", "application/json")
+        .header("accept-encoding", "gzip")
+        .header("origin", "https://tools.test")
+        .body(fixture("multi_boost_6dof"))
+        .send()
+        .await
+        .expect("sent");
+    assert_eq!(response.status(), StatusCode::OK);
+    assert_eq!(header(&response, "content-encoding"), "gzip");
+    assert_eq!(
+        header(&response, "access-control-allow-origin"),
+        "https://tools.test"
+    );
+    assert!(header(&response, "access-control-expose-headers").contains("etag"));
+    let body = response.bytes().await.expect("body");
+    assert_eq!(&body[..2], &[0x1f, 0x8b]);
+    let preflight = server
+        .client
+        .request(reqwest::Method::OPTIONS, server.url("/v1/mixing"))
+        .header("origin", "https://tools.test")
+        .header("access-control-request-method", "POST")
+        .send()
+        .await
+        .expect("sent");
+    assert!(preflight.status().is_success());
+    assert!(header(&preflight, "access-control-allow-methods").contains("POST"));
+    let stranger = server
+        .client
+        .get(server.url("/healthz"))
+        .header("origin", "https://elsewhere.test")
+        .send()
+        .await
+        .expect("sent");
+    assert_eq!(header(&stranger, "access-control-allow-origin"), "");
+}
