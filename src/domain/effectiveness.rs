@@ -61,12 +61,31 @@ pub struct Output {
     pub effector: EffectorRef,
     /// The effector's name.
     pub effector_name: String,
-    /// Flixan's label (`Dy(engine): 1 Pitch Deflection`); numbers are 1-based positions in
-    /// the vehicle's engine or surface list.
-    pub label: String,
     /// The command's limit δmax: rad for gimbals and surfaces, a fraction for throttles.
     /// The diagonal of D_max in eq. 6.4.
     pub max: f64,
+}
+
+impl Output {
+    /// Flixan's label (`Dy(engine): 1 Pitch Deflection`); numbers are 1-based positions in
+    /// the vehicle's engine or surface list. Made on demand: most computations never show it.
+    pub fn label(&self) -> String {
+        let number = match self.effector {
+            EffectorRef::Engine(index) | EffectorRef::Surface(index) => index + 1,
+        };
+        match self.kind {
+            OutputKind::PitchGimbal => format!("Dy(engine): {number} Pitch Deflection"),
+            OutputKind::YawGimbal => format!("Dz(engine): {number} Yaw Deflection"),
+            OutputKind::SingleGimbal => format!("Dg(engine): {number} Single Gimbal Deflect"),
+            OutputKind::Throttle => format!("Delta(throttle) of Engine No: {number}"),
+            OutputKind::Surface => {
+                format!(
+                    "Control Surface: {number} {} Deflection (radians)",
+                    self.effector_name
+                )
+            }
+        }
+    }
 }
 
 /// A over the selected directions, and the outputs in Flixan's order (section 7.7): pitch
@@ -212,7 +231,6 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
             kind: OutputKind::PitchGimbal,
             effector: EffectorRef::Engine(index),
             effector_name: engine.name.clone(),
-            label: format!("Dy(engine): {} Pitch Deflection", index + 1),
             max: max_pitch_rad,
         });
         columns.push(frames[index].pitch_gimbal(max_pitch_rad));
@@ -223,7 +241,6 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
             kind: OutputKind::YawGimbal,
             effector: EffectorRef::Engine(index),
             effector_name: engine.name.clone(),
-            label: format!("Dz(engine): {} Yaw Deflection", index + 1),
             max: max_yaw_rad,
         });
         columns.push(frames[index].yaw_gimbal(max_yaw_rad));
@@ -240,7 +257,6 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
                 kind: OutputKind::SingleGimbal,
                 effector: EffectorRef::Engine(index),
                 effector_name: engine.name.clone(),
-                label: format!("Dg(engine): {} Single Gimbal Deflect", index + 1),
                 max: max_rad,
             });
             columns.push(frames[index].single_gimbal(direction_rad, max_rad));
@@ -252,7 +268,6 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
                 kind: OutputKind::Throttle,
                 effector: EffectorRef::Engine(index),
                 effector_name: engine.name.clone(),
-                label: format!("Delta(throttle) of Engine No: {}", index + 1),
                 max: max_fraction,
             });
             columns.push(frames[index].throttle(max_fraction));
@@ -267,11 +282,6 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
                 kind: OutputKind::Surface,
                 effector: EffectorRef::Surface(index),
                 effector_name: surface.name.clone(),
-                label: format!(
-                    "Control Surface: {} {} Deflection (radians)",
-                    index + 1,
-                    surface.name
-                ),
                 max: max_rad,
             });
             // Eq. 5.1 and 5.2: moments Q̄·S·δmax·(span·Cl, chord·Cm, span·Cn),

@@ -2,15 +2,25 @@
 //!
 //! With A the normalized effectiveness (m directions × n outputs) of full row rank,
 //! Kn = Aᵀ(AAᵀ)⁻¹ is A's Moore–Penrose pseudo-inverse, the minimum-norm normalized command
-//! that achieves a demand exactly (eq. 6.5: A·Kn = I), and Kmix = D_max·Kn. Both are formed
-//! from the thin SVD A = U·Σ·Vᵀ as Kn = V·Σ⁻¹·Uᵀ, which is exact where the normal equations
-//! would square the condition number; rank is decided from the singular values, never from
-//! whether a factorization of AAᵀ happens to succeed.
+//! that achieves a demand exactly (eq. 6.5: A·Kn = I), and Kmix = D_max·Kn. Kn is formed from
+//! a QR factorization of Aᵀ (see [`mix`]) rather than from AAᵀ, which would square the
+//! condition number; rank is decided from the singular values, never from whether a
+//! factorization of AAᵀ happens to succeed.
 
 use super::dof::{Dof, DofSet};
 use super::effectiveness::{Effectiveness, OutputKind};
+use super::small_svd::{MAX_ORDER, RightVectors, small_svd};
 use super::tolerances::{DIRECTION_COMPONENT_SHOWN, default_rank_tolerance};
-use faer::Mat;
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::householder::{
+    apply_block_householder_sequence_on_the_left_in_place_scratch,
+    apply_block_householder_sequence_on_the_left_in_place_with_conj,
+};
+use faer::linalg::qr::no_pivoting::factor::{
+    qr_in_place, qr_in_place_scratch, recommended_block_size,
+};
+use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
+use faer::{Conj, Mat, Par};
 
 /// Numerical settings of one computation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -132,40 +142,13 @@ pub struct Mixing {
     pub diagnostics: Diagnostics,
 }
 
-/// Singular value decomposition of A with U complete (m × m) so that the left null space is
-/// available: the thin SVD when n ≥ m, the full one otherwise.
-struct Decomposition {
-    u: Mat<f64>,
+/// Rank facts from the singular values (largest first) of an m-row A with n columns.
+fn rank_report(
     singular_values: Vec<f64>,
-    v: Mat<f64>,
-}
-
-fn decompose(a: &Mat<f64>) -> Result<Decomposition, MixingError> {
-    let (m, n) = a.shape();
-    if n == 0 {
-        return Ok(Decomposition {
-            u: Mat::identity(m, m),
-            singular_values: Vec::new(),
-            v: Mat::zeros(0, 0),
-        });
-    }
-    let svd =
-        if n >= m { a.thin_svd() } else { a.svd() }.map_err(|_| MixingError::NoConvergence)?;
-    let count = m.min(n);
-    let diagonal = svd.S().column_vector();
-    Ok(Decomposition {
-        u: svd.U().to_owned(),
-        singular_values: (0..count).map(|k| diagonal[k]).collect(),
-        v: svd.V().subcols(0, count).to_owned(),
-    })
-}
-
-/// Computes Kmix and its diagnostics for the effectiveness `effectiveness`.
-pub fn mix(effectiveness: Effectiveness, options: &MixingOptions) -> Result<Mixing, MixingError> {
-    let a = &effectiveness.matrix;
-    let (m, n) = a.shape();
-    let decomposition = decompose(a)?;
-    let singular_values = &decomposition.singular_values;
+    m: usize,
+    n: usize,
+    options: &MixingOptions,
+) -> RankReport {
     let sigma_max = singular_values.first().copied().unwrap_or(0.0);
     let relative = options
         .rank_tolerance
@@ -178,38 +161,120 @@ pub fn mix(effectiveness: Effectiveness, options: &MixingOptions) -> Result<Mixi
     let sigma_min = singular_values.last().copied().unwrap_or(0.0);
     let condition_number =
         (singular_values.len() == m && sigma_min > 0.0).then(|| sigma_max / sigma_min);
-    let report = RankReport {
+    RankReport {
         rank,
-        singular_values: singular_values.clone(),
+        singular_values,
         rank_threshold,
         condition_number,
+    }
+}
+
+/// The directions (unit vectors over `dofs`) given by the columns `vectors` (each of length
+/// m, canonical DOF order).
+fn directions<'a>(dofs: DofSet, vectors: impl Iterator<Item = Vec<f64>> + 'a) -> Vec<Direction> {
+    vectors
+        .map(|vector| Direction {
+            components: dofs.iter().zip(vector).collect(),
+        })
+        .collect()
+}
+
+/// The refusal for fewer outputs than directions (n < m), where A cannot have full row rank:
+/// the full SVD gives the left null space. Rare and already an error, so faer's general SVD
+/// is used as is.
+fn too_few_outputs(effectiveness: &Effectiveness, options: &MixingOptions) -> MixingError {
+    let a = &effectiveness.matrix;
+    let (m, n) = a.shape();
+    let (u, singular_values) = if n == 0 {
+        (Mat::identity(m, m), Vec::new())
+    } else {
+        match a.svd() {
+            Ok(svd) => {
+                let diagonal = svd.S().column_vector();
+                (svd.U().to_owned(), (0..n).map(|k| diagonal[k]).collect())
+            }
+            Err(_) => return MixingError::NoConvergence,
+        }
     };
-    if rank < m {
-        let unreachable = (rank..m)
-            .map(|k| Direction {
-                components: effectiveness
-                    .dofs
-                    .iter()
-                    .enumerate()
-                    .map(|(row, dof)| (dof, decomposition.u[(row, k)]))
-                    .collect(),
-            })
-            .collect();
+    let report = rank_report(singular_values, m, n, options);
+    let unreachable = directions(
+        effectiveness.dofs,
+        (report.rank..m).map(|k| (0..m).map(|row| u[(row, k)]).collect()),
+    );
+    MixingError::RankDeficient {
+        report,
+        unreachable,
+    }
+}
+
+/// Computes Kmix and its diagnostics for the effectiveness `effectiveness`.
+///
+/// Aᵀ = Q·R by Householder QR (faer), so A = Rᵀ·Qᵀ: the singular values of A are those of the
+/// m × m factor R, the left singular vectors of A are R's right singular vectors (the basis of
+/// unreachable directions), and at full rank Kn = Q·R⁻ᵀ, since A·Q·R⁻ᵀ = Rᵀ·R⁻ᵀ = I and Kn's
+/// columns lie in the row space of A (the minimum-norm solution, eq. 6.4).
+pub fn mix(effectiveness: Effectiveness, options: &MixingOptions) -> Result<Mixing, MixingError> {
+    let a = &effectiveness.matrix;
+    let (m, n) = a.shape();
+    if n < m {
+        return Err(too_few_outputs(&effectiveness, options));
+    }
+    let mut factors = a.transpose().to_owned();
+    let block_size = recommended_block_size::<f64>(n, m);
+    let mut householder_factor = Mat::<f64>::zeros(block_size, m);
+    let mut workspace = MemBuffer::new(StackReq::any_of(&[
+        qr_in_place_scratch::<f64>(n, m, block_size, Par::Seq, Default::default()),
+        apply_block_householder_sequence_on_the_left_in_place_scratch::<f64>(n, block_size, m),
+    ]));
+    qr_in_place(
+        factors.as_mut(),
+        householder_factor.as_mut(),
+        Par::Seq,
+        MemStack::new(&mut workspace),
+        Default::default(),
+    );
+    let r_columns: Vec<[f64; MAX_ORDER]> = (0..m)
+        .map(|j| std::array::from_fn(|i| if i <= j { factors[(i, j)] } else { 0.0 }))
+        .collect();
+    let singular_values = small_svd(&r_columns, RightVectors::NotWanted)
+        .ok_or(MixingError::NoConvergence)?
+        .singular_values;
+    let report = rank_report(singular_values, m, n, options);
+    if report.rank < m {
+        // Rare: decompose again, now with the vectors that span the unreachable directions.
+        let right_vectors = small_svd(&r_columns, RightVectors::Wanted)
+            .ok_or(MixingError::NoConvergence)?
+            .right_vectors;
+        let unreachable = directions(
+            effectiveness.dofs,
+            right_vectors.into_iter().skip(report.rank),
+        );
         return Err(MixingError::RankDeficient {
             report,
             unreachable,
         });
     }
-    let condition_number = sigma_max / sigma_min;
+    let singular_values = &report.singular_values;
+    let (sigma_max, sigma_min) = (singular_values[0], singular_values[m - 1]);
 
-    // Kn = V·Σ⁻¹·Uᵀ.
-    let u = &decomposition.u;
-    let v = &decomposition.v;
-    let normalized = Mat::from_fn(n, m, |i, j| {
-        (0..m)
-            .map(|k| v[(i, k)] * u[(j, k)] / singular_values[k])
-            .sum::<f64>()
-    });
+    // Kn = Q·[R⁻ᵀ; 0]: solve Rᵀ·X = I (Rᵀ is lower triangular), then apply Q.
+    let mut normalized = Mat::<f64>::zeros(n, m);
+    for k in 0..m {
+        normalized[(k, k)] = 1.0;
+    }
+    solve_lower_triangular_in_place(
+        factors.get(..m, ..m).transpose(),
+        normalized.get_mut(..m, ..),
+        Par::Seq,
+    );
+    apply_block_householder_sequence_on_the_left_in_place_with_conj(
+        factors.as_ref(),
+        householder_factor.as_ref(),
+        Conj::No,
+        normalized.as_mut(),
+        Par::Seq,
+        MemStack::new(&mut workspace),
+    );
     let matrix = Mat::from_fn(n, m, |i, j| {
         effectiveness.outputs[i].max * normalized[(i, j)]
     });
@@ -240,7 +305,7 @@ pub fn mix(effectiveness: Effectiveness, options: &MixingOptions) -> Result<Mixi
     Ok(Mixing {
         diagnostics: Diagnostics {
             rank: report,
-            condition_number,
+            condition_number: sigma_max / sigma_min,
             identity_residual,
             max_demand,
             limiting_output,
@@ -290,7 +355,7 @@ fn warnings_for(
             };
             warnings.push(format!(
                 "output `{}` has no effect on the selected directions{reason}; it is commanded 0",
-                output.label
+                output.label()
             ));
         }
     }

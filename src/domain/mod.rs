@@ -10,6 +10,7 @@ pub mod effectiveness;
 pub mod input_error;
 pub mod mixing;
 pub mod saturation;
+mod small_svd;
 pub mod tolerances;
 pub mod vehicle;
 

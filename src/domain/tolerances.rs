@@ -32,3 +32,11 @@ pub const SATURATION_SLACK: f64 = 1e-9;
 /// A component of an unreachable direction smaller than this (the direction being a unit
 /// vector) is left out of its description.
 pub const DIRECTION_COMPONENT_SHOWN: f64 = 5e-3;
+
+/// One-sided Jacobi SVD: columns p and q count as orthogonal once |wₚ·w_q| ≤ this ·
+/// ‖wₚ‖·‖w_q‖, a few units of round-off.
+pub const JACOBI_ORTHOGONALITY: f64 = 4.0 * f64::EPSILON;
+
+/// One-sided Jacobi SVD: sweeps allowed before giving up. Convergence is quadratic; a 6 × 6
+/// matrix needs well under ten.
+pub const JACOBI_MAX_SWEEPS: usize = 60;

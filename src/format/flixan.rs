@@ -64,7 +64,7 @@ pub fn to_flixan(report: &MixingReport) -> String {
         matrix.nrows()
     );
     for (i, output) in mixing.effectiveness.outputs.iter().enumerate() {
-        let _ = writeln!(text, "Output: {} {}", i + 1, output.label);
+        let _ = writeln!(text, "Output: {} {}", i + 1, output.label());
     }
     text
 }

@@ -40,7 +40,7 @@ pub fn to_matlab(report: &MixingReport) -> String {
             text,
             "  {};  % {} ({})",
             row.join(" "),
-            output.label,
+            output.label(),
             output.effector_name
         );
     }

@@ -126,7 +126,7 @@ impl SaturationDocument {
             saturated: check
                 .saturated
                 .iter()
-                .map(|&i| outputs[i].label.clone())
+                .map(|&i| outputs[i].label())
                 .collect(),
             scale_to_first_saturation: check.scale_to_first_saturation,
             achieved: check.achieved.clone(),
@@ -148,7 +148,7 @@ impl MixingDocument {
             outputs: outputs
                 .iter()
                 .map(|output| OutputDocument {
-                    label: output.label.clone(),
+                    label: output.label(),
                     effector: output.effector_name.clone(),
                     kind: output.kind.name(),
                     max: output.max,
@@ -177,7 +177,7 @@ impl MixingDocument {
                     diagnostics
                         .limiting_output
                         .iter()
-                        .map(|&i| outputs[i].label.clone()),
+                        .map(|&i| outputs[i].label()),
                 ),
             },
             warnings: report.warnings.clone(),

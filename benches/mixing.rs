@@ -1,0 +1,59 @@
+//! Model build + Kmix + diagnostics for every fixture (`domain::compute`), and the whole
+//! pipeline from request bytes to result JSON.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use mixlogic::domain::compute;
+use mixlogic::wire::parse::parse_problem;
+use mixlogic::wire::request::MixingRequest;
+use mixlogic::wire::result::MixingDocument;
+use std::hint::black_box;
+use std::path::Path;
+
+fn fixtures() -> Vec<(String, Vec<u8>)> {
+    let directory = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures");
+    let mut found: Vec<(String, Vec<u8>)> = std::fs::read_dir(&directory)
+        .expect("fixtures/")
+        .filter_map(|entry| {
+            let path = entry.ok()?.path();
+            let name = path
+                .file_name()?
+                .to_str()?
+                .strip_suffix(".request.json")?
+                .to_string();
+            Some((name, std::fs::read(&path).ok()?))
+        })
+        .collect();
+    found.sort();
+    found
+}
+
+fn compute_every_fixture(c: &mut Criterion) {
+    let mut group = c.benchmark_group("compute");
+    for (name, bytes) in fixtures() {
+        let problem = parse_problem::<MixingRequest>(&bytes).expect("fixture parses");
+        group.bench_function(&name, |b| {
+            b.iter(|| compute(black_box(&problem)).expect("full rank"))
+        });
+    }
+    group.finish();
+}
+
+fn bytes_to_json(c: &mut Criterion) {
+    let mut group = c.benchmark_group("bytes_to_json");
+    for (name, bytes) in fixtures()
+        .into_iter()
+        .filter(|(name, _)| name == "multi_boost_6dof")
+    {
+        group.bench_function(&name, |b| {
+            b.iter(|| {
+                let problem = parse_problem::<MixingRequest>(black_box(&bytes)).expect("parses");
+                let report = compute(&problem).expect("full rank");
+                serde_json::to_vec(&MixingDocument::new(&report)).expect("serializes")
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, compute_every_fixture, bytes_to_json);
+criterion_main!(benches);

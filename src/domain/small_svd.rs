@@ -1,0 +1,200 @@
+//! Singular values and right singular vectors of a small square matrix by one-sided
+//! (Hestenes) Jacobi rotations.
+//!
+//! The mixing problem's square factor is at most 6 × 6 (one row per controlled direction).
+//! faer's general SVD costs about 5 µs at that size, nearly all of it fixed overhead, which
+//! is the whole per-request budget of the service; one-sided Jacobi on a 6 × 6 matrix takes a
+//! fraction of that and computes even the smallest singular values to high relative
+//! accuracy (Demmel & Veselić, 1992), which is what rank decisions need. The tests check it
+//! against faer's SVD.
+
+use super::tolerances::{JACOBI_MAX_SWEEPS, JACOBI_ORTHOGONALITY};
+
+/// Beyond this |ζ|, tan θ = 1/(2ζ) to working precision and ζ² would overflow.
+const JACOBI_LARGE_ZETA: f64 = 1e150;
+
+/// R = U·Σ·Vᵀ, with the singular values in nonincreasing order and V's columns matching.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SmallSvd {
+    /// σ₁ ≥ σ₂ ≥ … ≥ σₘ ≥ 0.
+    pub singular_values: Vec<f64>,
+    /// V, m × m, column-major: `right_vectors[k]` is the k-th right singular vector; empty
+    /// unless asked for.
+    pub right_vectors: Vec<Vec<f64>>,
+}
+
+/// Whether [`small_svd`] accumulates the right singular vectors (which doubles the work of
+/// each rotation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RightVectors {
+    Wanted,
+    NotWanted,
+}
+
+/// The largest matrix decomposed: one row per controlled direction.
+pub const MAX_ORDER: usize = 6;
+
+/// Decomposes the m × m matrix given by `columns` (column-major: `columns[j][i]` is entry
+/// (i, j)), m ≤ [`MAX_ORDER`]. Returns `None` for a larger matrix or if the rotations fail to
+/// converge in [`JACOBI_MAX_SWEEPS`] sweeps, which does not happen for finite input.
+///
+/// Each sweep rotates every pair of columns (p, q) of W (initially R) so that they become
+/// orthogonal, accumulating the rotations in V; at convergence R·V = W has orthogonal
+/// columns, σₖ = ‖Wₖ‖ and R = (W·Σ⁻¹)·Σ·Vᵀ.
+pub fn small_svd(columns: &[[f64; MAX_ORDER]], vectors: RightVectors) -> Option<SmallSvd> {
+    let m = columns.len();
+    if m > MAX_ORDER {
+        return None;
+    }
+    // Columns in order of decreasing norm converge in fewer sweeps (de Rijk, 1989); V starts
+    // as the matching permutation.
+    let norm_squared = |column: &[f64; MAX_ORDER]| column.iter().map(|x| x * x).sum::<f64>();
+    let mut start: Vec<usize> = (0..m).collect();
+    start.sort_by(|&a, &b| norm_squared(&columns[b]).total_cmp(&norm_squared(&columns[a])));
+    let mut w = [[0.0; MAX_ORDER]; MAX_ORDER];
+    let mut v = [[0.0; MAX_ORDER]; MAX_ORDER];
+    for (k, &original) in start.iter().enumerate() {
+        w[k] = columns[original];
+        v[k][original] = 1.0;
+    }
+    let threshold_squared = JACOBI_ORTHOGONALITY * JACOBI_ORTHOGONALITY;
+    let mut converged = false;
+    for _ in 0..JACOBI_MAX_SWEEPS {
+        let mut rotated = false;
+        for p in 0..m {
+            for q in p + 1..m {
+                let (mut alpha, mut beta, mut gamma) = (0.0, 0.0, 0.0);
+                for i in 0..m {
+                    alpha += w[p][i] * w[p][i];
+                    beta += w[q][i] * w[q][i];
+                    gamma += w[p][i] * w[q][i];
+                }
+                // |γ| ≤ tol·√(αβ), squared to spare a square root.
+                if gamma == 0.0 || gamma * gamma <= threshold_squared * alpha * beta {
+                    continue;
+                }
+                rotated = true;
+                // The rotation angle θ with tan 2θ = 2γ / (β − α), taking the smaller root.
+                let zeta = (beta - alpha) / (2.0 * gamma);
+                let t = if zeta.abs() > JACOBI_LARGE_ZETA {
+                    0.5 / zeta
+                } else {
+                    zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt())
+                };
+                let c = 1.0 / (1.0 + t * t).sqrt();
+                let s = c * t;
+                rotate(&mut w, m, p, q, c, s);
+                if vectors == RightVectors::Wanted {
+                    rotate(&mut v, m, p, q, c, s);
+                }
+            }
+        }
+        if !rotated {
+            converged = true;
+            break;
+        }
+    }
+    if !converged {
+        return None;
+    }
+    let mut norms = [0.0; MAX_ORDER];
+    for (norm, column) in norms.iter_mut().zip(&w).take(m) {
+        *norm = column[..m].iter().map(|x| x * x).sum::<f64>().sqrt();
+    }
+    let mut order: Vec<usize> = (0..m).collect();
+    order.sort_by(|&a, &b| norms[b].total_cmp(&norms[a]));
+    Some(SmallSvd {
+        singular_values: order.iter().map(|&k| norms[k]).collect(),
+        right_vectors: match vectors {
+            RightVectors::Wanted => order.iter().map(|&k| v[k][..m].to_vec()).collect(),
+            RightVectors::NotWanted => Vec::new(),
+        },
+    })
+}
+
+/// Columns p and q of the first m rows of `matrix` become c·p − s·q and s·p + c·q.
+fn rotate(
+    matrix: &mut [[f64; MAX_ORDER]; MAX_ORDER],
+    m: usize,
+    p: usize,
+    q: usize,
+    c: f64,
+    s: f64,
+) {
+    for i in 0..m {
+        let (x, y) = (matrix[p][i], matrix[q][i]);
+        matrix[p][i] = c * x - s * y;
+        matrix[q][i] = s * x + c * y;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::Mat;
+
+    fn check_against_faer(matrix: &Mat<f64>) {
+        let m = matrix.nrows();
+        let columns: Vec<[f64; MAX_ORDER]> = (0..m)
+            .map(|j| std::array::from_fn(|i| if i < m { matrix[(i, j)] } else { 0.0 }))
+            .collect();
+        let ours = small_svd(&columns, RightVectors::Wanted).expect("converges");
+        let values_only = small_svd(&columns, RightVectors::NotWanted).expect("converges");
+        assert_eq!(values_only.singular_values, ours.singular_values);
+        let reference = matrix.singular_values().expect("faer converges");
+        let scale = reference[0].max(f64::MIN_POSITIVE);
+        for (a, b) in ours.singular_values.iter().zip(&reference) {
+            assert!((a - b).abs() <= 1e-13 * scale, "{a} vs {b}");
+        }
+        // R·v_k = σ_k·u_k with unit u_k, so ‖R·v_k‖ = σ_k, and V is orthogonal.
+        for (k, vector) in ours.right_vectors.iter().enumerate() {
+            let image: Vec<f64> = (0..m)
+                .map(|i| (0..m).map(|j| matrix[(i, j)] * vector[j]).sum())
+                .collect();
+            let norm = image.iter().map(|x| x * x).sum::<f64>().sqrt();
+            assert!((norm - ours.singular_values[k]).abs() <= 1e-13 * scale);
+            for other in &ours.right_vectors {
+                let dot: f64 = vector.iter().zip(other).map(|(x, y)| x * y).sum();
+                let expected = if std::ptr::eq(vector, other) {
+                    1.0
+                } else {
+                    0.0
+                };
+                assert!((dot - expected).abs() < 1e-13);
+            }
+        }
+    }
+
+    #[test]
+    fn agrees_with_faer_on_assorted_matrices() {
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for m in 1..=6 {
+            for _ in 0..20 {
+                let upper = Mat::from_fn(m, m, |i, j| {
+                    if j >= i {
+                        next() * 10f64.powi((j % 4) as i32 - 2)
+                    } else {
+                        0.0
+                    }
+                });
+                check_against_faer(&upper);
+            }
+        }
+    }
+
+    #[test]
+    fn handles_rank_deficient_and_zero_matrices() {
+        check_against_faer(&Mat::from_fn(3, 3, |i, j| ((i + 1) * (j + 1)) as f64));
+        check_against_faer(&Mat::zeros(4, 4));
+        let mut columns = [[0.0; MAX_ORDER]; 2];
+        columns[0][0] = 1.0;
+        let singular = small_svd(&columns, RightVectors::NotWanted).unwrap();
+        assert_eq!(singular.singular_values, vec![1.0, 0.0]);
+    }
+}
