@@ -12,6 +12,7 @@ pub mod mixing;
 pub mod saturation;
 mod small_svd;
 pub mod tolerances;
+pub mod trajectory;
 pub mod vehicle;
 
 use dof::{Dof, DofSet};

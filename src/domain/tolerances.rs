@@ -40,3 +40,15 @@ pub const JACOBI_ORTHOGONALITY: f64 = 4.0 * f64::EPSILON;
 /// One-sided Jacobi SVD: sweeps allowed before giving up. Convergence is quadratic; a 6 × 6
 /// matrix needs well under ten.
 pub const JACOBI_MAX_SWEEPS: usize = 60;
+
+/// Trajectory continuity: default relative Frobenius change of Kmix between consecutive
+/// points above which the step is flagged as a jump (the schedule may need denser points).
+pub const DEFAULT_JUMP_RELATIVE_CHANGE: f64 = 0.25;
+
+/// Trajectory continuity: default share of its column's largest gain above which an entry
+/// of Kmix counts as dominant for the sign-change check.
+pub const DEFAULT_DOMINANT_GAIN_FRACTION: f64 = 0.5;
+
+/// Trajectory continuity: a row of Kmix whose norm is at least this share of the largest
+/// row's is significant, and its own relative change is checked against the jump threshold.
+pub const SIGNIFICANT_ROW_FRACTION: f64 = 0.1;

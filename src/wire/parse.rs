@@ -63,20 +63,21 @@ fn message_without_position(error: &serde_json::Error) -> String {
 
 fn located(error: serde_path_to_error::Error<serde_json::Error>) -> RequestError {
     let inner = error.inner();
-    let message = message_without_position(inner);
-    let out_of_range = message.starts_with("number out of range");
-    if inner.classify() != Category::Data && !out_of_range {
+    if inner.classify() != Category::Data && !is_out_of_range(inner) {
         return syntax(inner);
     }
-    let mut path = FieldPath::root();
-    for segment in error.path().iter() {
-        path = match segment {
-            serde_path_to_error::Segment::Seq { index } => path.index(*index),
-            serde_path_to_error::Segment::Map { key } => path.key(key.as_str()),
-            serde_path_to_error::Segment::Enum { variant } => path.key(variant.as_str()),
-            serde_path_to_error::Segment::Unknown => path,
-        };
-    }
+    RequestError::Invalid(vec![data_fault(&error)])
+}
+
+fn is_out_of_range(error: &serde_json::Error) -> bool {
+    message_without_position(error).starts_with("number out of range")
+}
+
+/// The fault of a document that is JSON but not of the expected shape, at the pointer of the
+/// offending field.
+pub(crate) fn data_fault(error: &serde_path_to_error::Error<serde_json::Error>) -> InputError {
+    let message = message_without_position(error.inner());
+    let mut path = field_path(error.path());
     // A missing or unknown field is reported at its parent; name the field itself.
     for prefix in ["missing field `", "unknown field `"] {
         if let Some(rest) = message.strip_prefix(prefix)
@@ -86,12 +87,22 @@ fn located(error: serde_path_to_error::Error<serde_json::Error>) -> RequestError
             path = path.key(name);
         }
     }
-    let message = if out_of_range {
+    let message = if is_out_of_range(error.inner()) {
         "number out of range: it does not fit a 64-bit float".to_string()
     } else {
         message
     };
-    RequestError::Invalid(vec![InputError::new(path, message)])
+    InputError::new(path, message)
+}
+
+fn field_path(path: &serde_path_to_error::Path) -> FieldPath {
+    path.iter()
+        .fold(FieldPath::root(), |path, segment| match segment {
+            serde_path_to_error::Segment::Seq { index } => path.index(*index),
+            serde_path_to_error::Segment::Map { key } => path.key(key.as_str()),
+            serde_path_to_error::Segment::Enum { variant } => path.key(variant.as_str()),
+            serde_path_to_error::Segment::Unknown => path,
+        })
 }
 
 fn path_ends_with(path: &FieldPath, name: &str) -> bool {

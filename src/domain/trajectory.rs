@@ -1,0 +1,437 @@
+//! Mixing logic along a trajectory: continuity between consecutive points and a summary over
+//! the whole schedule.
+//!
+//! The seed (section 7, before 7.1) notes that an efficient mixing logic is time-varying:
+//! authority changes with dynamic pressure, thrust, mass, CG and inertia. These checks show an
+//! engineer where a gain schedule needs denser points (Kmix jumps or a dominant gain changes
+//! sign between two points, or one effector's gains change abruptly) and where authority is lost (the rank drops, the conditioning
+//! crosses the warning level).
+
+use super::dof::{Dof, DofSet};
+use super::effectiveness::{EffectorRef, OutputKind};
+use super::mixing::Mixing;
+use super::tolerances::{
+    DEFAULT_DOMINANT_GAIN_FRACTION, DEFAULT_JUMP_RELATIVE_CHANGE, SIGNIFICANT_ROW_FRACTION,
+};
+
+/// Thresholds of the continuity checks.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContinuityOptions {
+    /// A relative change ‖K₂ − K₁‖_F / ‖K₁‖_F above this is a jump.
+    pub jump_relative_change: f64,
+    /// An entry is dominant when |K[i, j]| ≥ this · max_i |K[i, j]| in its column; a sign
+    /// change of an entry dominant at both points is flagged.
+    pub dominant_gain_fraction: f64,
+    /// The condition-number warning level whose crossing is flagged.
+    pub condition_warning: f64,
+}
+
+impl Default for ContinuityOptions {
+    fn default() -> Self {
+        Self {
+            jump_relative_change: DEFAULT_JUMP_RELATIVE_CHANGE,
+            dominant_gain_fraction: DEFAULT_DOMINANT_GAIN_FRACTION,
+            condition_warning: super::tolerances::DEFAULT_CONDITION_WARNING,
+        }
+    }
+}
+
+/// What the continuity checks need of one point.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PointState {
+    /// A full-rank mixing.
+    Mixed {
+        /// Identity of each output row, to tell whether two points' rows correspond.
+        outputs: Vec<(EffectorRef, OutputKind)>,
+        /// Each output's limit δmax (rad or fraction): Kmix rows divided by it are Kn rows,
+        /// shares of the limit, comparable across kinds.
+        limits: Vec<f64>,
+        /// Kmix, row-major, outputs × DOFs.
+        matrix: Vec<Vec<f64>>,
+        condition_number: f64,
+        /// Per DOF, the demand served before the first saturation.
+        max_demand: Vec<f64>,
+        rank: usize,
+    },
+    /// Rank deficient: no matrix, but a rank.
+    RankDeficient { rank: usize },
+    /// The point's request was refused; it takes no part in the checks.
+    Invalid,
+}
+
+impl PointState {
+    /// The state of a full-rank mixing.
+    pub fn of(mixing: &Mixing) -> Self {
+        let matrix = &mixing.matrix;
+        PointState::Mixed {
+            outputs: mixing
+                .effectiveness
+                .outputs
+                .iter()
+                .map(|output| (output.effector, output.kind))
+                .collect(),
+            limits: mixing
+                .effectiveness
+                .outputs
+                .iter()
+                .map(|output| output.max)
+                .collect(),
+            matrix: (0..matrix.nrows())
+                .map(|i| (0..matrix.ncols()).map(|j| matrix[(i, j)]).collect())
+                .collect(),
+            condition_number: mixing.diagnostics.condition_number,
+            max_demand: mixing.diagnostics.max_demand.clone(),
+            rank: mixing.diagnostics.rank.rank,
+        }
+    }
+
+    fn rank(&self) -> Option<usize> {
+        match self {
+            PointState::Mixed { rank, .. } | PointState::RankDeficient { rank } => Some(*rank),
+            PointState::Invalid => None,
+        }
+    }
+}
+
+/// One reason to look at the schedule between two points.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ContinuityFlag {
+    /// ‖K₂ − K₁‖_F / ‖K₁‖_F exceeded the jump threshold.
+    Jump { relative_change: f64 },
+    /// One output's gains (its row of Kmix) changed by more than the jump threshold relative
+    /// to the larger of its two norms, on a row that is significant at either point: an
+    /// effector gained or lost authority abruptly (an engine cut off) even when the others
+    /// absorb it and the matrix as a whole changes little.
+    OutputJump { output: usize, relative_change: f64 },
+    /// A gain dominant at both points changed sign: output row `output`, DOF `dof`.
+    SignChange {
+        output: usize,
+        dof: Dof,
+        before: f64,
+        after: f64,
+    },
+    /// The rank fell (authority in some direction was lost).
+    RankDrop { before: usize, after: usize },
+    /// The rank rose back.
+    RankRecovered { before: usize, after: usize },
+    /// The condition number crossed the warning level, upward or downward.
+    ConditionCrossed { level: f64, before: f64, after: f64 },
+    /// The two points have different outputs (a patch replaced the engines), so their
+    /// matrices cannot be compared.
+    OutputsChanged,
+}
+
+/// The continuity of a point with its predecessor.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Continuity {
+    /// ‖K₂ − K₁‖_F / ‖K₁‖_F when both points have comparable matrices.
+    pub relative_change: Option<f64>,
+    pub flags: Vec<ContinuityFlag>,
+}
+
+/// Checks `current` against `previous` (over the same DOFs `dofs`).
+pub fn continuity(
+    previous: &PointState,
+    current: &PointState,
+    dofs: DofSet,
+    options: &ContinuityOptions,
+) -> Continuity {
+    let mut result = Continuity::default();
+    if let (Some(before), Some(after)) = (previous.rank(), current.rank()) {
+        if after < before {
+            result
+                .flags
+                .push(ContinuityFlag::RankDrop { before, after });
+        } else if after > before {
+            result
+                .flags
+                .push(ContinuityFlag::RankRecovered { before, after });
+        }
+    }
+    let (
+        PointState::Mixed {
+            outputs: outputs_before,
+            limits,
+            matrix: before,
+            condition_number: condition_before,
+            ..
+        },
+        PointState::Mixed {
+            outputs: outputs_after,
+            matrix: after,
+            condition_number: condition_after,
+            ..
+        },
+    ) = (previous, current)
+    else {
+        return result;
+    };
+    let level = options.condition_warning;
+    if (*condition_before <= level) != (*condition_after <= level) {
+        result.flags.push(ContinuityFlag::ConditionCrossed {
+            level,
+            before: *condition_before,
+            after: *condition_after,
+        });
+    }
+    if outputs_before != outputs_after {
+        result.flags.push(ContinuityFlag::OutputsChanged);
+        return result;
+    }
+    let squared = |rows: &[Vec<f64>]| rows.iter().flatten().map(|x| x * x).sum::<f64>();
+    let difference_squared: f64 = before
+        .iter()
+        .flatten()
+        .zip(after.iter().flatten())
+        .map(|(x, y)| (y - x) * (y - x))
+        .sum();
+    let reference = squared(before).sqrt();
+    let relative_change = if reference > 0.0 {
+        difference_squared.sqrt() / reference
+    } else {
+        f64::INFINITY
+    };
+    result.relative_change = Some(relative_change);
+    if relative_change > options.jump_relative_change {
+        result.flags.push(ContinuityFlag::Jump { relative_change });
+    }
+    // Significance is judged on Kn rows (Kmix rows over their limits): a throttle row in
+    // fractions and a gimbal row in radians are not comparable, their shares of a limit are.
+    let row_norm = |row: &[f64]| row.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let normalized_norms = |rows: &[Vec<f64>]| -> Vec<f64> {
+        rows.iter()
+            .zip(limits)
+            .map(|(row, limit)| row_norm(row) / limit)
+            .collect()
+    };
+    let (shares_before, shares_after) = (normalized_norms(before), normalized_norms(after));
+    let largest = |shares: &[f64]| shares.iter().copied().fold(0.0, f64::max);
+    let (largest_before, largest_after) = (largest(&shares_before), largest(&shares_after));
+    for (i, (row_before, row_after)) in before.iter().zip(after).enumerate() {
+        let (norm_before, norm_after) = (row_norm(row_before), row_norm(row_after));
+        let significant = shares_before[i] >= SIGNIFICANT_ROW_FRACTION * largest_before
+            || shares_after[i] >= SIGNIFICANT_ROW_FRACTION * largest_after;
+        let change: f64 = row_before
+            .iter()
+            .zip(row_after)
+            .map(|(x, y)| (y - x) * (y - x))
+            .sum::<f64>()
+            .sqrt();
+        let scale = norm_before.max(norm_after);
+        if significant && scale > 0.0 && change / scale > options.jump_relative_change {
+            result.flags.push(ContinuityFlag::OutputJump {
+                output: i,
+                relative_change: change / scale,
+            });
+        }
+    }
+    for (j, dof) in dofs.iter().enumerate() {
+        let column_peak =
+            |rows: &[Vec<f64>]| rows.iter().map(|row| row[j].abs()).fold(0.0, f64::max);
+        let (peak_before, peak_after) = (column_peak(before), column_peak(after));
+        for (i, (row_before, row_after)) in before.iter().zip(after).enumerate() {
+            let (x, y) = (row_before[j], row_after[j]);
+            let dominant = x.abs() >= options.dominant_gain_fraction * peak_before
+                && y.abs() >= options.dominant_gain_fraction * peak_after;
+            if dominant && x * y < 0.0 {
+                result.flags.push(ContinuityFlag::SignChange {
+                    output: i,
+                    dof,
+                    before: x,
+                    after: y,
+                });
+            }
+        }
+    }
+    result
+}
+
+/// The smallest per-DOF saturation limit over a trajectory and where it occurs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LeastAuthority {
+    pub dof: Dof,
+    /// min over the points of the largest demand served before the first saturation.
+    pub max_demand: f64,
+    /// The time of that point.
+    pub t: f64,
+}
+
+/// Figures over a whole trajectory.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TrajectorySummary {
+    pub points: usize,
+    /// Points with a full-rank matrix.
+    pub mixed: usize,
+    /// Points that were rank deficient.
+    pub rank_deficient: usize,
+    /// Points whose request was refused.
+    pub invalid: usize,
+    /// Per DOF (canonical order), over the mixed points.
+    pub least_authority: Vec<LeastAuthority>,
+    /// The largest condition number over the mixed points and its time.
+    pub worst_condition: Option<(f64, f64)>,
+    /// How many points carry at least one continuity flag.
+    pub flagged_points: usize,
+}
+
+/// Accumulates a [`TrajectorySummary`] point by point, in time order, so that a streamed
+/// batch needs no second pass.
+#[derive(Debug, Clone)]
+pub struct SummaryBuilder {
+    dofs: DofSet,
+    summary: TrajectorySummary,
+}
+
+impl SummaryBuilder {
+    pub fn new(dofs: DofSet) -> Self {
+        Self {
+            dofs,
+            summary: TrajectorySummary::default(),
+        }
+    }
+
+    /// Adds the point at time `t` with its state and continuity.
+    pub fn add(&mut self, t: f64, state: &PointState, continuity: &Continuity) {
+        let summary = &mut self.summary;
+        summary.points += 1;
+        if !continuity.flags.is_empty() {
+            summary.flagged_points += 1;
+        }
+        match state {
+            PointState::Invalid => summary.invalid += 1,
+            PointState::RankDeficient { .. } => summary.rank_deficient += 1,
+            PointState::Mixed {
+                condition_number,
+                max_demand,
+                ..
+            } => {
+                summary.mixed += 1;
+                if summary
+                    .worst_condition
+                    .is_none_or(|(worst, _)| *condition_number > worst)
+                {
+                    summary.worst_condition = Some((*condition_number, t));
+                }
+                if summary.least_authority.is_empty() {
+                    summary.least_authority = self
+                        .dofs
+                        .iter()
+                        .zip(max_demand)
+                        .map(|(dof, &value)| LeastAuthority {
+                            dof,
+                            max_demand: value,
+                            t,
+                        })
+                        .collect();
+                } else {
+                    for (least, &value) in summary.least_authority.iter_mut().zip(max_demand) {
+                        if value < least.max_demand {
+                            least.max_demand = value;
+                            least.t = t;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    pub fn finish(self) -> TrajectorySummary {
+        self.summary
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mixed(matrix: Vec<Vec<f64>>, condition_number: f64) -> PointState {
+        PointState::Mixed {
+            outputs: (0..matrix.len())
+                .map(|i| (EffectorRef::Engine(i), OutputKind::Throttle))
+                .collect(),
+            limits: vec![1.0; matrix.len()],
+            max_demand: vec![1.0; matrix[0].len()],
+            matrix,
+            condition_number,
+            rank: 1,
+        }
+    }
+
+    fn roll() -> DofSet {
+        DofSet::new(&[Dof::Roll]).unwrap()
+    }
+
+    #[test]
+    fn a_small_change_raises_no_flag() {
+        let a = mixed(vec![vec![1.0], vec![0.5]], 10.0);
+        let b = mixed(vec![vec![1.01], vec![0.5]], 10.5);
+        let result = continuity(&a, &b, roll(), &ContinuityOptions::default());
+        assert!(result.flags.is_empty(), "{result:?}");
+        assert!((result.relative_change.unwrap() - 0.01 / 1.25f64.sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_jump_a_sign_change_and_a_condition_crossing_are_flagged() {
+        let a = mixed(vec![vec![1.0], vec![0.9]], 10.0);
+        let b = mixed(vec![vec![1.0], vec![-0.9]], 2e6);
+        let flags = continuity(&a, &b, roll(), &ContinuityOptions::default()).flags;
+        assert!(
+            flags
+                .iter()
+                .any(|f| matches!(f, ContinuityFlag::Jump { .. }))
+        );
+        assert!(
+            flags
+                .iter()
+                .any(|f| matches!(f, ContinuityFlag::SignChange { output: 1, .. }))
+        );
+        assert!(
+            flags
+                .iter()
+                .any(|f| matches!(f, ContinuityFlag::ConditionCrossed { .. }))
+        );
+    }
+
+    #[test]
+    fn a_rank_drop_is_flagged() {
+        let a = mixed(vec![vec![1.0]], 1.0);
+        let flags = continuity(
+            &a,
+            &PointState::RankDeficient { rank: 0 },
+            roll(),
+            &ContinuityOptions::default(),
+        )
+        .flags;
+        assert_eq!(
+            flags,
+            vec![ContinuityFlag::RankDrop {
+                before: 1,
+                after: 0
+            }]
+        );
+    }
+
+    #[test]
+    #[expect(clippy::float_cmp, reason = "the summary copies values, it does not compute them")]
+    fn the_summary_finds_the_least_authority_and_worst_conditioning() {
+        let mut builder = SummaryBuilder::new(roll());
+        let no_flags = Continuity::default();
+        for (t, demand, condition) in [(0.0, 3.0, 5.0), (1.0, 1.5, 50.0), (2.0, 2.0, 7.0)] {
+            let state = PointState::Mixed {
+                outputs: vec![(EffectorRef::Engine(0), OutputKind::Throttle)],
+                limits: vec![1.0],
+                matrix: vec![vec![1.0]],
+                condition_number: condition,
+                max_demand: vec![demand],
+                rank: 1,
+            };
+            builder.add(t, &state, &no_flags);
+        }
+        builder.add(3.0, &PointState::Invalid, &no_flags);
+        let summary = builder.finish();
+        assert_eq!((summary.points, summary.mixed, summary.invalid), (4, 3, 1));
+        assert_eq!(summary.least_authority[0].max_demand, 1.5);
+        assert_eq!(summary.least_authority[0].t, 1.0);
+        assert_eq!(summary.worst_condition, Some((50.0, 1.0)));
+    }
+}
