@@ -11,7 +11,9 @@ pub mod effectiveness;
 pub mod input_error;
 pub mod mixing;
 pub mod saturation;
+mod small_svd;
 pub mod tolerances;
+pub mod trajectory;
 pub mod vehicle;
 
 use dof::{Dof, DofSet};
