@@ -37,7 +37,7 @@ pub struct CachedResult {
 
 impl CachedResult {
     /// The entry's size in bytes: the document plus an estimate of the report's heap and
-    /// inline size (its matrices, labels, warnings and saturation checks).
+    /// inline size (its matrices, effector names, warnings and saturation checks).
     pub fn weight(&self) -> u64 {
         let report = &self.report;
         let mixing = &report.mixing;
@@ -55,7 +55,7 @@ impl CachedResult {
             .outputs
             .iter()
             .map(|output| {
-                std::mem::size_of_val(output) + output.label.len() + output.effector_name.len()
+                std::mem::size_of_val(output) + output.effector_name.len()
             })
             .sum::<usize>();
         let diagnostics = &mixing.diagnostics;
