@@ -1,0 +1,84 @@
+//! The Dockerfile and the Kubernetes manifests build and run what this repository really
+//! builds: the same binary, the same features, the same port, subcommands that exist.
+
+use std::path::Path;
+use std::process::Command;
+
+fn read(relative: &str) -> String {
+    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(relative)).expect("file exists")
+}
+
+/// The Dockerfile with line continuations joined.
+fn dockerfile() -> String {
+    read("Dockerfile").replace("\\\n", " ")
+}
+
+fn binary() -> &'static str {
+    env!("CARGO_BIN_EXE_mixlogic")
+}
+
+/// The port of the `MIXLOGIC_ADDR=host:port` setting in `text`.
+fn addr_port(text: &str) -> u16 {
+    let at = text.find("MIXLOGIC_ADDR").expect("MIXLOGIC_ADDR is set");
+    let rest = &text[at..];
+    let colon = rest.find(':').expect("an address has a port");
+    let digits: String = rest[colon + 1..].chars().take_while(char::is_ascii_digit).collect();
+    digits.parse().expect("a port number")
+}
+
+#[test]
+fn the_image_builds_the_crates_binary_with_its_features() {
+    let dockerfile = dockerfile();
+    let build = dockerfile
+        .lines()
+        .find(|line| line.contains("cargo build"))
+        .expect("the Dockerfile runs cargo build");
+    assert!(build.contains("--release") && build.contains("--locked"), "{build}");
+    let bin = build.split("--bin").nth(1).and_then(|rest| rest.split_whitespace().next());
+    assert_eq!(bin, Some("mixlogic"), "{build}");
+    assert!(binary().ends_with("mixlogic"), "the crate's binary is `mixlogic`");
+    let manifest = read("Cargo.toml");
+    for flag in ["--features", "-F "] {
+        if let Some(rest) = build.split(flag).nth(1) {
+            for feature in rest.split_whitespace().next().unwrap_or("").split(',') {
+                assert!(manifest.contains(&format!("\n{feature} =")), "unknown feature {feature}");
+            }
+        }
+    }
+    assert!(
+        dockerfile.contains("COPY --from=builder /build/target/release/mixlogic /usr/local/bin/mixlogic"),
+        "the runtime stage copies the binary that was built"
+    );
+}
+
+#[test]
+fn the_image_listens_where_it_exposes_and_checks_its_health_without_curl() {
+    let dockerfile = dockerfile();
+    let exposed: u16 = dockerfile
+        .lines()
+        .find_map(|line| line.trim().strip_prefix("EXPOSE "))
+        .and_then(|port| port.trim().parse().ok())
+        .expect("EXPOSE a port");
+    assert_eq!(addr_port(&dockerfile), exposed);
+    assert!(dockerfile.contains(r#"CMD ["/usr/local/bin/mixlogic", "healthcheck"]"#));
+    assert!(dockerfile.contains(r#"CMD ["serve"]"#));
+    assert!(dockerfile.contains("USER nonroot"), "the image runs as a non-root user");
+    for subcommand in ["serve", "healthcheck"] {
+        let status = Command::new(binary()).args([subcommand, "--help"]).output().expect("runs");
+        assert!(status.status.success(), "`mixlogic {subcommand}` exists");
+    }
+    let serve_help = Command::new(binary()).args(["serve", "--help"]).output().unwrap();
+    assert!(String::from_utf8_lossy(&serve_help.stdout).contains("MIXLOGIC_ADDR"));
+}
+
+#[test]
+fn the_kubernetes_deployment_matches_the_image() {
+    let deployment = read("deploy/kubernetes/deployment.yaml");
+    let exposed = addr_port(&dockerfile());
+    assert!(deployment.contains(&format!("containerPort: {exposed}")));
+    assert_eq!(addr_port(&deployment), exposed);
+    assert!(deployment.contains("path: /readyz") && deployment.contains("path: /healthz"));
+    for manifest in ["service.yaml", "hpa.yaml", "pdb.yaml", "kustomization.yaml"] {
+        assert!(!read(&format!("deploy/kubernetes/{manifest}")).is_empty());
+    }
+}
