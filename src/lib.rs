@@ -10,12 +10,14 @@
 //! - [`cache`]: the flight-condition cache of results and its canonical key.
 //! - [`http`]: the HTTP service (`mixlogic serve`): routes, errors, metrics, OpenAPI.
 //! - [`config`], [`telemetry`], [`startup`]: the service's settings, logging and lifecycle.
+//! - [`healthcheck`]: `mixlogic healthcheck`, the container's probe of `/healthz`.
 
 pub mod cache;
 pub mod cli;
 pub mod config;
 pub mod domain;
 pub mod format;
+pub mod healthcheck;
 pub mod http;
 pub mod startup;
 pub mod telemetry;

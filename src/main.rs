@@ -37,6 +37,13 @@ enum Command {
     Serve(ServeArgs),
     /// Prints the OpenAPI spec of the HTTP API (the content of `openapi/openapi.json`).
     Openapi,
+    /// Exits 0 when the service at --addr answers GET /healthz with 200 (for container
+    /// HEALTHCHECKs: no curl needed).
+    Healthcheck {
+        /// Address of the service; an unspecified host (0.0.0.0) is reached on loopback.
+        #[arg(long, env = "MIXLOGIC_ADDR", default_value = mixlogic::config::DEFAULT_ADDR)]
+        addr: String,
+    },
 }
 
 fn main() -> ExitCode {
@@ -72,5 +79,12 @@ fn main() -> ExitCode {
             print!("{}", mixlogic::http::openapi_json());
             ExitCode::SUCCESS
         }
+        Command::Healthcheck { addr } => match mixlogic::healthcheck::check(&addr) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(error) => {
+                eprintln!("mixlogic healthcheck: {error}");
+                ExitCode::from(1)
+            }
+        },
     }
 }

@@ -5,7 +5,8 @@ use std::path::Path;
 use std::process::Command;
 
 fn read(relative: &str) -> String {
-    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(relative)).expect("file exists")
+    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(relative))
+        .expect("file exists")
 }
 
 /// The Dockerfile with line continuations joined.
@@ -21,8 +22,17 @@ fn binary() -> &'static str {
 fn addr_port(text: &str) -> u16 {
     let at = text.find("MIXLOGIC_ADDR").expect("MIXLOGIC_ADDR is set");
     let rest = &text[at..];
-    let colon = rest.find(':').expect("an address has a port");
-    let digits: String = rest[colon + 1..].chars().take_while(char::is_ascii_digit).collect();
+    // The first `:` followed by a digit ends the host (a YAML key's colon is followed by a
+    // space).
+    let colon = rest
+        .match_indices(':')
+        .map(|(at, _)| at)
+        .find(|&at| rest[at + 1..].starts_with(|c: char| c.is_ascii_digit()))
+        .expect("an address has a port");
+    let digits: String = rest[colon + 1..]
+        .chars()
+        .take_while(char::is_ascii_digit)
+        .collect();
     digits.parse().expect("a port number")
 }
 
@@ -33,20 +43,33 @@ fn the_image_builds_the_crates_binary_with_its_features() {
         .lines()
         .find(|line| line.contains("cargo build"))
         .expect("the Dockerfile runs cargo build");
-    assert!(build.contains("--release") && build.contains("--locked"), "{build}");
-    let bin = build.split("--bin").nth(1).and_then(|rest| rest.split_whitespace().next());
+    assert!(
+        build.contains("--release") && build.contains("--locked"),
+        "{build}"
+    );
+    let bin = build
+        .split("--bin")
+        .nth(1)
+        .and_then(|rest| rest.split_whitespace().next());
     assert_eq!(bin, Some("mixlogic"), "{build}");
-    assert!(binary().ends_with("mixlogic"), "the crate's binary is `mixlogic`");
+    assert!(
+        binary().ends_with("mixlogic"),
+        "the crate's binary is `mixlogic`"
+    );
     let manifest = read("Cargo.toml");
     for flag in ["--features", "-F "] {
         if let Some(rest) = build.split(flag).nth(1) {
             for feature in rest.split_whitespace().next().unwrap_or("").split(',') {
-                assert!(manifest.contains(&format!("\n{feature} =")), "unknown feature {feature}");
+                assert!(
+                    manifest.contains(&format!("\n{feature} =")),
+                    "unknown feature {feature}"
+                );
             }
         }
     }
     assert!(
-        dockerfile.contains("COPY --from=builder /build/target/release/mixlogic /usr/local/bin/mixlogic"),
+        dockerfile
+            .contains("COPY --from=builder /build/target/release/mixlogic /usr/local/bin/mixlogic"),
         "the runtime stage copies the binary that was built"
     );
 }
@@ -62,12 +85,21 @@ fn the_image_listens_where_it_exposes_and_checks_its_health_without_curl() {
     assert_eq!(addr_port(&dockerfile), exposed);
     assert!(dockerfile.contains(r#"CMD ["/usr/local/bin/mixlogic", "healthcheck"]"#));
     assert!(dockerfile.contains(r#"CMD ["serve"]"#));
-    assert!(dockerfile.contains("USER nonroot"), "the image runs as a non-root user");
+    assert!(
+        dockerfile.contains("USER nonroot"),
+        "the image runs as a non-root user"
+    );
     for subcommand in ["serve", "healthcheck"] {
-        let status = Command::new(binary()).args([subcommand, "--help"]).output().expect("runs");
+        let status = Command::new(binary())
+            .args([subcommand, "--help"])
+            .output()
+            .expect("runs");
         assert!(status.status.success(), "`mixlogic {subcommand}` exists");
     }
-    let serve_help = Command::new(binary()).args(["serve", "--help"]).output().unwrap();
+    let serve_help = Command::new(binary())
+        .args(["serve", "--help"])
+        .output()
+        .unwrap();
     assert!(String::from_utf8_lossy(&serve_help.stdout).contains("MIXLOGIC_ADDR"));
 }
 

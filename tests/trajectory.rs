@@ -28,7 +28,10 @@ fn patched_batch(name: &str, points: Vec<Value>) -> Value {
 }
 
 #[test]
-#[expect(clippy::float_cmp, reason = "a point's time is copied from the request")]
+#[expect(
+    clippy::float_cmp,
+    reason = "a point's time is copied from the request"
+)]
 fn each_point_is_the_single_request_with_its_vehicle_patched() {
     let base = fixture("reentry_6dof");
     let request = patched_batch(

@@ -54,9 +54,7 @@ impl CachedResult {
             .effectiveness
             .outputs
             .iter()
-            .map(|output| {
-                std::mem::size_of_val(output) + output.effector_name.len()
-            })
+            .map(|output| std::mem::size_of_val(output) + output.effector_name.len())
             .sum::<usize>();
         let diagnostics = &mixing.diagnostics;
         let vectors = (diagnostics.rank.singular_values.len()

@@ -412,7 +412,10 @@ mod tests {
     }
 
     #[test]
-    #[expect(clippy::float_cmp, reason = "the summary copies values, it does not compute them")]
+    #[expect(
+        clippy::float_cmp,
+        reason = "the summary copies values, it does not compute them"
+    )]
     fn the_summary_finds_the_least_authority_and_worst_conditioning() {
         let mut builder = SummaryBuilder::new(roll());
         let no_flags = Continuity::default();
