@@ -13,6 +13,8 @@ pub const DEFAULT_CACHE_MAX_ENTRIES: u64 = 10_000;
 pub const DEFAULT_CACHE_MAX_BYTES: u64 = 256 * 1024 * 1024;
 /// Default largest request body: 1 MiB.
 pub const DEFAULT_BODY_LIMIT_BYTES: usize = 1024 * 1024;
+/// Default largest batch request body (`POST /v1/mixing/batch`): 64 MiB.
+pub const DEFAULT_BATCH_BODY_LIMIT_BYTES: usize = 64 * 1024 * 1024;
 /// Default time a request may take, body upload included: 10 s.
 pub const DEFAULT_REQUEST_TIMEOUT_MS: u64 = 10_000;
 /// Default most requests served at once; further ones are refused with 503.
@@ -48,6 +50,9 @@ pub struct ServeArgs {
     /// Largest accepted request body, bytes; larger ones get 413.
     #[arg(long, env = "MIXLOGIC_BODY_LIMIT_BYTES", default_value_t = DEFAULT_BODY_LIMIT_BYTES)]
     pub body_limit_bytes: usize,
+    /// Largest accepted batch request body, bytes; larger ones get 413.
+    #[arg(long, env = "MIXLOGIC_BATCH_BODY_LIMIT_BYTES", default_value_t = DEFAULT_BATCH_BODY_LIMIT_BYTES)]
+    pub batch_body_limit_bytes: usize,
     /// Milliseconds a request may take, body upload included; slower ones get 408.
     #[arg(long, env = "MIXLOGIC_REQUEST_TIMEOUT_MS", default_value_t = DEFAULT_REQUEST_TIMEOUT_MS,
           value_parser = clap::value_parser!(u64).range(1..))]
@@ -75,6 +80,8 @@ pub struct Config {
     pub cache: CacheLimits,
     /// Largest accepted request body, bytes.
     pub body_limit_bytes: usize,
+    /// Largest accepted batch request body, bytes.
+    pub batch_body_limit_bytes: usize,
     /// Time a request may take, body upload included.
     pub request_timeout: Duration,
     /// Most requests served at once.
@@ -92,6 +99,7 @@ impl Default for Config {
                 time_to_live: None,
             },
             body_limit_bytes: DEFAULT_BODY_LIMIT_BYTES,
+            batch_body_limit_bytes: DEFAULT_BATCH_BODY_LIMIT_BYTES,
             request_timeout: Duration::from_millis(DEFAULT_REQUEST_TIMEOUT_MS),
             max_concurrent_requests: DEFAULT_MAX_CONCURRENT_REQUESTS,
             cors_allow_origins: Vec::new(),
@@ -108,6 +116,7 @@ impl From<&ServeArgs> for Config {
                 time_to_live: args.cache_ttl_seconds.map(Duration::from_secs),
             },
             body_limit_bytes: args.body_limit_bytes,
+            batch_body_limit_bytes: args.batch_body_limit_bytes,
             request_timeout: Duration::from_millis(args.request_timeout_ms),
             max_concurrent_requests: args.max_concurrent_requests,
             cors_allow_origins: args.cors_allow_origins.clone(),

@@ -5,8 +5,6 @@ use mixlogic::cache::CacheLimits;
 use mixlogic::config::Config;
 use mixlogic::domain::compute;
 use mixlogic::format::TextFormat;
-use mixlogic::http::app;
-use mixlogic::startup::serve;
 use mixlogic::wire::parse::parse_problem;
 use mixlogic::wire::request::MixingRequest;
 use mixlogic::wire::result::MixingDocument;
@@ -16,76 +14,11 @@ use std::net::SocketAddr;
 use std::path::Path;
 use std::time::Duration;
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
-use tokio::net::{TcpListener, TcpStream};
-use tokio::sync::oneshot;
-use tokio::task::JoinHandle;
+use tokio::net::TcpStream;
 
-/// A running server and the means to stop it.
-struct Server {
-    addr: SocketAddr,
-    client: reqwest::Client,
-    stop: Option<oneshot::Sender<()>>,
-    task: JoinHandle<std::io::Result<()>>,
-}
+mod common;
 
-impl Server {
-    async fn start(config: Config) -> Self {
-        let listener = TcpListener::bind("127.0.0.1:0").await.expect("bind");
-        let addr = listener.local_addr().expect("address");
-        let (stop, stopped) = oneshot::channel::<()>();
-        let task = tokio::spawn(serve(listener, app(&config), async move {
-            let _ = stopped.await;
-        }));
-        Self {
-            addr,
-            client: reqwest::Client::new(),
-            stop: Some(stop),
-            task,
-        }
-    }
-
-    async fn default() -> Self {
-        Self::start(Config::default()).await
-    }
-
-    fn url(&self, path: &str) -> String {
-        format!("http://{}{path}", self.addr)
-    }
-
-    async fn post_json(&self, path: &str, body: impl Into<reqwest::Body>) -> reqwest::Response {
-        self.client
-            .post(self.url(path))
-            .header("content-type", "application/json")
-            .body(body)
-            .send()
-            .await
-            .expect("request sent")
-    }
-
-    async fn get(&self, path: &str) -> reqwest::Response {
-        self.client
-            .get(self.url(path))
-            .send()
-            .await
-            .expect("request sent")
-    }
-
-    /// The value of the integer metric `name`.
-    async fn metric(&self, name: &str) -> u64 {
-        let text = self.get("/metrics").await.text().await.expect("metrics");
-        text.lines()
-            .find_map(|line| line.strip_prefix(name)?.strip_prefix(' ')?.parse().ok())
-            .unwrap_or_else(|| panic!("no metric {name} in\n{text}"))
-    }
-
-    /// Stops accepting, waits for the requests in flight and returns how serving ended.
-    async fn shut_down(mut self) -> std::io::Result<()> {
-        if let Some(stop) = self.stop.take() {
-            let _ = stop.send(());
-        }
-        self.task.await.expect("server task")
-    }
-}
+use common::Server;
 
 fn fixture_names() -> Vec<String> {
     let mut names: Vec<String> =

@@ -5,6 +5,7 @@
 //! Equation numbers refer to the specification, `effector-combination-logic.md` (Flixan's
 //! section 7).
 
+pub mod allocation;
 pub mod dof;
 pub mod effectiveness;
 pub mod input_error;

@@ -3,11 +3,13 @@
 //! that axum's own rejections never reach a client in their plain-text form.
 
 use super::AppState;
+use super::batch::Framing;
 use super::error::AppError;
 use crate::cache::CacheKey;
 use crate::domain::{MixingProblem, ProblemSpec};
 use crate::format::TextFormat;
-use crate::wire::parse::parse_problem;
+use crate::wire::batch::{Batch, BatchRequest};
+use crate::wire::parse::{parse_document, parse_problem};
 use axum::body::Bytes;
 use axum::extract::{FromRequest, FromRequestParts, Path, Request};
 use axum::http::{HeaderMap, header, request::Parts};
@@ -23,28 +25,79 @@ impl FromRequest<AppState> for JsonBody {
     type Rejection = AppError;
 
     async fn from_request(request: Request, state: &AppState) -> Result<Self, AppError> {
-        require_json(request.headers())?;
-        let limit = state.body_limit_bytes;
-        let declared = request
-            .headers()
-            .get(header::CONTENT_LENGTH)
-            .and_then(|value| value.to_str().ok())
-            .and_then(|value| value.parse::<u64>().ok());
-        if declared.is_some_and(|length| length > limit as u64) {
-            return Err(AppError::PayloadTooLarge { limit });
+        read_json(request, state.body_limit_bytes).await.map(Self)
+    }
+}
+
+/// Reads the body of a request declared JSON, refusing more than `limit` bytes.
+async fn read_json(request: Request, limit: usize) -> Result<Bytes, AppError> {
+    require_json(request.headers())?;
+    let declared = request
+        .headers()
+        .get(header::CONTENT_LENGTH)
+        .and_then(|value| value.to_str().ok())
+        .and_then(|value| value.parse::<u64>().ok());
+    if declared.is_some_and(|length| length > limit as u64) {
+        return Err(AppError::PayloadTooLarge { limit });
+    }
+    let body = Limited::new(request.into_body(), limit)
+        .collect()
+        .await
+        .map_err(|error| {
+            if error.downcast_ref::<LengthLimitError>().is_some() {
+                AppError::PayloadTooLarge { limit }
+            } else {
+                AppError::BodyUnreadable
+            }
+        })?
+        .to_bytes();
+    Ok(body)
+}
+
+/// A batch request read within the batch body limit, parsed and checked on the blocking
+/// pool (a batch body can be tens of megabytes).
+#[derive(Debug)]
+pub struct CheckedBatch(pub Batch);
+
+impl FromRequest<AppState> for CheckedBatch {
+    type Rejection = AppError;
+
+    async fn from_request(request: Request, state: &AppState) -> Result<Self, AppError> {
+        let body = read_json(request, state.batch_body_limit_bytes).await?;
+        let checked = tokio::task::spawn_blocking(move || {
+            let document: BatchRequest = parse_document(&body)?;
+            Batch::new(document)
+        })
+        .await
+        .map_err(|error| AppError::Internal(format!("batch parsing: {error}")))?;
+        Ok(Self(checked?))
+    }
+}
+
+/// How the client wants a batch framed, from `Accept`: `application/x-ndjson` streams one
+/// point per line; `application/json`, `*/*` or no `Accept` give one document.
+impl<S: Send + Sync> FromRequestParts<S> for Framing {
+    type Rejection = AppError;
+
+    async fn from_request_parts(parts: &mut Parts, _state: &S) -> Result<Self, AppError> {
+        let Some(accept) = parts.headers.get(header::ACCEPT) else {
+            return Ok(Framing::Json);
+        };
+        let accept = String::from_utf8_lossy(accept.as_bytes()).to_ascii_lowercase();
+        let ranges: Vec<&str> = accept
+            .split(',')
+            .map(|range| range.split(';').next().unwrap_or("").trim())
+            .collect();
+        if ranges.contains(&"application/x-ndjson") {
+            Ok(Framing::NdJson)
+        } else if ranges
+            .iter()
+            .any(|range| matches!(*range, "application/json" | "application/*" | "*/*"))
+        {
+            Ok(Framing::Json)
+        } else {
+            Err(AppError::NotAcceptable)
         }
-        let body = Limited::new(request.into_body(), limit)
-            .collect()
-            .await
-            .map_err(|error| {
-                if error.downcast_ref::<LengthLimitError>().is_some() {
-                    AppError::PayloadTooLarge { limit }
-                } else {
-                    AppError::BodyUnreadable
-                }
-            })?
-            .to_bytes();
-        Ok(Self(body))
     }
 }
 

@@ -2,9 +2,13 @@
 //! what it says. No validation or maths here.
 
 use super::AppState;
-use super::documents::{MixingResponse, SaturationResponse, StatusDocument};
+use super::batch::{self, Framing};
+use super::documents::{BatchResponse, MixingResponse, SaturationResponse, StatusDocument};
 use super::error::{AppError, ProblemBody, ProblemDocument};
-use super::extract::{CheckedProblem, IfNoneMatch, JsonBody, KeyPath, Representation};
+use super::extract::{
+    CheckedBatch, CheckedProblem, IfNoneMatch, JsonBody, KeyPath, Representation,
+};
+use crate::wire::batch::BatchRequest;
 use crate::wire::request::{MixingRequest, SaturationRequest};
 use axum::Json;
 use axum::extract::State;
@@ -129,6 +133,45 @@ pub async fn post_saturation(
     request: CheckedProblem<SaturationRequest>,
 ) -> Result<Json<SaturationResponse>, AppError> {
     state.results.saturation(&request.problem)
+}
+
+/// Computes the mixing logic at every point of a trajectory, in one request.
+///
+/// The points are RFC 7386 merge patches of a base vehicle (`points`) or full vehicles
+/// (`vehicles`). Each goes through the same flight-condition cache as a single request, in
+/// parallel across cores; the answer comes in request order, streamed: one JSON document by
+/// default, or one line per point with `Accept: application/x-ndjson` (memory stays bounded
+/// whatever the batch size). A refused point carries its problem (pointers inside that
+/// point) and spares the others. Each point after the first carries its continuity with the
+/// one before; the summary gives per DOF the least authority over the trajectory and the
+/// worst conditioning.
+#[utoipa::path(
+    post,
+    path = "/v1/mixing/batch",
+    tag = "mixing",
+    request_body(content = BatchRequest, content_type = "application/json",
+                 description = "A base request and its trajectory."),
+    responses(
+        (status = 200, description = "One result per point, in order, and a summary.",
+         content(
+             (BatchResponse = "application/json"),
+             (String = "application/x-ndjson"),
+         )),
+        (status = 400, description = "The body is not JSON.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 406, description = "Neither JSON nor NDJSON is acceptable.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 413, description = "The body exceeds the batch body limit.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 415, description = "The body is not declared `application/json`.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 422, description = "The batch breaks the schema or its own rules (a single faulty point does not: it is answered in place).", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
+    ),
+)]
+pub async fn post_batch(
+    State(state): State<AppState>,
+    framing: Framing,
+    CheckedBatch(batch): CheckedBatch,
+) -> Response {
+    batch::respond(state.results.clone(), batch, framing)
 }
 
 /// Liveness: the process answers.

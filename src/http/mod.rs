@@ -8,6 +8,7 @@
 //! - [`documents`]: response bodies beyond the v1 result document.
 //! - [`metrics`]: request metrics and the Prometheus exposition.
 
+pub mod batch;
 pub mod documents;
 pub mod error;
 pub mod extract;
@@ -52,6 +53,8 @@ pub struct AppState {
     pub metrics: Arc<Metrics>,
     /// Largest accepted request body, bytes.
     pub body_limit_bytes: usize,
+    /// Largest accepted batch request body, bytes.
+    pub batch_body_limit_bytes: usize,
 }
 
 #[derive(OpenApi)]
@@ -78,6 +81,7 @@ fn api() -> (Router<AppState>, utoipa::openapi::OpenApi) {
         .routes(routes!(handlers::post_mixing))
         .routes(routes!(handlers::get_mixing))
         .routes(routes!(handlers::post_saturation))
+        .routes(routes!(handlers::post_batch))
         .routes(routes!(handlers::healthz))
         .routes(routes!(handlers::readyz))
         .routes(routes!(handlers::metrics))
@@ -136,6 +140,7 @@ pub fn app(config: &Config) -> Router {
         results: Results::new(ResultCache::new(config.cache)),
         metrics: Arc::new(Metrics::default()),
         body_limit_bytes: config.body_limit_bytes,
+        batch_body_limit_bytes: config.batch_body_limit_bytes,
     };
     let (router, spec) = api();
     let x_request_id = HeaderName::from_static("x-request-id");

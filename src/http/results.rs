@@ -92,6 +92,19 @@ impl Results {
         Ok(represent(&key, &result, true, representation, etag))
     }
 
+    /// The cached result of `problem`, or the one computed for it now (once, however many
+    /// ask at the same time), with its key. A refusal (rank deficiency) comes with the key.
+    pub async fn lookup(
+        &self,
+        problem: &MixingProblem,
+    ) -> Result<(CacheKey, Lookup), (CacheKey, AppError)> {
+        let key = CacheKey::of(problem);
+        match self.cache.get_or_compute(key, || computed(problem)).await {
+            Ok(lookup) => Ok((key, lookup)),
+            Err(error) => Err((key, error.as_ref().clone())),
+        }
+    }
+
     /// The saturation checks of `problem`'s demands; not cached, as a saturation request is
     /// usually one of a kind.
     pub fn saturation(

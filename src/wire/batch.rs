@@ -3,18 +3,20 @@
 use super::merge_patch::merge_patch;
 use super::parse::{RequestError, data_fault};
 use super::request::{DofName, MixingRequest, OptionsDocument, VehicleDocument};
+use crate::domain::dof::{Dof, DofSet};
 use crate::domain::input_error::{FieldPath, InputError, InputErrors, PathSegment};
 use crate::domain::trajectory::ContinuityOptions;
 use crate::domain::{MixingProblem, ProblemSpec};
 use serde::Deserialize;
 use serde_json::Value;
+use utoipa::ToSchema;
 
 /// Most points in one batch.
 pub const MAX_BATCH_POINTS: usize = 100_000;
 
 /// `POST /v1/mixing/batch`: a base request and its trajectory, either as merge patches of the
 /// base vehicle (`points`) or as full vehicles (`vehicles`).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BatchRequest {
     /// Short name of every point's matrix (default `Kmix`).
@@ -23,7 +25,8 @@ pub struct BatchRequest {
     pub title: Option<String>,
     /// The controlled directions, as in a single request.
     pub dofs: Vec<DofName>,
-    /// The base vehicle that `points` patch; required with `points`.
+    /// The base vehicle that `points` patch (a v1 vehicle); required with `points`.
+    #[schema(value_type = Option<super::request::VehicleDocument>)]
     pub vehicle: Option<Value>,
     /// Numerical settings for every point.
     pub options: Option<OptionsDocument>,
@@ -33,6 +36,7 @@ pub struct BatchRequest {
     pub points: Option<Vec<BatchPoint>>,
     /// The trajectory as full vehicles, in time order; point k has `t` = k unless `times`
     /// gives the times.
+    #[schema(value_type = Option<Vec<super::request::VehicleDocument>>)]
     pub vehicles: Option<Vec<Value>>,
     /// Times of the `vehicles`, one each.
     pub times: Option<Vec<f64>>,
@@ -40,13 +44,15 @@ pub struct BatchRequest {
 
 /// One time point: an RFC 7386 merge patch of the base vehicle (objects merge, arrays are
 /// replaced whole, `null` removes a member).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BatchPoint {
     /// Time of the point, s.
     pub t: f64,
-    /// The merge patch; `{}` (the default) is the base vehicle itself.
+    /// The merge patch of the base vehicle, e.g. `{"mass": 95000, "aero":
+    /// {"dynamic_pressure": 610}}`; `{}` (the default) is the base vehicle itself.
     #[serde(default = "empty_patch")]
+    #[schema(value_type = Object)]
     pub patch: Value,
 }
 
@@ -55,7 +61,7 @@ fn empty_patch() -> Value {
 }
 
 /// Continuity thresholds; every field optional.
-#[derive(Debug, Clone, Copy, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ContinuityDocument {
     /// Relative Frobenius change of Kmix between consecutive points above which the step is
@@ -79,6 +85,7 @@ enum Source<'a> {
 #[derive(Debug, Clone)]
 pub struct Batch {
     request: BatchRequest,
+    dofs: DofSet,
     /// Continuity thresholds, defaults applied.
     pub continuity: ContinuityOptions,
 }
@@ -168,14 +175,27 @@ impl Batch {
         {
             continuity.condition_warning = level;
         }
-        if faults.is_empty() {
-            Ok(Self {
+        let listed: Vec<Dof> = request.dofs.iter().copied().map(Dof::from).collect();
+        let dofs = DofSet::new(&listed).map_err(|errors| {
+            errors
+                .into_iter()
+                .map(|e| InputError::new(e.path.under(&root.clone().key("dofs")), e.message))
+                .collect::<InputErrors>()
+        });
+        match dofs {
+            Ok(dofs) if faults.is_empty() => Ok(Self {
                 request,
+                dofs,
                 continuity,
-            })
-        } else {
-            Err(RequestError::Invalid(faults))
+            }),
+            Ok(_) => Err(RequestError::Invalid(faults)),
+            Err(dof_faults) => Err(RequestError::Invalid([dof_faults, faults].concat())),
         }
+    }
+
+    /// The directions every point controls.
+    pub fn dofs(&self) -> DofSet {
+        self.dofs
     }
 
     /// How many points.

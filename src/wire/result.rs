@@ -183,52 +183,69 @@ impl SaturationDocument {
     }
 }
 
+impl OutputDocument {
+    /// One document per output (row) of `mixing`.
+    pub fn all(mixing: &Mixing) -> Vec<Self> {
+        mixing
+            .effectiveness
+            .outputs
+            .iter()
+            .map(|output| OutputDocument {
+                label: output.label(),
+                effector: output.effector_name.clone(),
+                kind: output.kind.name(),
+                max: output.max,
+                unit: output.kind.unit(),
+            })
+            .collect()
+    }
+}
+
+impl DiagnosticsDocument {
+    /// The diagnostics of `mixing`.
+    pub fn new(mixing: &Mixing) -> Self {
+        let dofs = mixing.dofs();
+        let outputs = &mixing.effectiveness.outputs;
+        let diagnostics = &mixing.diagnostics;
+        Self {
+            rank: diagnostics.rank.rank,
+            singular_values: diagnostics.rank.singular_values.clone(),
+            rank_threshold: diagnostics.rank.rank_threshold,
+            condition_number: diagnostics.condition_number,
+            identity_residual: diagnostics.identity_residual,
+            max_demand: per_dof(dofs, diagnostics.max_demand.iter().copied()),
+            limiting_effector: per_dof(
+                dofs,
+                diagnostics
+                    .limiting_output
+                    .iter()
+                    .map(|&i| outputs[i].effector_name.clone()),
+            ),
+            limiting_output: per_dof(
+                dofs,
+                diagnostics
+                    .limiting_output
+                    .iter()
+                    .map(|&i| outputs[i].label()),
+            ),
+        }
+    }
+}
+
 impl MixingDocument {
     pub fn new(report: &MixingReport) -> Self {
         let mixing = &report.mixing;
         let dofs = mixing.dofs();
-        let outputs = &mixing.effectiveness.outputs;
-        let diagnostics = &mixing.diagnostics;
         Self {
             name: report.name.clone(),
             title: report.title.clone(),
             dofs: dofs.iter().map(Dof::name).collect(),
             inputs: dofs.iter().map(Dof::input_label).collect(),
-            outputs: outputs
-                .iter()
-                .map(|output| OutputDocument {
-                    label: output.label(),
-                    effector: output.effector_name.clone(),
-                    kind: output.kind.name(),
-                    max: output.max,
-                    unit: output.kind.unit(),
-                })
-                .collect(),
+            outputs: OutputDocument::all(mixing),
             matrix: rows_of(&mixing.matrix),
             normalized_matrix: rows_of(&mixing.normalized),
             effectiveness: rows_of(&mixing.effectiveness.matrix),
-            diagnostics: DiagnosticsDocument {
-                rank: diagnostics.rank.rank,
-                singular_values: diagnostics.rank.singular_values.clone(),
-                rank_threshold: diagnostics.rank.rank_threshold,
-                condition_number: diagnostics.condition_number,
-                identity_residual: diagnostics.identity_residual,
-                max_demand: per_dof(dofs, diagnostics.max_demand.iter().copied()),
-                limiting_effector: per_dof(
-                    dofs,
-                    diagnostics
-                        .limiting_output
-                        .iter()
-                        .map(|&i| outputs[i].effector_name.clone()),
-                ),
-                limiting_output: per_dof(
-                    dofs,
-                    diagnostics
-                        .limiting_output
-                        .iter()
-                        .map(|&i| outputs[i].label()),
-                ),
-            },
+            diagnostics: DiagnosticsDocument::new(mixing),
             warnings: report.warnings.clone(),
             saturation: (!report.saturation.is_empty()).then(|| {
                 report

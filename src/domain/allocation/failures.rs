@@ -1,0 +1,325 @@
+//! Effector failures: an effector switched `off` or `stuck` at a position.
+//!
+//! `off`: every output of the effector leaves the allocation and is held at 0 (the gimbal at
+//! its mounting position, the throttle at nominal thrust, the surface at zero deflection).
+//! The loss of an engine's nominal thrust itself is a change of the vehicle (its trim), not
+//! of the allocation, and is not modelled here.
+//!
+//! `stuck`: every output of the effector leaves the allocation and is held at the stated
+//! position; a position left out is held at 0. The positions map to normalized commands
+//! u = position / limit:
+//!
+//! | field | effector | output | u |
+//! | --- | --- | --- | --- |
+//! | `pitch_deg` | double-gimbal engine | pitch gimbal δy | pitch_deg / max_pitch_deg |
+//! | `yaw_deg` | double-gimbal engine | yaw gimbal δz | yaw_deg / max_yaw_deg |
+//! | `deflection_deg` | single-gimbal engine | skewed gimbal δγ | deflection_deg / hypot(max_pitch_deg, max_yaw_deg) |
+//! | `deflection_deg` | surface | δcs | deflection_deg / max_deflection_deg |
+//! | `fraction` | throttling engine | throttle D_Th | fraction / max_fraction |
+//!
+//! Each |u| must be ≤ 1: an actuator cannot stick beyond its own limit.
+
+use crate::domain::effectiveness::{Effectiveness, OutputKind};
+use crate::domain::input_error::{Faults, FieldPath, InputErrors};
+use crate::domain::tolerances::SATURATION_SLACK;
+
+/// Where a stuck effector is held, each position `None` meaning 0.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StuckPositionSpec {
+    /// Pitch deflection δy of a double gimbal, degrees.
+    pub pitch_deg: Option<f64>,
+    /// Yaw deflection δz of a double gimbal, degrees.
+    pub yaw_deg: Option<f64>,
+    /// Deflection of a single gimbal along its skewed axis, or of a surface, degrees.
+    pub deflection_deg: Option<f64>,
+    /// Throttle command D_Th, the thrust variation as a fraction of nominal thrust.
+    pub fraction: Option<f64>,
+}
+
+/// How an effector failed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FailureModeSpec {
+    /// Removed from the allocation, held at 0.
+    Off,
+    /// Held at a position.
+    Stuck(StuckPositionSpec),
+}
+
+/// One failure as a request states it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FailureSpec {
+    /// The effector's name (engines and surfaces share one namespace).
+    pub effector: String,
+    pub mode: FailureModeSpec,
+}
+
+/// What allocation may do with one output.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum OutputState {
+    /// Allocated: any normalized command in [−1, 1].
+    Free,
+    /// Failed off: held at 0.
+    Off,
+    /// Failed stuck: held at this normalized command, |u| ≤ 1.
+    Stuck { normalized: f64 },
+}
+
+impl OutputState {
+    /// The held normalized command of a failed output; `None` for a free one.
+    pub fn held(self) -> Option<f64> {
+        match self {
+            OutputState::Free => None,
+            OutputState::Off => Some(0.0),
+            OutputState::Stuck { normalized } => Some(normalized),
+        }
+    }
+
+    /// Whether the output failed (off or stuck).
+    pub fn is_failed(self) -> bool {
+        self != OutputState::Free
+    }
+}
+
+/// Checked failures, resolved to one state per output of an effectiveness matrix.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Failures {
+    states: Vec<OutputState>,
+    effectors: Vec<String>,
+}
+
+impl Failures {
+    /// No failure: every output free.
+    pub fn none(effectiveness: &Effectiveness) -> Self {
+        Self {
+            states: vec![OutputState::Free; effectiveness.outputs.len()],
+            effectors: Vec::new(),
+        }
+    }
+
+    /// Every output of each named effector off, for the what-if enumeration; names are
+    /// taken as they are (they come from the outputs).
+    pub(crate) fn off(effectiveness: &Effectiveness, names: &[&str]) -> Self {
+        let states = effectiveness
+            .outputs
+            .iter()
+            .map(|output| {
+                if names.contains(&output.effector_name.as_str()) {
+                    OutputState::Off
+                } else {
+                    OutputState::Free
+                }
+            })
+            .collect();
+        Self {
+            states,
+            effectors: names.iter().map(|name| name.to_string()).collect(),
+        }
+    }
+
+    /// Checks `specs` against the outputs of `effectiveness`. Faults are located at
+    /// `failures/INDEX/FIELD` (`failures/0/pitch_deg`): the effector must have commands (a
+    /// gimbal, throttle or surface) and fail once; a stuck position must be finite, apply to
+    /// the effector (see the module table) and lie within its limit.
+    pub fn new(effectiveness: &Effectiveness, specs: &[FailureSpec]) -> Result<Self, InputErrors> {
+        let mut faults = Faults::default();
+        let mut failures = Self::none(effectiveness);
+        for (index, spec) in specs.iter().enumerate() {
+            let at = FieldPath::root().key("failures").index(index);
+            let name = spec.effector.as_str();
+            if failures.effectors.iter().any(|failed| failed == name) {
+                faults.push(at.key("effector"), format!("`{name}` fails more than once"));
+                continue;
+            }
+            let outputs: Vec<usize> = effectiveness
+                .outputs
+                .iter()
+                .enumerate()
+                .filter(|(_, output)| output.effector_name == name)
+                .map(|(position, _)| position)
+                .collect();
+            if outputs.is_empty() {
+                faults.push(
+                    at.key("effector"),
+                    format!("`{name}` is no effector with commands (gimbal, throttle or surface) of this vehicle"),
+                );
+                continue;
+            }
+            failures.effectors.push(name.to_string());
+            match spec.mode {
+                FailureModeSpec::Off => {
+                    for position in outputs {
+                        failures.states[position] = OutputState::Off;
+                    }
+                }
+                FailureModeSpec::Stuck(stuck) => {
+                    resolve_stuck(
+                        &mut faults,
+                        &at,
+                        effectiveness,
+                        &outputs,
+                        stuck,
+                        &mut failures.states,
+                    );
+                }
+            }
+        }
+        faults.finish(|| failures)
+    }
+
+    /// One state per output, in output order.
+    pub fn states(&self) -> &[OutputState] {
+        &self.states
+    }
+
+    /// The failed effectors' names, in request order.
+    pub fn effectors(&self) -> &[String] {
+        &self.effectors
+    }
+}
+
+/// The stuck position field that drives an output kind.
+fn field_of(kind: OutputKind) -> &'static str {
+    match kind {
+        OutputKind::PitchGimbal => "pitch_deg",
+        OutputKind::YawGimbal => "yaw_deg",
+        OutputKind::SingleGimbal | OutputKind::Surface => "deflection_deg",
+        OutputKind::Throttle => "fraction",
+    }
+}
+
+fn resolve_stuck(
+    faults: &mut Faults,
+    at: &FieldPath,
+    effectiveness: &Effectiveness,
+    outputs: &[usize],
+    stuck: StuckPositionSpec,
+    states: &mut [OutputState],
+) {
+    let given = [
+        ("pitch_deg", stuck.pitch_deg),
+        ("yaw_deg", stuck.yaw_deg),
+        ("deflection_deg", stuck.deflection_deg),
+        ("fraction", stuck.fraction),
+    ];
+    let applicable: Vec<&str> = outputs
+        .iter()
+        .map(|&position| field_of(effectiveness.outputs[position].kind))
+        .collect();
+    for (field, value) in given {
+        if value.is_some() && !applicable.contains(&field) {
+            let name = &effectiveness.outputs[outputs[0]].effector_name;
+            faults.push(
+                at.clone().key(field),
+                format!(
+                    "does not apply to `{name}`, whose stuck position is given by {}",
+                    applicable.join(", ")
+                ),
+            );
+        }
+    }
+    for &position in outputs {
+        let output = &effectiveness.outputs[position];
+        let field = field_of(output.kind);
+        let value = given
+            .iter()
+            .find(|(name, _)| *name == field)
+            .and_then(|(_, value)| *value)
+            .unwrap_or(0.0);
+        let path = at.clone().key(field);
+        if !faults.finite(path.clone(), value) {
+            continue;
+        }
+        let (limit, unit) = if output.kind == OutputKind::Throttle {
+            (output.max, "")
+        } else {
+            (output.max.to_degrees(), "°")
+        };
+        let normalized = if output.kind == OutputKind::Throttle {
+            value / output.max
+        } else {
+            value.to_radians() / output.max
+        };
+        // The slack lets a position stated exactly at the limit survive the degree–radian
+        // round trip.
+        if normalized.abs() > 1.0 + SATURATION_SLACK {
+            faults.push(
+                path,
+                format!(
+                    "must be within the limit ±{limit}{unit} of `{}`, got {value}",
+                    output.label()
+                ),
+            );
+            continue;
+        }
+        states[position] = OutputState::Stuck {
+            normalized: normalized.clamp(-1.0, 1.0),
+        };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::domain::dof::{Dof, DofSet};
+    use crate::domain::effectiveness::{EffectorRef, Output};
+    use faer::Mat;
+
+    fn output(kind: OutputKind, effector: &str, max: f64) -> Output {
+        Output {
+            kind,
+            effector: EffectorRef::Engine(0),
+            effector_name: effector.to_string(),
+            max,
+        }
+    }
+
+    fn booster() -> Effectiveness {
+        Effectiveness {
+            dofs: DofSet::new(&[Dof::Pitch]).unwrap(),
+            outputs: vec![
+                output(OutputKind::PitchGimbal, "Booster", 6f64.to_radians()),
+                output(OutputKind::YawGimbal, "Booster", 6f64.to_radians()),
+                output(OutputKind::Throttle, "Booster", 0.375),
+            ],
+            matrix: Mat::from_fn(1, 3, |_, column| column as f64 + 1.0),
+        }
+    }
+
+    #[test]
+    fn stuck_positions_map_to_normalized_commands() {
+        let stuck = FailureSpec {
+            effector: "Booster".to_string(),
+            mode: FailureModeSpec::Stuck(StuckPositionSpec {
+                pitch_deg: Some(-6.0),
+                fraction: Some(0.1875),
+                ..StuckPositionSpec::default()
+            }),
+        };
+        let failures = Failures::new(&booster(), &[stuck]).unwrap();
+        let held: Vec<f64> = failures
+            .states()
+            .iter()
+            .map(|state| state.held().unwrap())
+            .collect();
+        // Pitch at its limit, yaw left out (held at 0), throttle at half its range.
+        assert!((held[0] + 1.0).abs() < 1e-15, "{held:?}");
+        assert!(held[1].abs() < 1e-15, "{held:?}");
+        assert!((held[2] - 0.5).abs() < 1e-15, "{held:?}");
+    }
+
+    #[test]
+    fn off_holds_every_output_at_zero() {
+        let off = FailureSpec {
+            effector: "Booster".to_string(),
+            mode: FailureModeSpec::Off,
+        };
+        let failures = Failures::new(&booster(), &[off]).unwrap();
+        assert!(
+            failures
+                .states()
+                .iter()
+                .all(|state| *state == OutputState::Off)
+        );
+        assert_eq!(failures.effectors(), ["Booster".to_string()]);
+    }
+}

@@ -1,0 +1,182 @@
+//! Constrained control allocation beyond the linear Kmix of eq. 6.4: allocation inside every
+//! effector limit, attainable accelerations, effector failures and weights.
+//!
+//! Everything works in normalized commands u (u_i = δ_i/δ_i,max, |u_i| ≤ 1, the input of
+//! eq. 6.3), so that the limits are the unit box and A is the normalized effectiveness of
+//! [`crate::domain::effectiveness`]; physical commands δ_i = u_i·δ_i,max (rad or fraction)
+//! are reported beside them.
+//!
+//! The flow: check the request's [`failures::FailureSpec`]s and [`weights::WeightsSpec`]
+//! against an [`Effectiveness`](crate::domain::effectiveness::Effectiveness), prepare an
+//! [`Allocator`] (which reconfigures Kn on the effectors left and fails with
+//! [`MixingError::RankDeficient`](crate::domain::mixing::MixingError) when they no longer
+//! span the DOFs), then allocate demands by a [`Method`], ask for the [`attainable`]
+//! accelerations, or enumerate failures with [`what_if::failure_what_if`].
+
+pub mod allocator;
+pub mod attainable;
+pub mod direct;
+pub mod failures;
+mod linear_algebra;
+mod linear_program;
+pub mod pseudo_inverse;
+pub mod redistributed;
+pub mod tolerances;
+pub mod weights;
+pub mod what_if;
+pub mod wls;
+
+pub use allocator::{Allocation, Allocator, Reconfiguration};
+
+use crate::domain::input_error::{Faults, FieldPath, InputErrors};
+use crate::domain::mixing::MixingOptions;
+use tolerances::{
+    DEFAULT_WLS_GAMMA, DEFAULT_WLS_MAX_ITERATIONS, MAX_WLS_ITERATIONS, WLS_GAMMA_RANGE,
+};
+
+/// How a demand is turned into commands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Method {
+    /// Kn·d, then every command clipped to its limit: the seed's Kmix (the baseline).
+    PseudoInverse,
+    /// The redistributed pseudo-inverse: saturated effectors are fixed at their limit and
+    /// the rest of the demand is re-solved with the others, until none newly saturates.
+    Redistributed,
+    /// Weighted least squares with box constraints by an active-set method (Härkegård 2002).
+    Wls,
+    /// Direction-preserving direct allocation (Durham): the largest multiple of the demand
+    /// that admissible commands reach, the demand itself when it is attainable.
+    Direct,
+}
+
+impl Method {
+    /// All four, in the order above.
+    pub const ALL: [Method; 4] = [
+        Method::PseudoInverse,
+        Method::Redistributed,
+        Method::Wls,
+        Method::Direct,
+    ];
+
+    /// The contract name (`pseudo_inverse`, `redistributed`, `wls`, `direct`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::PseudoInverse => "pseudo_inverse",
+            Method::Redistributed => "redistributed",
+            Method::Wls => "wls",
+            Method::Direct => "direct",
+        }
+    }
+}
+
+/// Numerical settings of allocation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AllocationOptions {
+    /// Rank decisions and the condition warning of the (reconfigured) pseudo-inverse.
+    pub mixing: MixingOptions,
+    /// γ of weighted least squares, dimensionless (see [`wls`]).
+    pub wls_gamma: f64,
+    /// Most active-set iterations of weighted least squares.
+    pub wls_max_iterations: usize,
+    /// Whether an allocation that misses its demand runs the linear program that decides
+    /// whether the demand was attainable at all (about 0.1 ms on 24 outputs); when false,
+    /// such an allocation reports `attainable: None`.
+    pub check_attainability: bool,
+}
+
+impl Default for AllocationOptions {
+    fn default() -> Self {
+        Self {
+            mixing: MixingOptions::default(),
+            wls_gamma: DEFAULT_WLS_GAMMA,
+            wls_max_iterations: DEFAULT_WLS_MAX_ITERATIONS,
+            check_attainability: true,
+        }
+    }
+}
+
+impl AllocationOptions {
+    /// Checks the allocation settings of a request (`None`: the default); faults are located
+    /// at `options/wls_gamma` and `options/wls_max_iterations`.
+    pub fn new(
+        mixing: MixingOptions,
+        wls_gamma: Option<f64>,
+        wls_max_iterations: Option<u64>,
+        check_attainability: Option<bool>,
+    ) -> Result<Self, InputErrors> {
+        let mut faults = Faults::default();
+        let at = FieldPath::root().key("options");
+        let mut options = Self {
+            mixing,
+            check_attainability: check_attainability.unwrap_or(true),
+            ..Self::default()
+        };
+        if let Some(gamma) = wls_gamma
+            && faults.finite(at.clone().key("wls_gamma"), gamma)
+        {
+            let (low, high) = WLS_GAMMA_RANGE;
+            if (low..=high).contains(&gamma) {
+                options.wls_gamma = gamma;
+            } else {
+                faults.push(
+                    at.clone().key("wls_gamma"),
+                    format!("must be in [{low}, {high:e}], got {gamma}"),
+                );
+            }
+        }
+        if let Some(iterations) = wls_max_iterations {
+            match usize::try_from(iterations) {
+                Ok(count) if (1..=MAX_WLS_ITERATIONS).contains(&count) => {
+                    options.wls_max_iterations = count;
+                }
+                _ => faults.push(
+                    at.key("wls_max_iterations"),
+                    format!("must be in [1, {MAX_WLS_ITERATIONS}], got {iterations}"),
+                ),
+            }
+        }
+        faults.finish(|| options)
+    }
+}
+
+/// Why an allocation could not be computed.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AllocationError {
+    /// The demand does not have one value per DOF.
+    DemandLength { expected: usize, actual: usize },
+    /// A demand value is NaN or infinite (its index, canonical DOF order).
+    NonFiniteDemand { index: usize },
+    /// A warm start or preferred command does not have one finite value per output, or
+    /// one active bound per output.
+    BadStart { what: &'static str },
+    /// A singular value decomposition did not converge.
+    NoConvergence,
+    /// The linear-program solver failed; its message.
+    LinearProgram(String),
+}
+
+impl std::fmt::Display for AllocationError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            AllocationError::DemandLength { expected, actual } => write!(
+                f,
+                "the demand has {actual} values; it has one per DOF ({expected})"
+            ),
+            AllocationError::NonFiniteDemand { index } => {
+                write!(f, "demand value {index} is not a finite number")
+            }
+            AllocationError::BadStart { what } => write!(
+                f,
+                "the {what} must have one finite value per output, each within [-1, 1]"
+            ),
+            AllocationError::NoConvergence => {
+                write!(f, "the singular value decomposition did not converge")
+            }
+            AllocationError::LinearProgram(message) => {
+                write!(f, "the linear program failed: {message}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for AllocationError {}

@@ -1,0 +1,29 @@
+//! The baseline: the seed's linear mixing (eq. 6.4) with every command clipped to its limit.
+
+use super::allocator::Progress;
+use super::{Allocation, AllocationError, Allocator, Method};
+
+impl Allocator {
+    /// u = clip(Kn_w·(d − disturbance), −1, 1) on the free outputs: exact while no command
+    /// exceeds its limit, and past that the direction of the achieved acceleration drifts
+    /// from the demand's. One iteration.
+    pub fn pseudo_inverse(&self, demand: &[f64]) -> Result<Allocation, AllocationError> {
+        let remaining = self.remaining_demand(demand)?;
+        let kn = &self.reconfiguration.normalized;
+        let commands: Vec<f64> = self
+            .free
+            .iter()
+            .map(|&i| {
+                (0..remaining.len())
+                    .map(|j| kn[(i, j)] * remaining[j])
+                    .sum()
+            })
+            .collect();
+        self.answer(
+            Method::PseudoInverse,
+            demand,
+            &commands,
+            Progress::converged(1),
+        )
+    }
+}

@@ -1,0 +1,149 @@
+//! Failure what-if: every single-effector `off` failure (and, on request, every pair), with
+//! what it does to the pseudo-inverse, sorted worst first.
+//!
+//! Only effectors with commands (a gimbal, throttle or surface) are enumerated: switching
+//! off a fixed-thrust, fixed-nozzle engine changes no output. "Worst" orders by
+//!
+//! 1. rank, lowest first: a failure that leaves a DOF unreachable is worse than any that
+//!    does not, and losing two is worse than losing one;
+//! 2. the worst authority ratio, lowest first: min over DOFs of max_demand after the failure
+//!    / max_demand of the intact vehicle (the per-axis linear limit it keeps);
+//! 3. the condition number, highest first;
+//! 4. enumeration order (effector order: engines, then surfaces), so the list is stable.
+
+use super::allocator::reconfigure;
+use super::failures::Failures;
+use super::weights::Weights;
+use crate::domain::effectiveness::{Effectiveness, EffectorRef};
+use crate::domain::mixing::{Direction, MixingError, MixingOptions};
+use std::cmp::Ordering;
+
+/// What one failure case does.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FailureCase {
+    /// The failed effectors' names (one, or two for a pair).
+    pub effectors: Vec<String>,
+    /// Rank of A on the effectors left.
+    pub rank: usize,
+    /// σmax/σmin of A on the effectors left (scaled by the effector weights); `None` when
+    /// σmin is 0 or fewer outputs than DOFs are left.
+    pub condition_number: Option<f64>,
+    /// Per DOF (canonical order) the linear limit 1/max_i |Kn_w[i, j]| after the failure;
+    /// `None` when rank-deficient (no Kmix exists).
+    pub max_demand: Option<Vec<f64>>,
+    /// max_demand / the intact vehicle's, per DOF; `None` when rank-deficient.
+    pub max_demand_ratio: Option<Vec<f64>>,
+    /// The smallest of `max_demand_ratio`, 0 when rank-deficient.
+    pub worst_ratio: f64,
+    /// An orthonormal basis of the directions no effector left reaches; empty at full rank.
+    pub unreachable: Vec<Direction>,
+    /// `unreachable` in words ([`Direction::describe`]: `roll`, `0.71 roll - 0.71 yaw`).
+    pub unreachable_described: Vec<String>,
+}
+
+/// The intact vehicle's linear limits and every failure case, worst first.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FailureWhatIf {
+    /// Per DOF the intact vehicle's max_demand.
+    pub intact_max_demand: Vec<f64>,
+    pub cases: Vec<FailureCase>,
+}
+
+/// Enumerates the single (and with `pairs`, also the double) effector `off` failures of
+/// `effectiveness` under `weights`. Fails with the intact vehicle's [`MixingError`] when it
+/// is rank-deficient already.
+pub fn failure_what_if(
+    effectiveness: &Effectiveness,
+    weights: &Weights,
+    options: &MixingOptions,
+    pairs: bool,
+) -> Result<FailureWhatIf, MixingError> {
+    let intact = reconfigure(
+        effectiveness,
+        &Failures::none(effectiveness),
+        weights,
+        options,
+    )?;
+    let intact_max_demand = intact.diagnostics.max_demand;
+    let mut names: Vec<&str> = Vec::new();
+    for output in &effectiveness.outputs {
+        if !names.contains(&output.effector_name.as_str()) {
+            names.push(&output.effector_name);
+        }
+    }
+    // Outputs are grouped by kind, not effector: order effectors as the vehicle lists them.
+    names.sort_by_key(|name| {
+        effectiveness
+            .outputs
+            .iter()
+            .find(|output| output.effector_name == *name)
+            .map(|output| match output.effector {
+                EffectorRef::Engine(index) => (0, index),
+                EffectorRef::Surface(index) => (1, index),
+            })
+    });
+    let mut groups: Vec<Vec<&str>> = names.iter().map(|name| vec![*name]).collect();
+    if pairs {
+        for (index, first) in names.iter().enumerate() {
+            for second in &names[index + 1..] {
+                groups.push(vec![*first, *second]);
+            }
+        }
+    }
+    let mut cases = Vec::with_capacity(groups.len());
+    for group in groups {
+        let failures = Failures::off(effectiveness, &group);
+        let effectors = group.iter().map(|name| name.to_string()).collect();
+        let case = match reconfigure(effectiveness, &failures, weights, options) {
+            Ok(reconfiguration) => {
+                let diagnostics = reconfiguration.diagnostics;
+                let ratio: Vec<f64> = diagnostics
+                    .max_demand
+                    .iter()
+                    .zip(&intact_max_demand)
+                    .map(|(after, before)| after / before)
+                    .collect();
+                FailureCase {
+                    effectors,
+                    rank: diagnostics.rank.rank,
+                    condition_number: Some(diagnostics.condition_number),
+                    worst_ratio: ratio.iter().copied().fold(f64::INFINITY, f64::min),
+                    max_demand: Some(diagnostics.max_demand),
+                    max_demand_ratio: Some(ratio),
+                    unreachable: Vec::new(),
+                    unreachable_described: Vec::new(),
+                }
+            }
+            Err(MixingError::RankDeficient {
+                report,
+                unreachable,
+            }) => FailureCase {
+                effectors,
+                rank: report.rank,
+                condition_number: report.condition_number,
+                max_demand: None,
+                max_demand_ratio: None,
+                worst_ratio: 0.0,
+                unreachable_described: unreachable.iter().map(Direction::describe).collect(),
+                unreachable,
+            },
+            Err(other) => return Err(other),
+        };
+        cases.push(case);
+    }
+    cases.sort_by(worst_first);
+    Ok(FailureWhatIf {
+        intact_max_demand,
+        cases,
+    })
+}
+
+fn worst_first(a: &FailureCase, b: &FailureCase) -> Ordering {
+    a.rank
+        .cmp(&b.rank)
+        .then(a.worst_ratio.total_cmp(&b.worst_ratio))
+        .then_with(|| {
+            let infinite = |case: &FailureCase| case.condition_number.unwrap_or(f64::INFINITY);
+            infinite(b).total_cmp(&infinite(a))
+        })
+}
