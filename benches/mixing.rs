@@ -2,7 +2,7 @@
 //! pipeline from request bytes to result JSON.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use mixlogic::domain::compute;
+use mixlogic::domain::{MixingProblem, ProblemSpec, compute};
 use mixlogic::wire::parse::parse_problem;
 use mixlogic::wire::request::MixingRequest;
 use mixlogic::wire::result::MixingDocument;
@@ -55,5 +55,31 @@ fn bytes_to_json(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, compute_every_fixture, bytes_to_json);
+/// The service's checking of a well-formed request: serde_json into the wire type, then the
+/// domain's rules (`MixingProblem::new`).
+fn parse_and_check(c: &mut Criterion) {
+    let mut group = c.benchmark_group("parse_and_check");
+    for (name, bytes) in fixtures()
+        .into_iter()
+        .filter(|(name, _)| name == "multi_boost_6dof")
+    {
+        let document: MixingRequest = serde_json::from_slice(&bytes).expect("parses");
+        group.bench_function(format!("{name}/parse"), |b| {
+            b.iter(|| serde_json::from_slice::<MixingRequest>(black_box(&bytes)).expect("parses"))
+        });
+        group.bench_function(format!("{name}/check"), |b| {
+            b.iter(|| {
+                MixingProblem::new(ProblemSpec::from(black_box(document.clone()))).expect("valid")
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    compute_every_fixture,
+    bytes_to_json,
+    parse_and_check
+);
 criterion_main!(benches);

@@ -4,13 +4,15 @@
 //! knows nothing of JSON; a [`FieldPath`] renders as an RFC 6901 JSON pointer only because
 //! that is the plainest way to write a path down.
 
+use std::borrow::Cow;
 use std::fmt;
 
 /// One step of a [`FieldPath`]: an object member or an array index.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum PathSegment {
-    /// An object member, by name.
-    Key(String),
+    /// An object member, by name (the contract's field names are static; names taken from
+    /// the request are owned).
+    Key(Cow<'static, str>),
     /// An array element, by zero-based index.
     Index(usize),
 }
@@ -28,7 +30,7 @@ impl FieldPath {
     }
 
     /// This path extended by one object member.
-    pub fn key(mut self, name: impl Into<String>) -> Self {
+    pub fn key(mut self, name: impl Into<Cow<'static, str>>) -> Self {
         self.segments.push(PathSegment::Key(name.into()));
         self
     }
@@ -40,9 +42,9 @@ impl FieldPath {
     }
 
     /// `prefix` followed by this path.
-    pub fn under(mut self, prefix: &FieldPath) -> Self {
+    pub fn under(self, prefix: &FieldPath) -> Self {
         let mut segments = prefix.segments.clone();
-        segments.append(&mut self.segments);
+        segments.extend(self.segments);
         Self { segments }
     }
 
@@ -144,49 +146,58 @@ impl Faults {
     }
 
     /// Checks that `value` is finite and within [`MAX_ABS_INPUT`](super::tolerances::MAX_ABS_INPUT),
-    /// recording a fault at `path` otherwise. Returns whether it passed.
-    pub(crate) fn finite(&mut self, path: FieldPath, value: f64) -> bool {
-        if !value.is_finite() {
-            self.push(path, format!("must be a finite number, got {value}"));
-            false
-        } else if value.abs() > super::tolerances::MAX_ABS_INPUT {
-            self.push(
-                path,
-                format!(
-                    "magnitude {value:e} is beyond the accepted {:e}",
-                    super::tolerances::MAX_ABS_INPUT
-                ),
-            );
-            false
-        } else {
-            true
-        }
+    /// recording a fault at `path()` otherwise. Returns whether it passed. The path is made
+    /// only for a fault: checks run on every field of every request.
+    pub(crate) fn finite(&mut self, path: impl FnOnce() -> FieldPath, value: f64) -> bool {
+        self.record(path, finite_problem(value))
     }
 
     /// Checks `low < value < high` (exclusive bounds) after [`Faults::finite`].
-    pub(crate) fn open_range(&mut self, path: FieldPath, value: f64, low: f64, high: f64) -> bool {
-        if !self.finite(path.clone(), value) {
-            return false;
-        }
-        if value > low && value < high {
-            true
-        } else {
-            self.push(path, format!("must be in ({low}, {high}), got {value}"));
-            false
-        }
+    pub(crate) fn open_range(
+        &mut self,
+        path: impl FnOnce() -> FieldPath,
+        value: f64,
+        low: f64,
+        high: f64,
+    ) -> bool {
+        let problem = finite_problem(value).or_else(|| {
+            (!(value > low && value < high))
+                .then(|| format!("must be in ({low}, {high}), got {value}"))
+        });
+        self.record(path, problem)
     }
 
     /// Checks `value > 0` after [`Faults::finite`].
-    pub(crate) fn positive(&mut self, path: FieldPath, value: f64) -> bool {
-        if !self.finite(path.clone(), value) {
-            return false;
+    pub(crate) fn positive(&mut self, path: impl FnOnce() -> FieldPath, value: f64) -> bool {
+        let problem = finite_problem(value)
+            .or_else(|| (value <= 0.0).then(|| format!("must be > 0, got {value}")));
+        self.record(path, problem)
+    }
+
+    /// Records `problem`, if any, at `path()`; returns whether there was none.
+    fn record(&mut self, path: impl FnOnce() -> FieldPath, problem: Option<String>) -> bool {
+        match problem {
+            None => true,
+            Some(message) => {
+                self.push(path(), message);
+                false
+            }
         }
-        if value > 0.0 {
-            true
-        } else {
-            self.push(path, format!("must be > 0, got {value}"));
-            false
-        }
+    }
+}
+
+/// What is wrong with `value` as an input number, if anything: not finite, or beyond
+/// [`MAX_ABS_INPUT`](super::tolerances::MAX_ABS_INPUT).
+fn finite_problem(value: f64) -> Option<String> {
+    if !value.is_finite() {
+        Some(format!("must be a finite number, got {value}"))
+    } else if value.abs() > super::tolerances::MAX_ABS_INPUT {
+        Some(format!(
+            "magnitude {value:e} is beyond the accepted {:e}",
+            super::tolerances::MAX_ABS_INPUT
+        ))
+    } else {
+        None
     }
 }
 

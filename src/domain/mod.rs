@@ -83,7 +83,7 @@ impl MixingProblem {
                     continue;
                 }
                 let finite = demand.iter().enumerate().fold(true, |ok, (k, value)| {
-                    faults.finite(at.clone().index(k), *value) && ok
+                    faults.finite(|| at.clone().index(k), *value) && ok
                 });
                 if finite {
                     let mut canonical = vec![0.0; dofs.len()];
@@ -122,12 +122,12 @@ fn check_options(faults: &mut Faults, spec: OptionsSpec) -> MixingOptions {
     let at = FieldPath::root().key("options");
     let mut options = MixingOptions::default();
     if let Some(tolerance) = spec.rank_tolerance
-        && faults.open_range(at.clone().key("rank_tolerance"), tolerance, 0.0, 1.0)
+        && faults.open_range(|| at.clone().key("rank_tolerance"), tolerance, 0.0, 1.0)
     {
         options.rank_tolerance = Some(tolerance);
     }
     if let Some(level) = spec.condition_warning
-        && faults.finite(at.clone().key("condition_warning"), level)
+        && faults.finite(|| at.clone().key("condition_warning"), level)
     {
         if level > 1.0 {
             options.condition_warning = level;

@@ -7,7 +7,6 @@
 
 use super::input_error::{Faults, FieldPath, InputErrors};
 use super::tolerances::{INERTIA_PIVOT_RELATIVE, MAX_EFFECTORS, MAX_MOUNTING_ANGLE_DEG};
-use std::collections::HashMap;
 
 /// Moments and products of inertia about the CG, in mass·length² (slug·ft² in the seed).
 ///
@@ -134,14 +133,14 @@ impl Vehicle {
     pub fn new(spec: VehicleSpec) -> Result<Self, InputErrors> {
         let mut faults = Faults::default();
         let root = FieldPath::root();
-        faults.positive(root.clone().key("mass"), spec.mass);
+        faults.positive(|| root.clone().key("mass"), spec.mass);
         for (axis, value) in spec.cg.iter().enumerate() {
-            faults.finite(root.clone().key("cg").index(axis), *value);
+            faults.finite(|| root.clone().key("cg").index(axis), *value);
         }
         let inertia_inverse = check_inertia(&mut faults, &spec.inertia);
         if let Some(aero) = &spec.aero {
             let at = root.clone().key("aero");
-            if faults.finite(at.clone().key("dynamic_pressure"), aero.dynamic_pressure)
+            if faults.finite(|| at.clone().key("dynamic_pressure"), aero.dynamic_pressure)
                 && aero.dynamic_pressure < 0.0
             {
                 faults.push(
@@ -149,9 +148,9 @@ impl Vehicle {
                     format!("must be >= 0, got {}", aero.dynamic_pressure),
                 );
             }
-            faults.positive(at.clone().key("reference_area"), aero.reference_area);
-            faults.positive(at.clone().key("chord"), aero.chord);
-            faults.positive(at.key("span"), aero.span);
+            faults.positive(|| at.clone().key("reference_area"), aero.reference_area);
+            faults.positive(|| at.clone().key("chord"), aero.chord);
+            faults.positive(|| at.key("span"), aero.span);
         }
         if !spec.surfaces.is_empty() && spec.aero.is_none() {
             faults.push(
@@ -217,7 +216,7 @@ fn check_inertia(faults: &mut Faults, inertia: &InertiaSpec) -> Option<[[f64; 3]
     ]
     .into_iter()
     .fold(true, |ok, (name, value)| {
-        faults.positive(at.clone().key(name), value) && ok
+        faults.positive(|| at.clone().key(name), value) && ok
     });
     let products_ok = [
         ("ixy", inertia.ixy),
@@ -226,7 +225,7 @@ fn check_inertia(faults: &mut Faults, inertia: &InertiaSpec) -> Option<[[f64; 3]
     ]
     .into_iter()
     .fold(true, |ok, (name, value)| {
-        faults.finite(at.clone().key(name), value) && ok
+        faults.finite(|| at.clone().key(name), value) && ok
     });
     if !(moments_ok && products_ok) {
         return None;
@@ -287,7 +286,7 @@ fn check_engine(faults: &mut Faults, at: FieldPath, engine: &EngineSpec) {
         faults.push(at.clone().key("name"), "must not be empty");
     }
     let moves = engine.gimbal.is_some() || engine.throttle_max_fraction.is_some();
-    if faults.finite(at.clone().key("thrust"), engine.thrust) {
+    if faults.finite(|| at.clone().key("thrust"), engine.thrust) {
         if moves && engine.thrust <= 0.0 {
             faults.push(
                 at.clone().key("thrust"),
@@ -304,13 +303,13 @@ fn check_engine(faults: &mut Faults, at: FieldPath, engine: &EngineSpec) {
         }
     }
     for (axis, value) in engine.position.iter().enumerate() {
-        faults.finite(at.clone().key("position").index(axis), *value);
+        faults.finite(|| at.clone().key("position").index(axis), *value);
     }
     for (name, value) in [
         ("elevation_deg", engine.elevation_deg),
         ("azimuth_deg", engine.azimuth_deg),
     ] {
-        if faults.finite(at.clone().key(name), value) && value.abs() > MAX_MOUNTING_ANGLE_DEG {
+        if faults.finite(|| at.clone().key(name), value) && value.abs() > MAX_MOUNTING_ANGLE_DEG {
             faults.push(
                 at.clone().key(name),
                 format!("must be within ±{MAX_MOUNTING_ANGLE_DEG}°, got {value}"),
@@ -324,19 +323,19 @@ fn check_engine(faults: &mut Faults, at: FieldPath, engine: &EngineSpec) {
             max_yaw_deg,
         }) => {
             faults.open_range(
-                gimbal_at.clone().key("max_pitch_deg"),
+                || gimbal_at.clone().key("max_pitch_deg"),
                 max_pitch_deg,
                 0.0,
                 90.0,
             );
-            faults.open_range(gimbal_at.key("max_yaw_deg"), max_yaw_deg, 0.0, 90.0);
+            faults.open_range(|| gimbal_at.key("max_yaw_deg"), max_yaw_deg, 0.0, 90.0);
         }
         Some(GimbalSpec::Single {
             max_pitch_deg,
             max_yaw_deg,
         }) => {
-            let pitch_ok = faults.finite(gimbal_at.clone().key("max_pitch_deg"), max_pitch_deg);
-            let yaw_ok = faults.finite(gimbal_at.clone().key("max_yaw_deg"), max_yaw_deg);
+            let pitch_ok = faults.finite(|| gimbal_at.clone().key("max_pitch_deg"), max_pitch_deg);
+            let yaw_ok = faults.finite(|| gimbal_at.clone().key("max_yaw_deg"), max_yaw_deg);
             let magnitude = max_pitch_deg.hypot(max_yaw_deg);
             if pitch_ok && yaw_ok && !(magnitude > 0.0 && magnitude < 90.0) {
                 faults.push(
@@ -351,7 +350,7 @@ fn check_engine(faults: &mut Faults, at: FieldPath, engine: &EngineSpec) {
     }
     if let Some(fraction) = engine.throttle_max_fraction {
         let path = at.key("throttle").key("max_fraction");
-        if faults.finite(path.clone(), fraction) && !(fraction > 0.0 && fraction <= 1.0) {
+        if faults.finite(|| path.clone(), fraction) && !(fraction > 0.0 && fraction <= 1.0) {
             faults.push(path, format!("must be in (0, 1], got {fraction}"));
         }
     }
@@ -362,7 +361,7 @@ fn check_surface(faults: &mut Faults, at: FieldPath, surface: &SurfaceSpec) {
         faults.push(at.clone().key("name"), "must not be empty");
     }
     faults.open_range(
-        at.clone().key("max_deflection_deg"),
+        || at.clone().key("max_deflection_deg"),
         surface.max_deflection_deg,
         0.0,
         90.0,
@@ -375,39 +374,58 @@ fn check_surface(faults: &mut Faults, at: FieldPath, surface: &SurfaceSpec) {
         ("cy", surface.cy),
         ("cz", surface.cz),
     ] {
-        faults.finite(at.clone().key(name), value);
+        faults.finite(|| at.clone().key(name), value);
     }
 }
 
 /// Effector names are the handles of failures and reports, so engines and surfaces share
-/// one namespace.
+/// one namespace. Names are sorted rather than hashed (a vehicle has at most
+/// [`MAX_EFFECTORS`]), and paths are made only for duplicates.
 fn check_unique_names(faults: &mut Faults, spec: &VehicleSpec) {
-    let mut first_seen: HashMap<&str, FieldPath> = HashMap::new();
-    let named = spec
+    let path_of = |position: usize| {
+        if position < spec.engines.len() {
+            FieldPath::root().key("engines").index(position).key("name")
+        } else {
+            FieldPath::root()
+                .key("surfaces")
+                .index(position - spec.engines.len())
+                .key("name")
+        }
+    };
+    let mut named: Vec<(&str, usize)> = spec
         .engines
         .iter()
+        .map(|engine| engine.name.as_str())
+        .chain(spec.surfaces.iter().map(|surface| surface.name.as_str()))
         .enumerate()
-        .map(|(i, e)| {
-            (
-                e.name.as_str(),
-                FieldPath::root().key("engines").index(i).key("name"),
-            )
-        })
-        .chain(spec.surfaces.iter().enumerate().map(|(i, s)| {
-            (
-                s.name.as_str(),
-                FieldPath::root().key("surfaces").index(i).key("name"),
-            )
-        }));
-    for (name, path) in named {
-        if let Some(first) = first_seen.get(name) {
-            faults.push(
-                path,
-                format!("duplicate effector name `{name}` (first used at {first})"),
-            );
-        } else {
-            first_seen.insert(name, path);
-        }
+        .map(|(position, name)| (name, position))
+        .collect();
+    named.sort_unstable();
+    let mut duplicates: Vec<(usize, usize)> = named
+        .windows(2)
+        .filter(|pair| pair[0].0 == pair[1].0)
+        .map(|pair| (pair[1].1, pair[0].1))
+        .collect();
+    // Report each duplicate against the first use of its name, in request order.
+    duplicates.sort_unstable();
+    for (position, earlier) in duplicates {
+        let name = named
+            .iter()
+            .find(|(_, p)| *p == position)
+            .map_or("", |(name, _)| *name);
+        let first = named
+            .iter()
+            .filter(|(n, _)| *n == name)
+            .map(|(_, p)| *p)
+            .min()
+            .unwrap_or(earlier);
+        faults.push(
+            path_of(position),
+            format!(
+                "duplicate effector name `{name}` (first used at {})",
+                path_of(first)
+            ),
+        );
     }
 }
 

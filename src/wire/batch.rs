@@ -302,7 +302,7 @@ fn supplied_by(patch: &Value, path: &[PathSegment]) -> bool {
     let mut node = patch;
     for segment in path {
         match (node, segment) {
-            (Value::Object(members), PathSegment::Key(key)) => match members.get(key) {
+            (Value::Object(members), PathSegment::Key(key)) => match members.get(key.as_ref()) {
                 Some(child) => node = child,
                 None => return false,
             },

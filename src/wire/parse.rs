@@ -84,7 +84,7 @@ pub(crate) fn data_fault(error: &serde_path_to_error::Error<serde_json::Error>) 
             && let Some(name) = rest.split('`').next()
             && !path_ends_with(&path, name)
         {
-            path = path.key(name);
+            path = path.key(name.to_string());
         }
     }
     let message = if is_out_of_range(error.inner()) {
@@ -99,8 +99,8 @@ fn field_path(path: &serde_path_to_error::Path) -> FieldPath {
     path.iter()
         .fold(FieldPath::root(), |path, segment| match segment {
             serde_path_to_error::Segment::Seq { index } => path.index(*index),
-            serde_path_to_error::Segment::Map { key } => path.key(key.as_str()),
-            serde_path_to_error::Segment::Enum { variant } => path.key(variant.as_str()),
+            serde_path_to_error::Segment::Map { key } => path.key(key.to_string()),
+            serde_path_to_error::Segment::Enum { variant } => path.key(variant.to_string()),
             serde_path_to_error::Segment::Unknown => path,
         })
 }

@@ -226,7 +226,7 @@ fn resolve_stuck(
             .and_then(|(_, value)| *value)
             .unwrap_or(0.0);
         let path = at.clone().key(field);
-        if !faults.finite(path.clone(), value) {
+        if !faults.finite(|| path.clone(), value) {
             continue;
         }
         let (limit, unit) = if output.kind == OutputKind::Throttle {

@@ -112,7 +112,7 @@ impl AllocationOptions {
             ..Self::default()
         };
         if let Some(gamma) = wls_gamma
-            && faults.finite(at.clone().key("wls_gamma"), gamma)
+            && faults.finite(|| at.clone().key("wls_gamma"), gamma)
         {
             let (low, high) = WLS_GAMMA_RANGE;
             if (low..=high).contains(&gamma) {

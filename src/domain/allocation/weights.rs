@@ -60,7 +60,7 @@ impl Weights {
         let mut weights = Self::uniform(effectiveness);
         let mut seen_effectors: Vec<&str> = Vec::new();
         for (name, weight) in &spec.effector_weights {
-            let at = options.clone().key("effector_weights").key(name.as_str());
+            let at = options.clone().key("effector_weights").key(name.clone());
             if seen_effectors.contains(&name.as_str()) {
                 faults.push(at, "is listed twice");
                 continue;
@@ -138,7 +138,7 @@ fn check_dof_weights(
 
 fn check_weight(faults: &mut Faults, at: FieldPath, weight: f64) -> bool {
     let (low, high) = WEIGHT_RANGE;
-    if !faults.finite(at.clone(), weight) {
+    if !faults.finite(|| at.clone(), weight) {
         return false;
     }
     if (low..=high).contains(&weight) {
