@@ -1,30 +1,86 @@
 //! Starting and stopping the service: bind, serve, and on SIGTERM or SIGINT stop accepting,
 //! finish the requests in flight and return.
 
-use crate::config::{Config, ServeArgs};
+use crate::config::{Config, DEFAULT_REQUEST_TIMEOUT_MS, ServeArgs};
 use crate::http::app;
 use crate::telemetry;
 use axum::Router;
-use axum::serve::ListenerExt;
+use hyper_util::rt::{TokioIo, TokioTimer};
+use hyper_util::server::graceful::GracefulShutdown;
+use hyper_util::service::TowerToHyperService;
 use std::future::Future;
+use std::time::Duration;
 use tokio::net::TcpListener;
 
 /// Serves `router` on `listener` until `shutdown` completes, then lets the requests in
-/// flight finish and returns.
+/// flight finish and returns. A client gets the default request timeout to send a request
+/// head; see [`serve_with`].
 pub async fn serve(
     listener: TcpListener,
     router: Router,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<()> {
-    let listener = listener.tap_io(|stream| {
+    let header_read_timeout = Duration::from_millis(DEFAULT_REQUEST_TIMEOUT_MS);
+    serve_with(listener, router, shutdown, header_read_timeout).await
+}
+
+/// [`serve`], with the time a connection gets to send a whole request head (from its
+/// opening, or from the end of the previous response) before it is closed.
+///
+/// The request timeout only starts once the head has arrived, and `axum::serve` sets no
+/// timer for hyper's header read timeout, so without this a client dribbling its head a
+/// byte at a time (slowloris) would hold its connection for ever.
+pub async fn serve_with(
+    listener: TcpListener,
+    router: Router,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+    header_read_timeout: Duration,
+) -> std::io::Result<()> {
+    let mut builder = hyper::server::conn::http1::Builder::new();
+    builder
+        .timer(TokioTimer::new())
+        .header_read_timeout(header_read_timeout);
+    let graceful = GracefulShutdown::new();
+    let mut shutdown = std::pin::pin!(shutdown);
+    loop {
+        let accepted = tokio::select! {
+            accepted = listener.accept() => accepted,
+            () = &mut shutdown => break,
+        };
+        let stream = match accepted {
+            Ok((stream, _)) => stream,
+            Err(error) => {
+                if !matches!(
+                    error.kind(),
+                    std::io::ErrorKind::ConnectionRefused
+                        | std::io::ErrorKind::ConnectionAborted
+                        | std::io::ErrorKind::ConnectionReset
+                ) {
+                    // Out of file descriptors, say: wait for some connections to close.
+                    tracing::error!(%error, "cannot accept a connection");
+                    tokio::time::sleep(Duration::from_secs(1)).await;
+                }
+                continue;
+            }
+        };
         // Responses are written whole; waiting to coalesce them only adds latency.
         if let Err(error) = stream.set_nodelay(true) {
             tracing::warn!(%error, "cannot set TCP_NODELAY");
         }
-    });
-    axum::serve(listener, router)
-        .with_graceful_shutdown(shutdown)
-        .await
+        let connection = builder.serve_connection(
+            TokioIo::new(stream),
+            TowerToHyperService::new(router.clone()),
+        );
+        let connection = graceful.watch(connection);
+        tokio::spawn(async move {
+            if let Err(error) = connection.await {
+                tracing::debug!(%error, "connection ended with an error");
+            }
+        });
+    }
+    drop(listener);
+    graceful.shutdown().await;
+    Ok(())
 }
 
 /// Completes on SIGTERM or SIGINT (Ctrl-C).
@@ -69,9 +125,14 @@ pub fn run(args: &ServeArgs) -> Result<(), String> {
             .map_err(|error| format!("cannot listen on {}: {error}", args.addr))?;
         let config = Config::from(args);
         tracing::info!(addr = %args.addr, ?config, "listening");
-        serve(listener, app(&config), shutdown_signal())
-            .await
-            .map_err(|error| format!("server failed: {error}"))?;
+        serve_with(
+            listener,
+            app(&config),
+            shutdown_signal(),
+            config.request_timeout,
+        )
+        .await
+        .map_err(|error| format!("server failed: {error}"))?;
         tracing::info!("stopped");
         Ok(())
     })

@@ -6,7 +6,7 @@ use mixlogic::config::Config;
 use mixlogic::domain::compute;
 use mixlogic::format::TextFormat;
 use mixlogic::http::app;
-use mixlogic::startup::serve;
+use mixlogic::startup::{serve, serve_with};
 use mixlogic::wire::parse::parse_problem;
 use mixlogic::wire::request::MixingRequest;
 use mixlogic::wire::result::MixingDocument;
@@ -926,4 +926,52 @@ async fn gzip_and_cors_when_asked() {
         .await
         .expect("sent");
     assert_eq!(header(&stranger, "access-control-allow-origin"), "");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_client_dribbling_its_head_is_cut_off_and_others_are_served() {
+    let listener = TcpListener::bind("127.0.0.1:0").await.expect("bind");
+    let addr = listener.local_addr().expect("address");
+    let (stop, stopped) = oneshot::channel::<()>();
+    let task = tokio::spawn(serve_with(
+        listener,
+        app(&Config::default()),
+        async move {
+            let _ = stopped.await;
+        },
+        Duration::from_millis(400),
+    ));
+    // Slowloris: the head of a request, one byte every 50 ms, never finished in time.
+    let mut slow = TcpStream::connect(addr).await.expect("connect");
+    let dribbler = tokio::spawn(async move {
+        let started = std::time::Instant::now();
+        for byte in b"POST /v1/mixing HTTP/1.1\r\nhost: test\r\ncontent-type: application/json\r\n"
+        {
+            if slow.write_all(&[*byte]).await.is_err() {
+                break;
+            }
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+        let mut rest = Vec::new();
+        let _ = slow.read_to_end(&mut rest).await;
+        started.elapsed()
+    });
+    let client = reqwest::Client::new();
+    for _ in 0..5 {
+        let response = client
+            .get(format!("http://{addr}/healthz"))
+            .send()
+            .await
+            .expect("sent");
+        assert_eq!(response.status(), StatusCode::OK);
+    }
+    let cut_off_after = dribbler.await.expect("dribbler");
+    assert!(
+        cut_off_after < Duration::from_millis(2500),
+        "the dribbling client held its connection for {cut_off_after:?}"
+    );
+    let _ = stop.send(());
+    task.await
+        .expect("server task")
+        .expect("the server ended cleanly");
 }

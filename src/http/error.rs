@@ -305,6 +305,12 @@ impl IntoResponse for AppError {
         if let AppError::Overloaded = self {
             headers.insert(header::RETRY_AFTER, HeaderValue::from(RETRY_AFTER_SECONDS));
         }
+        if let AppError::PayloadTooLarge { .. } = self {
+            // The rest of the body is left unread, so the connection cannot carry another
+            // request: say so, or a keep-alive client sends its next one into a closing
+            // socket.
+            headers.insert(header::CONNECTION, HeaderValue::from_static("close"));
+        }
         response
     }
 }

@@ -8,6 +8,7 @@ use crate::cache::CacheKey;
 use crate::domain::{MixingProblem, ProblemSpec};
 use crate::format::TextFormat;
 use crate::wire::parse::parse_problem;
+use crate::wire::request::Object;
 use axum::body::Bytes;
 use axum::extract::{FromRequest, FromRequestParts, Path, Request};
 use axum::http::{HeaderMap, header, request::Parts};
@@ -78,8 +79,8 @@ pub fn check<T>(body: &[u8]) -> Result<MixingProblem, AppError>
 where
     T: DeserializeOwned + Into<ProblemSpec>,
 {
-    match serde_json::from_slice::<T>(body) {
-        Ok(document) => MixingProblem::new(document.into()).map_err(AppError::Invalid),
+    match serde_json::from_slice::<Object<T>>(body) {
+        Ok(Object(document)) => MixingProblem::new(document.into()).map_err(AppError::Invalid),
         Err(_) => Err(parse_problem::<T>(body).err().map_or_else(
             || AppError::Internal("a body serde_json refused passed the wire parser".to_string()),
             AppError::from,
@@ -110,6 +111,20 @@ fn require_json(headers: &HeaderMap) -> Result<(), AppError> {
             found: Some(text.into_owned()),
         })
     }
+}
+
+/// The values of `?format=`, for the spec: any other is refused with 400.
+#[derive(Debug, Clone, Copy, serde::Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum FormatName {
+    /// The JSON result document.
+    Json,
+    /// A labelled table, one row per output.
+    Csv,
+    /// A MATLAB `.m` assignment.
+    Matlab,
+    /// The Flixan gain-matrix listing.
+    Flixan,
 }
 
 /// How a result is written.

@@ -4,7 +4,7 @@
 use super::AppState;
 use super::documents::{MixingResponse, SaturationResponse, StatusDocument};
 use super::error::{AppError, ProblemBody, ProblemDocument};
-use super::extract::{CheckedProblem, IfNoneMatch, JsonBody, KeyPath, Representation};
+use super::extract::{CheckedProblem, FormatName, IfNoneMatch, JsonBody, KeyPath, Representation};
 use crate::wire::request::{MixingRequest, SaturationRequest};
 use axum::Json;
 use axum::extract::State;
@@ -22,7 +22,7 @@ use axum::response::{IntoResponse, Response};
     path = "/v1/mixing",
     tag = "mixing",
     params(
-        ("format" = Option<String>, Query,
+        ("format" = Option<FormatName>, Query,
          description = "`json`, `csv`, `matlab` or `flixan`; overrides `Accept`."),
         ("If-None-Match" = Option<String>, Header,
          description = "An `ETag` of this result received before: answered with 304 and no body."),
@@ -70,7 +70,7 @@ pub async fn post_mixing(
     tag = "mixing",
     params(
         ("cache_key" = String, Path, description = "The `cache_key` of an earlier result: 64 hex digits."),
-        ("format" = Option<String>, Query,
+        ("format" = Option<FormatName>, Query,
          description = "`json`, `csv`, `matlab` or `flixan`; overrides `Accept`."),
         ("If-None-Match" = Option<String>, Header,
          description = "An `ETag` of this result received before: answered with 304 and no body."),

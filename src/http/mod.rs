@@ -64,6 +64,7 @@ pub struct AppState {
                        nominal thrust in results. Every error is an RFC 9457 \
                        `application/problem+json` document."
     ),
+    components(schemas(extract::FormatName)),
     tags(
         (name = "mixing", description = "Mixing-logic matrices and saturation checks."),
         (name = "operations", description = "Health, readiness and metrics."),

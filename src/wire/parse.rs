@@ -22,17 +22,18 @@ pub enum RequestError {
 /// fault by pointer.
 pub fn parse_document<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, RequestError> {
     let mut deserializer = serde_json::Deserializer::from_slice(bytes);
-    let document: T = serde_path_to_error::deserialize(&mut deserializer).map_err(|error| {
-        // A schema fault inside a body that is not JSON as a whole (`{} {}`, a truncated
-        // document) is reported as what it is: not JSON. Checked on this error path only.
-        match serde_json::from_slice::<serde::de::IgnoredAny>(bytes) {
-            Err(not_json) if not_json.classify() != Category::Data => syntax(&not_json),
-            _ => located(error),
-        }
-    })?;
+    let document: crate::wire::request::Object<T> =
+        serde_path_to_error::deserialize(&mut deserializer).map_err(|error| {
+            // A schema fault inside a body that is not JSON as a whole (`{} {}`, a truncated
+            // document) is reported as what it is: not JSON. Checked on this error path only.
+            match serde_json::from_slice::<serde::de::IgnoredAny>(bytes) {
+                Err(not_json) if not_json.classify() != Category::Data => syntax(&not_json),
+                _ => located(error),
+            }
+        })?;
     // Anything but white space after the document is not JSON.
     deserializer.end().map_err(|error| syntax(&error))?;
-    Ok(document)
+    Ok(document.0)
 }
 
 /// Parses and checks a mixing request.

@@ -53,8 +53,10 @@ pub struct MixingRequest {
     /// 1 to 6 of roll, pitch, yaw, ax, ay, az, no duplicates, any order.
     pub dofs: Vec<DofName>,
     /// The vehicle: mass properties, effectors and flight condition.
+    #[serde(deserialize_with = "object")]
     pub vehicle: VehicleDocument,
     /// Numerical settings.
+    #[serde(default, deserialize_with = "optional_object")]
     pub options: Option<OptionsDocument>,
     /// Demand vectors for saturation checks, each in the order of `dofs` as listed, in each
     /// DOF's acceleration unit (rad/s² for rotations, length/s² for translations).
@@ -69,8 +71,10 @@ pub struct SaturationRequest {
     /// 1 to 6 of roll, pitch, yaw, ax, ay, az, no duplicates, any order.
     pub dofs: Vec<DofName>,
     /// The vehicle: mass properties, effectors and flight condition.
+    #[serde(deserialize_with = "object")]
     pub vehicle: VehicleDocument,
     /// Numerical settings.
+    #[serde(default, deserialize_with = "optional_object")]
     pub options: Option<OptionsDocument>,
     /// At least one demand vector, each in the order of `dofs` as listed, in each DOF's
     /// acceleration unit (rad/s² for rotations, length/s² for translations).
@@ -89,6 +93,46 @@ fn at_least_one<'de, D: Deserializer<'de>>(deserializer: D) -> Result<Vec<Vec<f6
     } else {
         Ok(demands)
     }
+}
+
+/// A document that must be a JSON object. serde's derived structs also take an array of
+/// their fields in order (`"options": [null, null]`); a request must name its fields.
+#[derive(Debug, Clone, Copy)]
+pub struct Object<T>(pub T);
+
+impl<'de, T: Deserialize<'de>> Deserialize<'de> for Object<T> {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Fields<T>(std::marker::PhantomData<T>);
+        impl<'de, T: Deserialize<'de>> serde::de::Visitor<'de> for Fields<T> {
+            type Value = T;
+            fn expecting(&self, formatter: &mut std::fmt::Formatter) -> std::fmt::Result {
+                formatter.write_str("an object")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<T, A::Error> {
+                T::deserialize(serde::de::value::MapAccessDeserializer::new(map))
+            }
+        }
+        deserializer
+            .deserialize_map(Fields(std::marker::PhantomData))
+            .map(Object)
+    }
+}
+
+fn object<'de, D: Deserializer<'de>, T: Deserialize<'de>>(deserializer: D) -> Result<T, D::Error> {
+    Object::deserialize(deserializer).map(|Object(value)| value)
+}
+
+fn optional_object<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+    deserializer: D,
+) -> Result<Option<T>, D::Error> {
+    Option::<Object<T>>::deserialize(deserializer).map(|value| value.map(|Object(value)| value))
+}
+
+fn objects<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+    deserializer: D,
+) -> Result<Vec<T>, D::Error> {
+    Vec::<Object<T>>::deserialize(deserializer)
+        .map(|values| values.into_iter().map(|Object(value)| value).collect())
 }
 
 /// Numerical settings; every field optional.
@@ -114,16 +158,19 @@ pub struct VehicleDocument {
     pub mass: f64,
     /// Centre of gravity [x, y, z], length: body axes x forward, y right, z down, one common
     /// origin.
+    #[schema(min_items = 3, max_items = 3)]
     pub cg: [f64; 3],
     /// Moments and products of inertia about the CG, mass·length².
+    #[serde(deserialize_with = "object")]
     pub inertia: InertiaDocument,
     /// Aerodynamic reference data; required when there are surfaces.
+    #[serde(default, deserialize_with = "optional_object")]
     pub aero: Option<AeroDocument>,
     /// Engines and RCS jets (default none).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "objects")]
     pub engines: Vec<EngineDocument>,
     /// Aerodynamic control surfaces (default none).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "objects")]
     pub surfaces: Vec<SurfaceDocument>,
 }
 
@@ -172,6 +219,7 @@ pub struct EngineDocument {
     /// Nominal thrust, force; > 0 when the engine gimbals or throttles.
     pub thrust: f64,
     /// Gimbal position [x, y, z], body axes.
+    #[schema(min_items = 3, max_items = 3)]
     pub position: [f64; 3],
     /// Fixed mounting angle ΔE in pitch, degrees (default 0). Thrust direction
     /// [cosE cosZ, cosE sinZ, -sinE].
@@ -181,8 +229,10 @@ pub struct EngineDocument {
     #[serde(default)]
     pub azimuth_deg: f64,
     /// Absent: fixed nozzle.
+    #[serde(default, deserialize_with = "optional_object")]
     pub gimbal: Option<GimbalDocument>,
     /// Absent: fixed thrust.
+    #[serde(default, deserialize_with = "optional_object")]
     pub throttle: Option<ThrottleDocument>,
 }
 
