@@ -2,7 +2,9 @@
 
 use super::merge_patch::merge_patch;
 use super::parse::{RequestError, data_fault};
-use super::request::{DofName, MixingRequest, OptionsDocument, VehicleDocument};
+use super::request::{
+    DofName, MixingRequest, Object, OptionsDocument, VehicleDocument, objects, optional_object,
+};
 use crate::domain::dof::{Dof, DofSet};
 use crate::domain::input_error::{FieldPath, InputError, InputErrors, PathSegment};
 use crate::domain::trajectory::ContinuityOptions;
@@ -29,10 +31,13 @@ pub struct BatchRequest {
     #[schema(value_type = Option<super::request::VehicleDocument>)]
     pub vehicle: Option<Value>,
     /// Numerical settings for every point.
+    #[serde(default, deserialize_with = "optional_object")]
     pub options: Option<OptionsDocument>,
     /// Thresholds of the continuity checks between consecutive points.
+    #[serde(default, deserialize_with = "optional_object")]
     pub continuity: Option<ContinuityDocument>,
     /// The trajectory as patches of `vehicle`, in time order.
+    #[serde(default, deserialize_with = "optional_objects")]
     pub points: Option<Vec<BatchPoint>>,
     /// The trajectory as full vehicles, in time order; point k has `t` = k unless `times`
     /// gives the times.
@@ -54,6 +59,14 @@ pub struct BatchPoint {
     #[serde(default = "empty_patch")]
     #[schema(value_type = Object)]
     pub patch: Value,
+}
+
+fn optional_objects<'de, D: serde::Deserializer<'de>>(
+    deserializer: D,
+) -> Result<Option<Vec<BatchPoint>>, D::Error> {
+    #[derive(Deserialize)]
+    struct Points(#[serde(deserialize_with = "objects")] Vec<BatchPoint>);
+    Option::<Points>::deserialize(deserializer).map(|points| points.map(|Points(list)| list))
 }
 
 fn empty_patch() -> Value {
@@ -247,13 +260,15 @@ impl Batch {
             }
         };
         let vehicle: Result<VehicleDocument, InputErrors> =
-            serde_path_to_error::deserialize(vehicle).map_err(|error| {
-                let fault = data_fault(&error);
-                vec![InputError::new(
-                    fault.path.under(&FieldPath::root().key("vehicle")),
-                    fault.message,
-                )]
-            });
+            serde_path_to_error::deserialize(vehicle)
+                .map(|Object(vehicle)| vehicle)
+                .map_err(|error| {
+                    let fault = data_fault(&error);
+                    vec![InputError::new(
+                        fault.path.under(&FieldPath::root().key("vehicle")),
+                        fault.message,
+                    )]
+                });
         let request = MixingRequest {
             name: self.request.name.clone(),
             title: self.request.title.clone(),
