@@ -104,6 +104,7 @@ def main():
 
     refused = 0
     written = 0
+    outputs = None  # given on the first point and wherever the effectors change
     with open(arguments.output, "w", newline="") as handle:
         writer = None
         for point in stream_points(arguments.url, request):
@@ -116,10 +117,11 @@ def main():
                 print(f"t={point['t']}: {problem.get('detail', problem.get('title'))} {faults}", file=sys.stderr)
                 continue
             dofs = point["dofs"]
+            outputs = point.get("outputs", outputs)
             if writer is None:
                 writer = csv.writer(handle)
                 writer.writerow(["t", "output", "effector", "kind", *dofs])
-            for output, gains in zip(point["outputs"], point["matrix"]):
+            for output, gains in zip(outputs, point["matrix"]):
                 writer.writerow([point["t"], output["label"], output["effector"], output["kind"], *gains])
             written += 1
     print(f"{written} matrices written to {arguments.output}, {refused} points refused", file=sys.stderr)

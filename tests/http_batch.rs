@@ -70,15 +70,16 @@ async fn batch_points_equal_single_requests() {
         single["vehicle"]["mass"] = points[k]["patch"]["mass"].clone();
         let alone = json_of(server.post_json("/v1/mixing", single.to_string()).await).await;
         assert_eq!(point["t"], json!(k as f64));
-        for key in [
-            "cache_key",
-            "dofs",
-            "outputs",
-            "matrix",
-            "diagnostics",
-            "warnings",
-        ] {
+        for key in ["cache_key", "dofs", "matrix", "diagnostics", "warnings"] {
             assert_eq!(point[key], alone[key], "point {k}: {key}");
+        }
+        if k == 0 {
+            assert_eq!(point["outputs"], alone["outputs"]);
+        } else {
+            assert!(
+                point.get("outputs").is_none(),
+                "unchanged outputs are given once"
+            );
         }
         assert_eq!(
             point["cached"],

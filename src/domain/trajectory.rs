@@ -85,6 +85,14 @@ impl PointState {
         }
     }
 
+    /// The identity of each output row, when the point has a matrix.
+    pub fn outputs(&self) -> Option<&[(EffectorRef, OutputKind)]> {
+        match self {
+            PointState::Mixed { outputs, .. } => Some(outputs),
+            _ => None,
+        }
+    }
+
     fn rank(&self) -> Option<usize> {
         match self {
             PointState::Mixed { rank, .. } | PointState::RankDeficient { rank } => Some(*rank),

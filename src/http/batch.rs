@@ -189,6 +189,14 @@ fn compute_chunk(
                 .unwrap_or_default();
             document.continuity = Some(ContinuityReport::new(&checks, &labels));
         }
+        // The outputs are the same from point to point unless a patch changes the effectors:
+        // they are written on the first point and wherever they change, not 24 times over.
+        if previous.as_ref().and_then(PointState::outputs)
+            == Some(state.outputs().unwrap_or_default())
+            && state.outputs().is_some()
+        {
+            document.outputs = None;
+        }
         if let Err(error) = serde_json::to_writer(&mut outcome.written, &document) {
             tracing::error!(%error, "cannot write a batch point");
         }

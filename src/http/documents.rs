@@ -124,7 +124,8 @@ pub struct PointDocument {
     /// The controlled directions in canonical order: the columns of `matrix`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub dofs: Option<Vec<&'static str>>,
-    /// One per row of `matrix`.
+    /// One per row of `matrix`: given on the first point with a matrix and wherever the
+    /// effectors change (a patch replaced `engines`); otherwise the last ones given hold.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub outputs: Option<Vec<OutputDocument>>,
     /// Kmix: rows = outputs, columns = dofs; rad or fraction per unit demand.
