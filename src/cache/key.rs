@@ -11,12 +11,14 @@
 //! The key depends on nothing but the problem and [`METHOD_VERSION`]: it is the same across
 //! restarts, machines and replicas.
 
-use crate::domain::MixingProblem;
+use crate::domain::allocation::failures::{Failures, OutputState};
+use crate::domain::allocation::weights::Weights;
 use crate::domain::dof::{Dof, DofSet};
 use crate::domain::mixing::MixingOptions;
 use crate::domain::vehicle::{
     AeroSpec, EngineSpec, GimbalSpec, InertiaSpec, SurfaceSpec, VehicleSpec,
 };
+use crate::domain::{Adjustments, MixingProblem};
 use std::fmt;
 use std::str::FromStr;
 
@@ -131,6 +133,7 @@ impl Encoder {
             vehicle,
             options,
             demands,
+            adjustments,
         } = problem;
         self.text(name);
         self.text(title);
@@ -141,6 +144,40 @@ impl Encoder {
         for demand in demands {
             self.numbers(demand);
         }
+        // Without failures and weights nothing more is encoded, so such a request keeps the
+        // key of the releases before them; the encoding stays prefix-free, as what precedes
+        // is self-delimiting and the hash input ends here.
+        if let Some(Adjustments { failures, weights }) = adjustments {
+            self.tag(1);
+            self.failures(failures);
+            self.weights(weights);
+        }
+    }
+
+    fn failures(&mut self, failures: &Failures) {
+        // The names are those of the failed outputs' effectors, listed in request order:
+        // the states say everything that changes the result.
+        let Failures {
+            states,
+            effectors: _,
+        } = failures;
+        self.length(states.len());
+        for state in states {
+            match state {
+                OutputState::Free => self.tag(0),
+                OutputState::Off => self.tag(1),
+                OutputState::Stuck { normalized } => {
+                    self.tag(2);
+                    self.number(*normalized);
+                }
+            }
+        }
+    }
+
+    fn weights(&mut self, weights: &Weights) {
+        let Weights { effort_sqrt, dof } = weights;
+        self.numbers(effort_sqrt);
+        self.numbers(dof);
     }
 
     fn dofs(&mut self, dofs: DofSet) {

@@ -16,6 +16,10 @@ pub mod tolerances;
 pub mod trajectory;
 pub mod vehicle;
 
+use allocation::Reconfiguration;
+use allocation::allocator::reconfigure;
+use allocation::failures::{FailureSpec, Failures};
+use allocation::weights::{Weights, WeightsSpec};
 use dof::{Dof, DofSet};
 use input_error::{Faults, FieldPath, InputErrors};
 use mixing::{Mixing, MixingError, MixingOptions};
@@ -42,6 +46,19 @@ pub struct ProblemSpec {
     pub options: OptionsSpec,
     /// Demand vectors for saturation checks, each in the order of `dofs` as listed.
     pub demands: Vec<Vec<f64>>,
+    /// Effector failures, in request order (empty: none).
+    pub failures: Vec<FailureSpec>,
+    /// Effector and DOF weights (empty: every weight 1).
+    pub weights: WeightsSpec,
+}
+
+/// Checked effector failures and weights, resolved to the outputs of the problem's
+/// effectiveness matrix: the pseudo-inverse is then reconfigured on the effectors left
+/// (see [`allocation::allocator::Reconfiguration`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Adjustments {
+    pub failures: Failures,
+    pub weights: Weights,
 }
 
 /// A checked mixing request.
@@ -56,6 +73,9 @@ pub struct MixingProblem {
     pub options: MixingOptions,
     /// Demand vectors, each reordered to the canonical DOF order.
     pub demands: Vec<Vec<f64>>,
+    /// The failures and weights; `None` when the request gave neither (an empty list of
+    /// failures and empty weights count as none), so that Kmix is the plain eq. 6.4.
+    pub adjustments: Option<Adjustments>,
 }
 
 impl MixingProblem {
@@ -104,6 +124,25 @@ impl MixingProblem {
                 format!("Mixing Logic for {vehicle_title}")
             }
         });
+        let adjusted = !spec.failures.is_empty()
+            || !spec.weights.effector_weights.is_empty()
+            || !spec.weights.dof_weights.is_empty();
+        let adjustments = match (&dofs, &vehicle) {
+            (Some(dofs), Some(vehicle)) if adjusted => {
+                let effectiveness = effectiveness::effectiveness(vehicle, *dofs);
+                let failures = faults.take(&root, Failures::new(&effectiveness, &spec.failures));
+                let weights = faults.take(&root, Weights::new(&effectiveness, &spec.weights));
+                // Nothing failed and every weight 1 is the plain problem: same result, same key.
+                failures
+                    .zip(weights)
+                    .filter(|(failures, weights)| {
+                        failures.states().iter().any(|state| state.is_failed())
+                            || *weights != Weights::uniform(&effectiveness)
+                    })
+                    .map(|(failures, weights)| Adjustments { failures, weights })
+            }
+            _ => None,
+        };
         match (dofs, vehicle) {
             (Some(dofs), Some(vehicle)) if faults.is_empty() => Ok(Self {
                 name,
@@ -112,6 +151,7 @@ impl MixingProblem {
                 vehicle,
                 options,
                 demands,
+                adjustments,
             }),
             _ => faults.finish(|| unreachable!("faults were recorded for the missing parts")),
         }
@@ -141,27 +181,60 @@ fn check_options(faults: &mut Faults, spec: OptionsSpec) -> MixingOptions {
     options
 }
 
+/// The pseudo-inverse reconfigured for failures and weights, with the weights.
+#[derive(Debug, Clone)]
+pub struct Reconfigured {
+    pub reconfiguration: Reconfiguration,
+    pub weights: Weights,
+}
+
 /// Everything computed for one request.
 #[derive(Debug, Clone)]
 pub struct MixingReport {
     pub name: String,
     pub title: String,
+    /// Kmix and its diagnostics; with failures or weights, the reconfigured ones (the rows of
+    /// failed outputs exactly 0).
     pub mixing: Mixing,
+    /// The reconfiguration for the problem's failures and weights; `None` without them.
+    pub reconfiguration: Option<Reconfigured>,
     /// One check per requested demand, in request order.
     pub saturation: Vec<SaturationCheck>,
     /// Warnings about the vehicle and the matrix.
     pub warnings: Vec<String>,
 }
 
-/// Computes the mixing logic of `problem`: A (eq. 6.3), Kmix (eq. 6.4), diagnostics and the
-/// saturation checks of its demands.
+/// Computes the mixing logic of `problem`: A (eq. 6.3), Kmix (eq. 6.4) reconfigured for its
+/// failures and weights, diagnostics and the saturation checks of its demands.
 pub fn compute(problem: &MixingProblem) -> Result<MixingReport, MixingError> {
     let effectiveness = effectiveness::effectiveness(&problem.vehicle, problem.dofs);
-    let mixing = mixing::mix(effectiveness, &problem.options)?;
+    let (mixing, reconfiguration) = match &problem.adjustments {
+        None => (mixing::mix(effectiveness, &problem.options)?, None),
+        Some(Adjustments { failures, weights }) => {
+            let reconfiguration = reconfigure(&effectiveness, failures, weights, &problem.options)?;
+            let mixing = Mixing {
+                effectiveness,
+                normalized: reconfiguration.normalized.clone(),
+                matrix: reconfiguration.matrix.clone(),
+                diagnostics: reconfiguration.diagnostics.clone(),
+            };
+            let reconfigured = Reconfigured {
+                reconfiguration,
+                weights: weights.clone(),
+            };
+            (mixing, Some(reconfigured))
+        }
+    };
+    let base = reconfiguration
+        .as_ref()
+        .map(|reconfigured| reconfigured.reconfiguration.base_command());
     let saturation = problem
         .demands
         .iter()
-        .map(|demand| mixing.saturation(demand))
+        .map(|demand| match &base {
+            None => mixing.saturation(demand),
+            Some(base) => mixing.saturation_about(demand, base),
+        })
         .collect();
     let mut warnings: Vec<String> = problem
         .vehicle
@@ -182,6 +255,7 @@ pub fn compute(problem: &MixingProblem) -> Result<MixingReport, MixingError> {
         name: problem.name.clone(),
         title: problem.title.clone(),
         mixing,
+        reconfiguration,
         saturation,
         warnings,
     })

@@ -23,25 +23,70 @@ pub struct SaturationCheck {
 }
 
 impl Mixing {
+    /// Checks `demand` as the linear law u = base + Kn·demand serves it after a
+    /// reconfiguration: `base` holds one normalized command per output
+    /// ([`Reconfiguration::base_command`](crate::domain::allocation::Reconfiguration::base_command):
+    /// failed outputs at their held position, free ones at the offset cancelling the stuck
+    /// outputs' disturbance). The commands are δmax·u, the achieved accelerations
+    /// A·clip(u, −1, 1) (the stuck outputs' disturbance included), and the scale to the first
+    /// saturation is the largest s ≥ 0 with every |base_i + s·(Kn·demand)_i| ≤ 1.
+    pub fn saturation_about(&self, demand: &[f64], base: &[f64]) -> SaturationCheck {
+        let kn = &self.normalized;
+        let (n, m) = kn.shape();
+        debug_assert_eq!(demand.len(), m);
+        debug_assert_eq!(base.len(), n);
+        let linear: Vec<f64> = (0..n)
+            .map(|i| (0..m).map(|j| kn[(i, j)] * demand[j]).sum())
+            .collect();
+        let normalized: Vec<f64> = linear.iter().zip(base).map(|(v, b)| b + v).collect();
+        let utilization: Vec<f64> = normalized.iter().map(|u| u.abs()).collect();
+        let scale = linear
+            .iter()
+            .zip(base)
+            .filter(|(v, _)| **v != 0.0)
+            .map(|(v, b)| ((1.0 - v.signum() * b) / v.abs()).max(0.0))
+            .fold(None, |least: Option<f64>, s| {
+                Some(least.map_or(s, |known| known.min(s)))
+            });
+        self.check(demand, normalized, utilization, scale)
+    }
+
     /// Checks `demand` (per DOF, canonical order; its length is the number of DOFs).
     pub fn saturation(&self, demand: &[f64]) -> SaturationCheck {
         let kn = &self.normalized;
-        let a = &self.effectiveness.matrix;
         let (n, m) = kn.shape();
         debug_assert_eq!(demand.len(), m);
         let normalized: Vec<f64> = (0..n)
             .map(|i| (0..m).map(|j| kn[(i, j)] * demand[j]).sum())
             .collect();
+        let utilization: Vec<f64> = normalized.iter().map(|u| u.abs()).collect();
+        let peak = utilization.iter().copied().fold(0.0, f64::max);
+        self.check(
+            demand,
+            normalized,
+            utilization,
+            (peak > 0.0).then(|| 1.0 / peak),
+        )
+    }
+
+    /// The check of `demand` from its normalized commands.
+    fn check(
+        &self,
+        demand: &[f64],
+        normalized: Vec<f64>,
+        utilization: Vec<f64>,
+        scale_to_first_saturation: Option<f64>,
+    ) -> SaturationCheck {
+        let a = &self.effectiveness.matrix;
+        let (n, m) = self.normalized.shape();
         let commands = normalized
             .iter()
             .zip(&self.effectiveness.outputs)
             .map(|(u, output)| u * output.max)
             .collect();
-        let utilization: Vec<f64> = normalized.iter().map(|u| u.abs()).collect();
         let saturated = (0..n)
             .filter(|&i| utilization[i] > 1.0 + SATURATION_SLACK)
             .collect();
-        let peak = utilization.iter().copied().fold(0.0, f64::max);
         let achieved = (0..m)
             .map(|row| {
                 (0..n)
@@ -54,7 +99,7 @@ impl Mixing {
             commands,
             utilization,
             saturated,
-            scale_to_first_saturation: (peak > 0.0).then(|| 1.0 / peak),
+            scale_to_first_saturation,
             achieved,
         }
     }

@@ -255,7 +255,14 @@ fn point(
         cache_key: Some(key.to_string()),
         cached: Some(cached),
         dofs: Some(mixing.dofs().iter().map(|dof| dof.name()).collect()),
-        outputs: Some(OutputDocument::all(mixing)),
+        outputs: Some(OutputDocument::all(
+            mixing,
+            result
+                .report
+                .reconfiguration
+                .as_ref()
+                .map(|reconfigured| &reconfigured.reconfiguration),
+        )),
         matrix: Some(rows_of(&mixing.matrix)),
         diagnostics: Some(DiagnosticsDocument::new(mixing)),
         warnings: Some(result.report.warnings.clone()),

@@ -436,6 +436,24 @@ pub fn saturation_example() -> Value {
     })
 }
 
+/// The example of `POST /v1/allocate`: the first shipped example's vehicle and DOFs, by
+/// weighted least squares, with a unit demand on the first DOF and a half-unit one on every
+/// DOF.
+pub fn allocate_example() -> Value {
+    let mixing: Value = serde_json::from_str(REQUEST_EXAMPLES[0].1).unwrap_or_default();
+    let count = mixing["dofs"].as_array().map_or(0, Vec::len);
+    let mut unit = vec![0.0; count];
+    if let Some(first) = unit.first_mut() {
+        *first = 1.0;
+    }
+    serde_json::json!({
+        "dofs": mixing["dofs"],
+        "vehicle": mixing["vehicle"],
+        "method": "wls",
+        "demands": [unit, vec![0.5; count]],
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -466,6 +484,16 @@ mod tests {
                 assert_eq!(spliced, typed, "{name}");
             }
         }
+    }
+
+    #[test]
+    fn the_allocate_example_is_a_valid_request() {
+        use crate::wire::parse::parse_checked;
+        use crate::wire::request::AllocateRequest;
+        let bytes = serde_json::to_vec(&allocate_example()).unwrap();
+        let problem = parse_checked::<AllocateRequest>(&bytes).expect("valid");
+        assert_eq!(problem.problem.demands.len(), 2);
+        assert_eq!(problem.method, crate::domain::allocation::Method::Wls);
     }
 
     #[test]

@@ -9,7 +9,7 @@ use crate::cache::CacheKey;
 use crate::domain::{MixingProblem, ProblemSpec};
 use crate::format::TextFormat;
 use crate::wire::batch::{Batch, BatchRequest};
-use crate::wire::parse::{parse_document, parse_problem};
+use crate::wire::parse::{Checkable, parse_checked, parse_document, parse_problem};
 use axum::body::Bytes;
 use axum::extract::{FromRequest, FromRequestParts, Path, Request};
 use axum::http::{HeaderMap, header, request::Parts};
@@ -137,6 +137,31 @@ where
             || AppError::Internal("a body serde_json refused passed the wire parser".to_string()),
             AppError::from,
         )),
+    }
+}
+
+/// The body parsed as a `T` document and checked into its domain request.
+#[derive(Debug)]
+pub struct Checked<T: Checkable>(pub T::Checked);
+
+impl<T: Checkable> FromRequest<AppState> for Checked<T> {
+    type Rejection = AppError;
+
+    async fn from_request(request: Request, state: &AppState) -> Result<Self, AppError> {
+        let JsonBody(body) = JsonBody::from_request(request, state).await?;
+        let checked = match serde_json::from_slice::<T>(&body) {
+            Ok(document) => document.check().map_err(AppError::Invalid),
+            // As in [`check`]: parsed again with path tracking only to locate the fault.
+            Err(_) => Err(parse_checked::<T>(&body).err().map_or_else(
+                || {
+                    AppError::Internal(
+                        "a body serde_json refused passed the wire parser".to_string(),
+                    )
+                },
+                AppError::from,
+            )),
+        };
+        checked.map(Self)
     }
 }
 

@@ -6,10 +6,13 @@ use super::batch::{self, Framing};
 use super::documents::{BatchResponse, MixingResponse, SaturationResponse, StatusDocument};
 use super::error::{AppError, ProblemBody, ProblemDocument};
 use super::extract::{
-    CheckedBatch, CheckedProblem, IfNoneMatch, JsonBody, KeyPath, Representation,
+    Checked, CheckedBatch, CheckedProblem, IfNoneMatch, JsonBody, KeyPath, Representation,
 };
+use crate::wire::allocation::{AllocateResponse, FailureWhatIfResponse};
 use crate::wire::batch::BatchRequest;
-use crate::wire::request::{MixingRequest, SaturationRequest};
+use crate::wire::request::{
+    AllocateRequest, FailureWhatIfRequest, MixingRequest, SaturationRequest,
+};
 use axum::Json;
 use axum::extract::State;
 use axum::http::header;
@@ -133,6 +136,66 @@ pub async fn post_saturation(
     request: CheckedProblem<SaturationRequest>,
 ) -> Result<Json<SaturationResponse>, AppError> {
     state.results.saturation(&request.problem)
+}
+
+/// Allocates demands inside every effector limit by the chosen method.
+///
+/// Per demand: the commands (output-row order, rad or fraction), the accelerations they
+/// achieve, the error, the saturated effectors, the iterations and whether the demand was
+/// attainable at all; with the attainable accelerations of the vehicle per DOF (and for 2 or
+/// 3 DOFs the attainable area or volume) unless `options.attainable` is false. Failures and
+/// weights reconfigure the allocation as in `POST /v1/mixing`.
+#[utoipa::path(
+    post,
+    path = "/v1/allocate",
+    tag = "allocation",
+    request_body(content = AllocateRequest, content_type = "application/json",
+                 description = "A vehicle, its directions, the demands and the method.",
+                 example = json!(super::documents::allocate_example())),
+    responses(
+        (status = 200, description = "One allocation per demand and the attainable accelerations.", body = AllocateResponse),
+        (status = 400, description = "The body is not JSON.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 413, description = "The body exceeds the body limit.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 415, description = "The body is not declared `application/json`.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 422, description = "The request breaks the schema or the rules (failures at `/failures/INDEX/FIELD`, weights at `/options/effector_weights/NAME`), or the effectors left are rank deficient.", body = ProblemBody, content_type = "application/problem+json"),
+        (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
+    ),
+)]
+pub async fn post_allocate(
+    State(state): State<AppState>,
+    Checked(problem): Checked<AllocateRequest>,
+) -> Result<Json<AllocateResponse>, AppError> {
+    state.results.allocate(&problem)
+}
+
+/// Assesses every single-effector failure (and with `pairs` every pair), worst first.
+///
+/// Each case switches the effectors off and reports the rank and condition number of what
+/// is left, the per-DOF largest demand before saturation and its ratio to the intact
+/// vehicle's, and the directions that become unreachable: which failure hurts most at this
+/// flight condition.
+#[utoipa::path(
+    post,
+    path = "/v1/mixing/failures",
+    tag = "allocation",
+    request_body(content = FailureWhatIfRequest, content_type = "application/json",
+                 description = "A vehicle and its directions."),
+    responses(
+        (status = 200, description = "Every failure case, worst first.", body = FailureWhatIfResponse),
+        (status = 400, description = "The body is not JSON.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 413, description = "The body exceeds the body limit.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 415, description = "The body is not declared `application/json`.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 422, description = "The request breaks the schema or the rules, or the intact vehicle is rank deficient.", body = ProblemBody, content_type = "application/problem+json"),
+        (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
+    ),
+)]
+pub async fn post_failures(
+    State(state): State<AppState>,
+    Checked(problem): Checked<FailureWhatIfRequest>,
+) -> Result<Json<FailureWhatIfResponse>, AppError> {
+    state.results.failures(&problem)
 }
 
 /// Computes the mixing logic at every point of a trajectory, in one request.

@@ -69,6 +69,7 @@ pub struct AppState {
     ),
     tags(
         (name = "mixing", description = "Mixing-logic matrices and saturation checks."),
+        (name = "allocation", description = "Constrained allocation inside every limit, attainable accelerations and failure what-ifs."),
         (name = "operations", description = "Health, readiness and metrics."),
     )
 )]
@@ -82,6 +83,8 @@ fn api() -> (Router<AppState>, utoipa::openapi::OpenApi) {
         .routes(routes!(handlers::get_mixing))
         .routes(routes!(handlers::post_saturation))
         .routes(routes!(handlers::post_batch))
+        .routes(routes!(handlers::post_failures))
+        .routes(routes!(handlers::post_allocate))
         .routes(routes!(handlers::healthz))
         .routes(routes!(handlers::readyz))
         .routes(routes!(handlers::metrics))

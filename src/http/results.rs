@@ -5,8 +5,12 @@ use super::documents::{SaturationResponse, with_cache_fields};
 use super::error::AppError;
 use super::extract::{IfNoneMatch, Representation, check};
 use crate::cache::{BodyDigest, CacheKey, CachedResult, Lookup, ResultCache};
+use crate::domain::allocation::problem::{
+    AllocateError, AllocationProblem, WhatIfProblem, allocate, what_if,
+};
 use crate::domain::mixing::MixingError;
 use crate::domain::{MixingProblem, MixingReport, compute};
+use crate::wire::allocation::{AllocateResponse, FailureWhatIfResponse};
 use crate::wire::request::MixingRequest;
 use crate::wire::result::{MixingDocument, RankDeficiencyDocument};
 use axum::Json;
@@ -114,24 +118,55 @@ impl Results {
         let report = report(problem)?;
         Ok(Json(SaturationResponse::new(&report)))
     }
+
+    /// The allocations of `problem`'s demands; not cached, like saturation checks.
+    pub fn allocate(
+        &self,
+        problem: &AllocationProblem,
+    ) -> Result<Json<AllocateResponse>, AppError> {
+        let required_rank = problem.problem.dofs.len();
+        let report = allocate(problem).map_err(|error| match error {
+            AllocateError::Mixing(error) => mixing_error(error, required_rank),
+            AllocateError::Allocation(error) => AppError::Internal(error.to_string()),
+        })?;
+        Ok(Json(AllocateResponse::new(
+            &report,
+            problem.problem.adjustments.is_some(),
+        )))
+    }
+
+    /// Every failure case of `problem`'s vehicle, worst first; not cached.
+    pub fn failures(
+        &self,
+        problem: &WhatIfProblem,
+    ) -> Result<Json<FailureWhatIfResponse>, AppError> {
+        let dofs = problem.problem.dofs;
+        let cases = what_if(problem).map_err(|error| mixing_error(error, dofs.len()))?;
+        Ok(Json(FailureWhatIfResponse::new(dofs, &cases)))
+    }
 }
 
-/// Computes `problem`. A computation takes microseconds, less than handing it to a blocking
-/// thread would cost, so it runs inline on the async worker without stalling it.
-fn report(problem: &MixingProblem) -> Result<MixingReport, AppError> {
-    compute(problem).map_err(|error| match error {
+/// The refusal for a mixing error of a problem with `required_rank` DOFs.
+fn mixing_error(error: MixingError, required_rank: usize) -> AppError {
+    match error {
         MixingError::RankDeficient {
             report,
             unreachable,
         } => AppError::RankDeficient(Box::new(RankDeficiencyDocument::new(
             &report,
             &unreachable,
-            problem.dofs.len(),
+            required_rank,
         ))),
         MixingError::NoConvergence => {
             AppError::Internal("the singular value decomposition did not converge".to_string())
         }
-    })
+    }
+}
+
+/// Computes `problem`. A computation takes microseconds, less than handing it to a blocking
+/// thread would cost, so it runs inline on the async worker without stalling it.
+fn report(problem: &MixingProblem) -> Result<MixingReport, AppError> {
+    compute(problem).map_err(|error| mixing_error(error, problem.dofs.len()))
 }
 
 /// The cache entry of `problem`.

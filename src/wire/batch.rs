@@ -2,7 +2,7 @@
 
 use super::merge_patch::merge_patch;
 use super::parse::{RequestError, data_fault};
-use super::request::{DofName, MixingRequest, OptionsDocument, VehicleDocument};
+use super::request::{DofName, FailureDocument, MixingRequest, OptionsDocument, VehicleDocument};
 use crate::domain::dof::{Dof, DofSet};
 use crate::domain::input_error::{FieldPath, InputError, InputErrors, PathSegment};
 use crate::domain::trajectory::ContinuityOptions;
@@ -28,8 +28,11 @@ pub struct BatchRequest {
     /// The base vehicle that `points` patch (a v1 vehicle); required with `points`.
     #[schema(value_type = Option<super::request::VehicleDocument>)]
     pub vehicle: Option<Value>,
-    /// Numerical settings for every point.
+    /// Numerical settings and weights for every point.
     pub options: Option<OptionsDocument>,
+    /// Failed effectors at every point (default none), as in a single request.
+    #[serde(default)]
+    pub failures: Vec<FailureDocument>,
     /// Thresholds of the continuity checks between consecutive points.
     pub continuity: Option<ContinuityDocument>,
     /// The trajectory as patches of `vehicle`, in time order.
@@ -171,6 +174,7 @@ impl Batch {
         }
         if let Some(level) = request
             .options
+            .as_ref()
             .and_then(|options| options.condition_warning)
         {
             continuity.condition_warning = level;
@@ -259,8 +263,9 @@ impl Batch {
             title: self.request.title.clone(),
             dofs: self.request.dofs.clone(),
             vehicle: vehicle.map_err(|errors| relocate(errors, &source))?,
-            options: self.request.options,
+            options: self.request.options.clone(),
             demands: Vec::new(),
+            failures: self.request.failures.clone(),
         };
         MixingProblem::new(ProblemSpec::from(request)).map_err(|errors| relocate(errors, &source))
     }

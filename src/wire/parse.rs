@@ -1,5 +1,7 @@
 //! From request bytes to a checked domain problem, with every fault located by JSON pointer.
 
+use super::request::{AllocateRequest, FailureWhatIfRequest};
+use crate::domain::allocation::problem::{AllocationProblem, WhatIfProblem};
 use crate::domain::input_error::{FieldPath, InputError, InputErrors};
 use crate::domain::{MixingProblem, ProblemSpec};
 use serde::de::DeserializeOwned;
@@ -42,6 +44,37 @@ where
 {
     let document: T = parse_document(bytes)?;
     MixingProblem::new(document.into()).map_err(RequestError::Invalid)
+}
+
+/// A request document and the checked domain request it becomes.
+pub trait Checkable: DeserializeOwned {
+    /// The checked request.
+    type Checked;
+
+    /// Checks the document; faults are located from the request's root.
+    fn check(self) -> Result<Self::Checked, InputErrors>;
+}
+
+impl Checkable for AllocateRequest {
+    type Checked = AllocationProblem;
+
+    fn check(self) -> Result<AllocationProblem, InputErrors> {
+        AllocationProblem::new(self.into())
+    }
+}
+
+impl Checkable for FailureWhatIfRequest {
+    type Checked = WhatIfProblem;
+
+    fn check(self) -> Result<WhatIfProblem, InputErrors> {
+        WhatIfProblem::new(self.into())
+    }
+}
+
+/// Parses and checks a request of type `T`.
+pub fn parse_checked<T: Checkable>(bytes: &[u8]) -> Result<T::Checked, RequestError> {
+    let document: T = parse_document(bytes)?;
+    document.check().map_err(RequestError::Invalid)
 }
 
 fn syntax(error: &serde_json::Error) -> RequestError {

@@ -3,16 +3,21 @@
 //! Every struct refuses unknown fields, so a misspelt optional field is an error rather than
 //! a silent default. Conversion into the domain applies the documented defaults.
 
+use crate::domain::allocation::Method;
+use crate::domain::allocation::failures::{FailureModeSpec, FailureSpec, StuckPositionSpec};
+use crate::domain::allocation::problem::{AllocationSpec, WhatIfSpec};
+use crate::domain::allocation::weights::WeightsSpec;
 use crate::domain::dof::Dof;
 use crate::domain::vehicle::{
     AeroSpec, EngineSpec, GimbalSpec, InertiaSpec, SurfaceSpec, VehicleSpec,
 };
 use crate::domain::{OptionsSpec, ProblemSpec};
 use serde::{Deserialize, Deserializer};
+use std::collections::BTreeMap;
 use utoipa::ToSchema;
 
 /// A controlled direction.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, ToSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Deserialize, ToSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum DofName {
     /// Roll acceleration about body x, rad/s².
@@ -60,6 +65,10 @@ pub struct MixingRequest {
     /// DOF's acceleration unit (rad/s² for rotations, length/s² for translations).
     #[serde(default)]
     pub demands: Vec<Vec<f64>>,
+    /// Failed effectors (default none): the matrix is reconfigured on the effectors left,
+    /// the failed ones' rows are exact zeros and marked `failed`.
+    #[serde(default)]
+    pub failures: Vec<FailureDocument>,
 }
 
 /// `POST /v1/saturation`: a vehicle, the directions to control and the demands to check.
@@ -77,6 +86,130 @@ pub struct SaturationRequest {
     #[serde(deserialize_with = "at_least_one")]
     #[schema(min_items = 1)]
     pub demands: Vec<Vec<f64>>,
+    /// Failed effectors (default none): the demands are checked against the reconfigured
+    /// matrix, stuck effectors held at their positions.
+    #[serde(default)]
+    pub failures: Vec<FailureDocument>,
+}
+
+/// `POST /v1/allocate`: a vehicle, the directions to control, the demands and the method
+/// that turns each into commands inside every limit.
+#[derive(Debug, Clone, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct AllocateRequest {
+    /// 1 to 6 of roll, pitch, yaw, ax, ay, az, no duplicates, any order.
+    pub dofs: Vec<DofName>,
+    /// The vehicle: mass properties, effectors and flight condition.
+    pub vehicle: VehicleDocument,
+    /// How demands become commands (default `pseudo_inverse`).
+    #[serde(default)]
+    pub method: MethodName,
+    /// At least one demand vector, each in the order of `dofs` as listed, in each DOF's
+    /// acceleration unit (rad/s² for rotations, length/s² for translations).
+    #[serde(deserialize_with = "at_least_one")]
+    #[schema(min_items = 1)]
+    pub demands: Vec<Vec<f64>>,
+    /// Numerical, weighting and allocation settings.
+    pub options: Option<AllocationOptionsDocument>,
+    /// Failed effectors (default none): they leave the allocation, held at their positions.
+    #[serde(default)]
+    pub failures: Vec<FailureDocument>,
+}
+
+/// `POST /v1/mixing/failures`: a vehicle and its directions, whose every single-effector
+/// failure (and, with `pairs`, every pair) is assessed.
+#[derive(Debug, Clone, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FailureWhatIfRequest {
+    /// 1 to 6 of roll, pitch, yaw, ax, ay, az, no duplicates, any order.
+    pub dofs: Vec<DofName>,
+    /// The vehicle: mass properties, effectors and flight condition.
+    pub vehicle: VehicleDocument,
+    /// Numerical settings and weights.
+    pub options: Option<OptionsDocument>,
+    /// Whether every pair of effectors failing together is assessed too (default false).
+    #[serde(default)]
+    pub pairs: bool,
+}
+
+/// An allocation method.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum MethodName {
+    /// Kmix·d, then every command clipped to its limit: the linear baseline.
+    #[default]
+    PseudoInverse,
+    /// The redistributed pseudo-inverse: saturated effectors are fixed at their limit and
+    /// the rest of the demand is re-solved with the others.
+    Redistributed,
+    /// Weighted least squares with box constraints by an active-set solver (Härkegård 2002).
+    Wls,
+    /// Direction-preserving direct allocation: the largest multiple of the demand inside
+    /// the attainable set, the demand itself when it is attainable.
+    Direct,
+}
+
+impl From<MethodName> for Method {
+    fn from(name: MethodName) -> Self {
+        match name {
+            MethodName::PseudoInverse => Method::PseudoInverse,
+            MethodName::Redistributed => Method::Redistributed,
+            MethodName::Wls => Method::Wls,
+            MethodName::Direct => Method::Direct,
+        }
+    }
+}
+
+/// An effector failure.
+#[derive(Debug, Clone, Deserialize, ToSchema)]
+#[serde(tag = "mode", rename_all = "lowercase", deny_unknown_fields)]
+pub enum FailureDocument {
+    /// The effector leaves the allocation, held at 0 (gimbal at its mounting position,
+    /// throttle at nominal thrust, surface undeflected).
+    Off {
+        /// The effector's name (engines and surfaces share one namespace).
+        effector: String,
+    },
+    /// The effector leaves the allocation, held at the given position (each left out is
+    /// held at 0), which must lie within its limit.
+    Stuck {
+        /// The effector's name (engines and surfaces share one namespace).
+        effector: String,
+        /// Pitch deflection of a double gimbal, degrees.
+        pitch_deg: Option<f64>,
+        /// Yaw deflection of a double gimbal, degrees.
+        yaw_deg: Option<f64>,
+        /// Deflection of a single gimbal along its axis, or of a surface, degrees.
+        deflection_deg: Option<f64>,
+        /// Throttle command: the thrust variation as a fraction of nominal thrust.
+        fraction: Option<f64>,
+    },
+}
+
+impl From<FailureDocument> for FailureSpec {
+    fn from(failure: FailureDocument) -> Self {
+        match failure {
+            FailureDocument::Off { effector } => FailureSpec {
+                effector,
+                mode: FailureModeSpec::Off,
+            },
+            FailureDocument::Stuck {
+                effector,
+                pitch_deg,
+                yaw_deg,
+                deflection_deg,
+                fraction,
+            } => FailureSpec {
+                effector,
+                mode: FailureModeSpec::Stuck(StuckPositionSpec {
+                    pitch_deg,
+                    yaw_deg,
+                    deflection_deg,
+                    fraction,
+                }),
+            },
+        }
+    }
 }
 
 /// Refuses an empty list of demands: a saturation check of nothing is a mistake.
@@ -91,8 +224,8 @@ fn at_least_one<'de, D: Deserializer<'de>>(deserializer: D) -> Result<Vec<Vec<f6
     }
 }
 
-/// Numerical settings; every field optional.
-#[derive(Debug, Clone, Copy, Default, Deserialize, ToSchema)]
+/// Numerical settings and weights; every field optional.
+#[derive(Debug, Clone, Default, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct OptionsDocument {
     /// Relative rank tolerance in (0, 1): σ counts when σ > rank_tolerance·σmax.
@@ -100,6 +233,61 @@ pub struct OptionsDocument {
     pub rank_tolerance: Option<f64>,
     /// Condition number above which a warning is given (> 1, default 1e6).
     pub condition_warning: Option<f64>,
+    /// Effort weight per effector name, each in [1e-6, 1e6] (default 1): the matrix becomes
+    /// the weighted minimum-effort pseudo-inverse Dmax·W⁻¹Aᵀ(AW⁻¹Aᵀ)⁻¹, which uses a heavily
+    /// weighted effector less without removing it.
+    #[serde(default)]
+    pub effector_weights: BTreeMap<String, f64>,
+    /// Demand-error weight per DOF name, each in [1e-6, 1e6] (default 1); it matters only
+    /// where a demand cannot be met exactly (weighted least squares, redistribution).
+    #[serde(default)]
+    pub dof_weights: BTreeMap<DofName, f64>,
+}
+
+/// The settings of `POST /v1/allocate`: those of a mixing request and the allocation's own;
+/// every field optional.
+#[derive(Debug, Clone, Default, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct AllocationOptionsDocument {
+    /// Relative rank tolerance in (0, 1): σ counts when σ > rank_tolerance·σmax.
+    /// Default max(m, n)·ε.
+    pub rank_tolerance: Option<f64>,
+    /// Condition number above which a warning is given (> 1, default 1e6).
+    pub condition_warning: Option<f64>,
+    /// Effort weight per effector name, each in [1e-6, 1e6] (default 1).
+    #[serde(default)]
+    pub effector_weights: BTreeMap<String, f64>,
+    /// Demand-error weight per DOF name, each in [1e-6, 1e6] (default 1).
+    #[serde(default)]
+    pub dof_weights: BTreeMap<DofName, f64>,
+    /// γ of weighted least squares, dimensionless, in [1, 1e12] (default 1e6): how much the
+    /// demand error outweighs the effort.
+    pub wls_gamma: Option<f64>,
+    /// Most active-set iterations of weighted least squares, in [1, 10000] (default 100).
+    pub wls_max_iterations: Option<u64>,
+    /// Whether the attainable accelerations are computed and a missed demand is checked for
+    /// attainability by a linear program (default true; false for speed).
+    pub attainable: Option<bool>,
+}
+
+impl OptionsDocument {
+    /// The numerical settings and the weights.
+    fn into_specs(self) -> (OptionsSpec, WeightsSpec) {
+        (
+            OptionsSpec {
+                rank_tolerance: self.rank_tolerance,
+                condition_warning: self.condition_warning,
+            },
+            WeightsSpec {
+                effector_weights: self.effector_weights.into_iter().collect(),
+                dof_weights: self
+                    .dof_weights
+                    .into_iter()
+                    .map(|(dof, weight)| (Dof::from(dof), weight))
+                    .collect(),
+            },
+        )
+    }
 }
 
 /// The vehicle: mass properties, effectors, flight condition. Units are the caller's but
@@ -326,17 +514,20 @@ impl From<SurfaceDocument> for SurfaceSpec {
 
 impl From<MixingRequest> for ProblemSpec {
     fn from(request: MixingRequest) -> Self {
-        let options = request.options.unwrap_or_default();
+        let (options, weights) = request.options.unwrap_or_default().into_specs();
         ProblemSpec {
             name: request.name,
             title: request.title,
             dofs: request.dofs.into_iter().map(Dof::from).collect(),
             vehicle: request.vehicle.into(),
-            options: OptionsSpec {
-                rank_tolerance: options.rank_tolerance,
-                condition_warning: options.condition_warning,
-            },
+            options,
             demands: request.demands,
+            failures: request
+                .failures
+                .into_iter()
+                .map(FailureSpec::from)
+                .collect(),
+            weights,
         }
     }
 }
@@ -349,6 +540,7 @@ impl From<SaturationRequest> for ProblemSpec {
             vehicle,
             options,
             demands,
+            failures,
         } = request;
         MixingRequest {
             name: None,
@@ -357,7 +549,77 @@ impl From<SaturationRequest> for ProblemSpec {
             vehicle,
             options,
             demands,
+            failures,
         }
         .into()
+    }
+}
+
+/// A failure what-if request is a mixing request with the default name and title and
+/// neither demands nor failures, and whether pairs are assessed.
+impl From<FailureWhatIfRequest> for WhatIfSpec {
+    fn from(request: FailureWhatIfRequest) -> Self {
+        let FailureWhatIfRequest {
+            dofs,
+            vehicle,
+            options,
+            pairs,
+        } = request;
+        let problem = MixingRequest {
+            name: None,
+            title: None,
+            dofs,
+            vehicle,
+            options,
+            demands: Vec::new(),
+            failures: Vec::new(),
+        }
+        .into();
+        WhatIfSpec { problem, pairs }
+    }
+}
+
+impl From<AllocateRequest> for AllocationSpec {
+    fn from(request: AllocateRequest) -> Self {
+        let AllocateRequest {
+            dofs,
+            vehicle,
+            method,
+            demands,
+            options,
+            failures,
+        } = request;
+        let AllocationOptionsDocument {
+            rank_tolerance,
+            condition_warning,
+            effector_weights,
+            dof_weights,
+            wls_gamma,
+            wls_max_iterations,
+            attainable,
+        } = options.unwrap_or_default();
+        let options = OptionsDocument {
+            rank_tolerance,
+            condition_warning,
+            effector_weights,
+            dof_weights,
+        };
+        let problem = MixingRequest {
+            name: None,
+            title: None,
+            dofs,
+            vehicle,
+            options: Some(options),
+            demands,
+            failures,
+        }
+        .into();
+        AllocationSpec {
+            problem,
+            method: method.into(),
+            wls_gamma,
+            wls_max_iterations,
+            attainable,
+        }
     }
 }

@@ -2,6 +2,8 @@
 //! of a rank-deficiency refusal.
 
 use crate::domain::MixingReport;
+use crate::domain::allocation::Reconfiguration;
+use crate::domain::allocation::weights::Weights;
 use crate::domain::dof::{Dof, DofSet};
 use crate::domain::mixing::{Direction, Mixing, RankReport};
 use crate::domain::saturation::SaturationCheck;
@@ -77,6 +79,60 @@ pub struct OutputDocument {
     pub max: f64,
     /// `rad` (gimbals, surfaces) or `fraction` (throttles, of nominal thrust).
     pub unit: &'static str,
+    /// Present and true when the output's effector failed: it is out of the allocation and
+    /// its row of every matrix is exactly 0.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub failed: bool,
+}
+
+/// What failures and weights did to the mixing logic.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct ReconfigurationDocument {
+    /// Names of the failed effectors, in output order.
+    pub failed_effectors: Vec<String>,
+    /// Per output, the position a failed output is held at (rad or fraction; 0 when off),
+    /// null for a free output.
+    pub held_commands: Vec<Option<f64>>,
+    /// The accelerations the stuck outputs cause, in the order of `dofs` (each DOF's
+    /// acceleration unit); zero without stuck outputs.
+    pub disturbance: Vec<f64>,
+    /// Per output, the command (rad or fraction) of the free outputs that cancels the
+    /// disturbance, −Kmix·disturbance; 0 on failed rows. The linear law is then
+    /// held + offset + Kmix·demand.
+    pub offset_commands: Vec<f64>,
+    /// Whether the offset stays within every limit, so that the disturbance is cancelled
+    /// with the free effectors' linear authority.
+    pub offset_within_limits: bool,
+    /// Per output, its effort weight (1 unless weighted).
+    pub effector_weights: Vec<f64>,
+    /// Per DOF, in the order of `dofs`, its demand-error weight (1 unless weighted).
+    pub dof_weights: Vec<f64>,
+}
+
+impl ReconfigurationDocument {
+    /// The document of `reconfiguration` of `mixing`'s outputs, under `weights`.
+    pub fn new(mixing: &Mixing, reconfiguration: &Reconfiguration, weights: &Weights) -> Self {
+        let outputs = &mixing.effectiveness.outputs;
+        let mut failed_effectors: Vec<String> = Vec::new();
+        for (output, state) in outputs.iter().zip(&reconfiguration.states) {
+            if state.is_failed() && !failed_effectors.contains(&output.effector_name) {
+                failed_effectors.push(output.effector_name.clone());
+            }
+        }
+        Self {
+            failed_effectors,
+            held_commands: outputs
+                .iter()
+                .zip(&reconfiguration.states)
+                .map(|(output, state)| state.held().map(|u| u * output.max))
+                .collect(),
+            disturbance: reconfiguration.disturbance.clone(),
+            offset_commands: reconfiguration.offset_commands.clone(),
+            offset_within_limits: reconfiguration.offset_within_limits,
+            effector_weights: weights.effector_weights(),
+            dof_weights: weights.dof_weights().to_vec(),
+        }
+    }
 }
 
 /// Diagnostics of a mixing matrix.
@@ -152,6 +208,10 @@ pub struct MixingDocument {
     /// One check per requested demand; absent when no demand was given.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub saturation: Option<Vec<SaturationDocument>>,
+    /// The failures' held positions, disturbance and cancelling offset, and the weights;
+    /// absent when the request gave neither failures nor weights.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reconfiguration: Option<ReconfigurationDocument>,
 }
 
 /// Row-major nested vectors of a matrix.
@@ -184,18 +244,20 @@ impl SaturationDocument {
 }
 
 impl OutputDocument {
-    /// One document per output (row) of `mixing`.
-    pub fn all(mixing: &Mixing) -> Vec<Self> {
+    /// One document per output (row) of `mixing`, marked failed by `reconfiguration`.
+    pub fn all(mixing: &Mixing, reconfiguration: Option<&Reconfiguration>) -> Vec<Self> {
         mixing
             .effectiveness
             .outputs
             .iter()
-            .map(|output| OutputDocument {
+            .enumerate()
+            .map(|(index, output)| OutputDocument {
                 label: output.label(),
                 effector: output.effector_name.clone(),
                 kind: output.kind.name(),
                 max: output.max,
                 unit: output.kind.unit(),
+                failed: reconfiguration.is_some_and(|r| r.states[index].is_failed()),
             })
             .collect()
     }
@@ -241,7 +303,13 @@ impl MixingDocument {
             title: report.title.clone(),
             dofs: dofs.iter().map(Dof::name).collect(),
             inputs: dofs.iter().map(Dof::input_label).collect(),
-            outputs: OutputDocument::all(mixing),
+            outputs: OutputDocument::all(
+                mixing,
+                report
+                    .reconfiguration
+                    .as_ref()
+                    .map(|reconfigured| &reconfigured.reconfiguration),
+            ),
             matrix: rows_of(&mixing.matrix),
             normalized_matrix: rows_of(&mixing.normalized),
             effectiveness: rows_of(&mixing.effectiveness.matrix),
@@ -253,6 +321,13 @@ impl MixingDocument {
                     .iter()
                     .map(|check| SaturationDocument::new(mixing, check))
                     .collect()
+            }),
+            reconfiguration: report.reconfiguration.as_ref().map(|reconfigured| {
+                ReconfigurationDocument::new(
+                    mixing,
+                    &reconfigured.reconfiguration,
+                    &reconfigured.weights,
+                )
             }),
         }
     }

@@ -42,6 +42,19 @@ pub struct Reconfiguration {
     pub offset_within_limits: bool,
 }
 
+impl Reconfiguration {
+    /// The normalized command the linear law starts from before any demand: each failed
+    /// output's held position and, on the free outputs, the offset that cancels the stuck
+    /// outputs' disturbance. The law is then u = base + Kn_w·d.
+    pub fn base_command(&self) -> Vec<f64> {
+        self.states
+            .iter()
+            .zip(&self.offset_normalized)
+            .map(|(state, offset)| state.held().unwrap_or(*offset))
+            .collect()
+    }
+}
+
 /// Reconfigures Kn for `failures` and `weights` (both checked against `effectiveness`).
 /// [`MixingError::RankDeficient`] when the free outputs do not span the DOFs.
 pub(crate) fn reconfigure(

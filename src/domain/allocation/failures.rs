@@ -83,8 +83,10 @@ impl OutputState {
 /// Checked failures, resolved to one state per output of an effectiveness matrix.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Failures {
-    states: Vec<OutputState>,
-    effectors: Vec<String>,
+    /// One state per output, in output order.
+    pub(crate) states: Vec<OutputState>,
+    /// The failed effectors' names, in request order.
+    pub(crate) effectors: Vec<String>,
 }
 
 impl Failures {

@@ -19,6 +19,7 @@ pub mod direct;
 pub mod failures;
 mod linear_algebra;
 mod linear_program;
+pub mod problem;
 pub mod pseudo_inverse;
 pub mod redistributed;
 pub mod tolerances;
