@@ -407,6 +407,36 @@ mod tests {
     }
 
     #[test]
+    fn failures_and_weights_change_the_key_and_their_absence_does_not() {
+        let base = key(BASE);
+        let with = |members: &str| {
+            key(&BASE.replacen(r#"{"dofs""#, &format!(r#"{{{members}, "dofs""#), 1))
+        };
+        // Nothing failed and every weight 1 is the plain request.
+        assert_eq!(base, with(r#""failures": []"#));
+        assert_eq!(
+            base,
+            with(r#""options": {"effector_weights": {}, "dof_weights": {}}"#)
+        );
+        assert_eq!(base, with(r#""options": {"effector_weights": {"E1": 1}}"#));
+        let off = with(r#""failures": [{"effector": "E1", "mode": "off"}]"#);
+        let other = with(r#""failures": [{"effector": "E2", "mode": "off"}]"#);
+        let stuck = with(r#""failures": [{"effector": "E1", "mode": "stuck", "pitch_deg": 1}]"#);
+        let held = with(r#""failures": [{"effector": "E1", "mode": "stuck"}]"#);
+        let zero = with(r#""failures": [{"effector": "E1", "mode": "stuck", "pitch_deg": 0}]"#);
+        let weighted = with(r#""options": {"effector_weights": {"E1": 2}}"#);
+        let dof = with(r#""options": {"dof_weights": {"yaw": 2}}"#);
+        let keys = [base, off, other, stuck, held, weighted, dof];
+        for (i, a) in keys.iter().enumerate() {
+            for b in &keys[i + 1..] {
+                assert_ne!(a, b);
+            }
+        }
+        // An omitted stuck position is 0.
+        assert_eq!(held, zero);
+    }
+
+    #[test]
     fn keys_round_trip_through_hex() {
         let original = key(BASE);
         let text = original.to_string();

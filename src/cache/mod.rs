@@ -37,7 +37,8 @@ pub struct CachedResult {
 
 impl CachedResult {
     /// The entry's size in bytes: the document plus an estimate of the report's heap and
-    /// inline size (its matrices, effector names, warnings and saturation checks).
+    /// inline size (its matrices, effector names, warnings, saturation checks and
+    /// reconfiguration).
     pub fn weight(&self) -> u64 {
         let report = &self.report;
         let mixing = &report.mixing;
@@ -74,6 +75,22 @@ impl CachedResult {
                         * float
             })
             .sum::<usize>();
+        let reconfiguration = report.reconfiguration.as_ref().map_or(0, |reconfigured| {
+            let r = &reconfigured.reconfiguration;
+            let w = &reconfigured.weights;
+            std::mem::size_of_val(reconfigured)
+                + (r.normalized.nrows() * r.normalized.ncols() * 2
+                    + r.diagnostics.rank.singular_values.len()
+                    + r.diagnostics.max_demand.len()
+                    + r.diagnostics.limiting_output.len()
+                    + r.disturbance.len()
+                    + r.offset_normalized.len()
+                    + r.offset_commands.len()
+                    + w.effector_weights().len()
+                    + w.dof_weights().len())
+                    * float
+                + std::mem::size_of_val(r.states.as_slice())
+        });
         let texts = report.name.len()
             + report.title.len()
             + report.warnings.iter().map(String::len).sum::<usize>();
@@ -83,6 +100,7 @@ impl CachedResult {
             + outputs
             + vectors
             + saturation
+            + reconfiguration
             + texts;
         total as u64
     }

@@ -1,0 +1,669 @@
+//! Constrained allocation, failures, weights and the failure what-if over HTTP: the real
+//! server on an ephemeral port, a real client, the shipped fixtures and a constructed vehicle.
+
+mod common;
+
+use common::Server;
+use reqwest::StatusCode;
+use serde_json::{Value, json};
+use std::path::Path;
+
+const METHODS: [&str; 4] = ["pseudo_inverse", "redistributed", "wls", "direct"];
+
+fn fixture_names() -> Vec<String> {
+    let mut names: Vec<String> =
+        std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures"))
+            .expect("fixtures/")
+            .filter_map(|entry| {
+                let name = entry.ok()?.file_name().into_string().ok()?;
+                name.strip_suffix(".request.json").map(str::to_string)
+            })
+            .collect();
+    names.sort();
+    names
+}
+
+fn fixture(name: &str) -> Value {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fixtures")
+        .join(format!("{name}.request.json"));
+    serde_json::from_slice(&std::fs::read(path).expect("fixture")).expect("JSON")
+}
+
+async fn post(server: &Server, path: &str, body: &Value) -> (StatusCode, Value) {
+    let response = server.post_json(path, body.to_string()).await;
+    let status = response.status();
+    let bytes = response.bytes().await.expect("body");
+    let value = serde_json::from_slice(&bytes)
+        .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&bytes)));
+    (status, value)
+}
+
+async fn ok(server: &Server, path: &str, body: &Value) -> Value {
+    let (status, value) = post(server, path, body).await;
+    assert_eq!(status, StatusCode::OK, "{value}");
+    value
+}
+
+fn matrix(value: &Value) -> Vec<Vec<f64>> {
+    value
+        .as_array()
+        .expect("rows")
+        .iter()
+        .map(numbers)
+        .collect()
+}
+
+fn numbers(value: &Value) -> Vec<f64> {
+    value
+        .as_array()
+        .expect("numbers")
+        .iter()
+        .map(|x| x.as_f64().expect("number"))
+        .collect()
+}
+
+/// A·u for A (DOFs × outputs) and u (per output).
+fn times(a: &[Vec<f64>], u: &[f64]) -> Vec<f64> {
+    a.iter()
+        .map(|row| row.iter().zip(u).map(|(a, u)| a * u).sum())
+        .collect()
+}
+
+/// max |A·Kn − I| over the DOFs.
+fn identity_residual(a: &[Vec<f64>], kn: &[Vec<f64>]) -> f64 {
+    let m = a.len();
+    let mut worst: f64 = 0.0;
+    for i in 0..m {
+        for j in 0..m {
+            let product: f64 = (0..kn.len()).map(|k| a[i][k] * kn[k][j]).sum();
+            let target = if i == j { 1.0 } else { 0.0 };
+            worst = worst.max((product - target).abs());
+        }
+    }
+    worst
+}
+
+/// The mixing result of `request` (a fixture's request with whatever changes).
+async fn mixing(server: &Server, request: &Value) -> Value {
+    ok(server, "/v1/mixing", request).await
+}
+
+/// The allocate request of fixture `name` with `demands` (in its listed DOF order).
+fn allocate_request(name: &str, method: &str, demands: Value) -> Value {
+    let base = fixture(name);
+    json!({"dofs": base["dofs"], "vehicle": base["vehicle"], "method": method, "demands": demands})
+}
+
+/// The demands of a fixture for its listed DOFs: per DOF, `scale` times the intact
+/// pseudo-inverse's linear limit along that axis alone, and one along every axis at once.
+fn axis_demands(intact: &Value, listed: &[Value], scale: f64) -> Vec<Vec<f64>> {
+    let limits = &intact["diagnostics"]["max_demand"];
+    let mut demands: Vec<Vec<f64>> = listed
+        .iter()
+        .enumerate()
+        .map(|(k, dof)| {
+            let mut demand = vec![0.0; listed.len()];
+            demand[k] = scale * limits[dof.as_str().expect("dof")].as_f64().expect("limit");
+            demand
+        })
+        .collect();
+    demands.push(
+        listed
+            .iter()
+            .map(|dof| 0.5 * scale * limits[dof.as_str().expect("dof")].as_f64().expect("limit"))
+            .collect(),
+    );
+    demands
+}
+
+#[tokio::test]
+async fn every_method_stays_within_limits_on_every_fixture() {
+    let server = Server::default().await;
+    for name in fixture_names() {
+        let base = fixture(&name);
+        let intact = mixing(&server, &base).await;
+        let a = matrix(&intact["effectiveness"]);
+        let limits: Vec<f64> = intact["outputs"]
+            .as_array()
+            .expect("outputs")
+            .iter()
+            .map(|output| output["max"].as_f64().expect("max"))
+            .collect();
+        let listed = base["dofs"].as_array().expect("dofs").clone();
+        for method in METHODS {
+            let demands = axis_demands(&intact, &listed, 3.0);
+            let answer = ok(
+                &server,
+                "/v1/allocate",
+                &allocate_request(&name, method, json!(demands)),
+            )
+            .await;
+            assert_eq!(answer["method"], method);
+            let results = answer["results"].as_array().expect("results");
+            assert_eq!(results.len(), demands.len(), "{name} {method}");
+            for result in results {
+                let commands = numbers(&result["commands"]);
+                let normalized = numbers(&result["normalized"]);
+                assert_eq!(commands.len(), limits.len());
+                for ((command, u), max) in commands.iter().zip(&normalized).zip(&limits) {
+                    assert!(u.abs() <= 1.0, "{name} {method}: {u}");
+                    assert!(command.abs() <= max * (1.0 + 1e-12), "{name} {method}");
+                }
+                let achieved = numbers(&result["achieved"]);
+                for (mine, theirs) in times(&a, &normalized).iter().zip(&achieved) {
+                    assert!((mine - theirs).abs() <= 1e-9 * (1.0 + mine.abs()));
+                }
+                assert!(result["converged"].as_bool().expect("converged"));
+                assert!(result["iterations"].as_u64().expect("iterations") >= 1);
+                assert!(result["attainable"].is_boolean(), "{result}");
+            }
+            let axes = answer["attainable"]["axes"].as_array().expect("axes");
+            assert_eq!(axes.len(), listed.len(), "{name}");
+            for axis in axes {
+                let attainable = axis["attainable"].as_f64().expect("attainable");
+                let linear = axis["linear_limit"].as_f64().expect("linear limit");
+                assert!(attainable >= linear * (1.0 - 1e-9), "{name}: {axis}");
+                assert!(axis["ratio"].as_f64().expect("ratio") >= 1.0 - 1e-9);
+            }
+            let volume = &answer["attainable"]["volume"];
+            if (2..=3).contains(&listed.len()) {
+                let share = volume["share"].as_f64().expect("share");
+                assert!(share > 0.0 && share <= 1.0 + 1e-9, "{name}: {volume}");
+            } else {
+                assert!(volume.is_null(), "{name}: {volume}");
+            }
+        }
+    }
+}
+
+#[tokio::test]
+async fn methods_agree_below_the_linear_limit_and_go_beyond_it() {
+    let server = Server::default().await;
+    let base = fixture("shuttle_ascent_3rot");
+    let intact = mixing(&server, &base).await;
+    let a = matrix(&intact["effectiveness"]);
+    let listed = base["dofs"].as_array().expect("dofs").clone();
+    let small = axis_demands(&intact, &listed, 0.5);
+    let baseline = ok(
+        &server,
+        "/v1/allocate",
+        &allocate_request("shuttle_ascent_3rot", "pseudo_inverse", json!(small)),
+    )
+    .await;
+    for method in METHODS {
+        let answer = ok(
+            &server,
+            "/v1/allocate",
+            &allocate_request("shuttle_ascent_3rot", method, json!(small)),
+        )
+        .await;
+        for (mine, theirs) in answer["results"]
+            .as_array()
+            .expect("results")
+            .iter()
+            .zip(baseline["results"].as_array().expect("results"))
+        {
+            for (x, y) in numbers(&mine["commands"])
+                .iter()
+                .zip(numbers(&theirs["commands"]))
+            {
+                assert!((x - y).abs() <= 1e-7, "{method}: {x} vs {y}");
+            }
+        }
+    }
+    // Past the linear limit along roll, but inside the attainable set: every method but the
+    // pseudo-inverse reaches it exactly.
+    let attainable = ok(
+        &server,
+        "/v1/allocate",
+        &allocate_request("shuttle_ascent_3rot", "direct", json!([[1.0, 0.0, 0.0]])),
+    )
+    .await;
+    let roll = &attainable["attainable"]["axes"][0];
+    assert_eq!(roll["dof"], "roll");
+    let linear = roll["linear_limit"].as_f64().expect("linear");
+    let reach = roll["attainable"].as_f64().expect("attainable");
+    assert!(reach > 1.05 * linear, "{roll}");
+    let demand = 0.5 * (linear + reach);
+    for method in METHODS {
+        let answer = ok(
+            &server,
+            "/v1/allocate",
+            &allocate_request("shuttle_ascent_3rot", method, json!([[demand, 0.0, 0.0]])),
+        )
+        .await;
+        let result = &answer["results"][0];
+        let achieved = times(&a, &numbers(&result["normalized"]));
+        assert_eq!(result["attainable"], true, "{method}: {result}");
+        let missed = (achieved[0] - demand).abs() / demand;
+        if method == "pseudo_inverse" {
+            assert!(missed > 1e-3, "{method}: {achieved:?}");
+            assert!(
+                !result["saturated"]
+                    .as_array()
+                    .expect("saturated")
+                    .is_empty()
+            );
+        } else {
+            assert!(missed < 1e-6, "{method}: {achieved:?}");
+            assert!(achieved[1].abs() + achieved[2].abs() < 1e-6 * demand);
+        }
+    }
+}
+
+#[tokio::test]
+async fn attainable_accelerations_can_be_left_out() {
+    let server = Server::default().await;
+    let mut request = allocate_request("shuttle_ascent_3rot", "wls", json!([[50.0, 0.0, 0.0]]));
+    request["options"] = json!({"attainable": false, "wls_gamma": 1e8, "wls_max_iterations": 50});
+    let answer = ok(&server, "/v1/allocate", &request).await;
+    assert!(answer.get("attainable").is_none(), "{answer}");
+    // Far beyond any authority: missed, and not checked for attainability.
+    assert!(answer["results"][0]["attainable"].is_null(), "{answer}");
+    assert!(answer.get("reconfiguration").is_none());
+}
+
+#[tokio::test]
+async fn a_failed_engine_is_zero_marked_and_the_rest_still_decouples() {
+    let server = Server::default().await;
+    let base = fixture("multi_boost_6dof");
+    let intact = mixing(&server, &base).await;
+    let mut failed = base.clone();
+    failed["failures"] = json!([{"effector": "SSME-2", "mode": "off"}]);
+    let result = mixing(&server, &failed).await;
+    assert_ne!(result["cache_key"], intact["cache_key"]);
+    let outputs = result["outputs"].as_array().expect("outputs");
+    let kmix = matrix(&result["matrix"]);
+    let kn = matrix(&result["normalized_matrix"]);
+    let mut failed_rows = 0;
+    for (row, output) in outputs.iter().enumerate() {
+        if output["effector"] == "SSME-2" {
+            failed_rows += 1;
+            assert_eq!(output["failed"], true);
+            assert!(kmix[row].iter().chain(&kn[row]).all(|x| *x == 0.0), "{row}");
+        } else {
+            assert!(output.get("failed").is_none(), "{output}");
+        }
+    }
+    assert_eq!(failed_rows, 2);
+    let a = matrix(&result["effectiveness"]);
+    assert!(identity_residual(&a, &kn) < 1e-9);
+    assert!(
+        result["diagnostics"]["identity_residual"]
+            .as_f64()
+            .expect("residual")
+            < 1e-9
+    );
+    assert_eq!(
+        result["reconfiguration"]["failed_effectors"],
+        json!(["SSME-2"])
+    );
+    assert_eq!(result["reconfiguration"]["offset_within_limits"], true);
+    // The intact vehicle has no `failed` marks and no reconfiguration.
+    assert!(
+        intact["outputs"]
+            .as_array()
+            .expect("outputs")
+            .iter()
+            .all(|o| o.get("failed").is_none())
+    );
+    assert!(intact.get("reconfiguration").is_none());
+    // `/v1/allocate` holds the failed engine at 0 whatever the method.
+    let mut request = allocate_request(
+        "multi_boost_6dof",
+        "wls",
+        json!([[0.1, 0.2, 0.1, 0.5, 0.0, 0.1]]),
+    );
+    request["failures"] = failed["failures"].clone();
+    let answer = ok(&server, "/v1/allocate", &request).await;
+    let commands = numbers(&answer["results"][0]["commands"]);
+    for (row, output) in answer["outputs"]
+        .as_array()
+        .expect("outputs")
+        .iter()
+        .enumerate()
+    {
+        if output["effector"] == "SSME-2" {
+            assert_eq!(output["failed"], true);
+            assert!(commands[row] == 0.0, "exactly zero: {}", commands[row]);
+        }
+    }
+}
+
+#[tokio::test]
+async fn empty_failures_and_unit_weights_are_the_plain_request() {
+    let server = Server::default().await;
+    let base = fixture("multi_boost_6dof");
+    let plain = mixing(&server, &base).await;
+    let mut same = base.clone();
+    same["failures"] = json!([]);
+    same["options"] = json!({"effector_weights": {"SSME-1": 1.0}, "dof_weights": {}});
+    let again = mixing(&server, &same).await;
+    assert_eq!(again["cache_key"], plain["cache_key"]);
+    assert_eq!(again["matrix"], plain["matrix"]);
+}
+
+#[tokio::test]
+async fn a_stuck_gimbal_is_cancelled_by_the_offset() {
+    let server = Server::default().await;
+    let mut request = fixture("shuttle_ascent_3rot");
+    request["failures"] = json!([{"effector": "SSME-1", "mode": "stuck", "pitch_deg": 2.0}]);
+    let result = mixing(&server, &request).await;
+    let a = matrix(&result["effectiveness"]);
+    let outputs = result["outputs"].as_array().expect("outputs");
+    let limits: Vec<f64> = outputs
+        .iter()
+        .map(|o| o["max"].as_f64().expect("max"))
+        .collect();
+    let reconfiguration = &result["reconfiguration"];
+    let held: Vec<Option<f64>> = reconfiguration["held_commands"]
+        .as_array()
+        .expect("held")
+        .iter()
+        .map(Value::as_f64)
+        .collect();
+    let pitch = outputs
+        .iter()
+        .position(|o| o["effector"] == "SSME-1" && o["kind"] == "pitch_gimbal")
+        .expect("SSME-1 pitch");
+    assert!((held[pitch].expect("held") - 2f64.to_radians()).abs() < 1e-15);
+    let held_normalized: Vec<f64> = held
+        .iter()
+        .zip(&limits)
+        .map(|(h, max)| h.unwrap_or(0.0) / max)
+        .collect();
+    let disturbance = numbers(&reconfiguration["disturbance"]);
+    for (mine, theirs) in times(&a, &held_normalized).iter().zip(&disturbance) {
+        assert!((mine - theirs).abs() < 1e-12, "{mine} vs {theirs}");
+    }
+    assert!(
+        disturbance.iter().any(|d| d.abs() > 1e-3),
+        "{disturbance:?}"
+    );
+    let offset: Vec<f64> = numbers(&reconfiguration["offset_commands"])
+        .iter()
+        .zip(&limits)
+        .map(|(c, max)| c / max)
+        .collect();
+    for (cancelled, d) in times(&a, &offset).iter().zip(&disturbance) {
+        assert!((cancelled + d).abs() < 1e-9, "{cancelled} + {d}");
+    }
+    assert_eq!(reconfiguration["offset_within_limits"], true);
+    // A zero demand is held: the free effectors cancel the disturbance.
+    let mut allocate = allocate_request(
+        "shuttle_ascent_3rot",
+        "redistributed",
+        json!([[0.0, 0.0, 0.0]]),
+    );
+    allocate["failures"] = request["failures"].clone();
+    let answer = ok(&server, "/v1/allocate", &allocate).await;
+    let result = &answer["results"][0];
+    assert!(
+        numbers(&result["achieved"]).iter().all(|x| x.abs() < 1e-9),
+        "{result}"
+    );
+    assert!((numbers(&result["commands"])[pitch] - 2f64.to_radians()).abs() < 1e-15);
+    // The saturation check holds it too.
+    let base = fixture("shuttle_ascent_3rot");
+    let saturation = json!({
+        "dofs": base["dofs"],
+        "vehicle": base["vehicle"],
+        "failures": request["failures"],
+        "demands": [[0.0, 0.0, 0.0]],
+    });
+    let answer = ok(&server, "/v1/saturation", &saturation).await;
+    let check = &answer["saturation"][0];
+    assert!(
+        numbers(&check["achieved"]).iter().all(|x| x.abs() < 1e-9),
+        "{check}"
+    );
+    assert!((numbers(&check["commands"])[pitch] - 2f64.to_radians()).abs() < 1e-15);
+}
+
+#[tokio::test]
+async fn an_effector_weight_moves_effort_away() {
+    let server = Server::default().await;
+    let base = fixture("shuttle_ascent_3rot");
+    let plain = mixing(&server, &base).await;
+    let mut weighted = base.clone();
+    weighted["options"] = json!({"effector_weights": {"SRB-L": 100.0}});
+    let result = mixing(&server, &weighted).await;
+    let effort = |document: &Value| -> (f64, f64) {
+        let kn = matrix(&document["normalized_matrix"]);
+        let outputs = document["outputs"].as_array().expect("outputs").clone();
+        let mut shares = (0.0, 0.0);
+        for (row, output) in outputs.iter().enumerate() {
+            let size: f64 = kn[row].iter().map(|x| x * x).sum();
+            if output["effector"] == "SRB-L" {
+                shares.0 += size;
+            } else {
+                shares.1 += size;
+            }
+        }
+        shares
+    };
+    let (srb_before, rest_before) = effort(&plain);
+    let (srb_after, rest_after) = effort(&result);
+    assert!(srb_after < 0.1 * srb_before, "{srb_before} -> {srb_after}");
+    assert!(rest_after > rest_before);
+    let a = matrix(&result["effectiveness"]);
+    assert!(identity_residual(&a, &matrix(&result["normalized_matrix"])) < 1e-9);
+    let weights = numbers(&result["reconfiguration"]["effector_weights"]);
+    for (output, weight) in result["outputs"]
+        .as_array()
+        .expect("outputs")
+        .iter()
+        .zip(weights)
+    {
+        let expected = if output["effector"] == "SRB-L" {
+            100.0
+        } else {
+            1.0
+        };
+        assert!((weight - expected).abs() < 1e-12);
+    }
+    assert_ne!(result["cache_key"], plain["cache_key"]);
+}
+
+/// Three engines over roll, pitch and yaw: two on the centreline gimbal in pitch and yaw
+/// (no roll moment), and `Roller`, off the centreline, gimbals in pitch only; its loss
+/// leaves roll unreachable.
+fn roll_vehicle() -> Value {
+    let engine = |name: &str, position: [f64; 3], gimbal: Value| json!({"name": name, "thrust": 10000.0, "position": position, "gimbal": gimbal});
+    let double = json!({"kind": "double", "max_pitch_deg": 5.0, "max_yaw_deg": 5.0});
+    json!({
+        "dofs": ["roll", "pitch", "yaw"],
+        "vehicle": {
+            "title": "roll test",
+            "mass": 1000.0,
+            "cg": [0.0, 0.0, 0.0],
+            "inertia": {"ixx": 1e4, "iyy": 5e4, "izz": 5e4},
+            "engines": [
+                engine("Centre-A", [-10.0, 0.0, 0.0], double.clone()),
+                engine("Centre-B", [-12.0, 0.0, 0.0], double),
+                engine("Roller", [-10.0, 5.0, 0.0],
+                       json!({"kind": "single", "max_pitch_deg": 5.0, "max_yaw_deg": 0.0})),
+            ]
+        }
+    })
+}
+
+#[tokio::test]
+async fn the_what_if_flags_the_engine_whose_loss_makes_roll_unreachable() {
+    let server = Server::default().await;
+    let answer = ok(&server, "/v1/mixing/failures", &roll_vehicle()).await;
+    assert_eq!(answer["dofs"], json!(["roll", "pitch", "yaw"]));
+    let cases = answer["cases"].as_array().expect("cases");
+    assert_eq!(cases.len(), 3);
+    assert_eq!(cases[0]["effectors"], json!(["Roller"]));
+    assert_eq!(cases[0]["rank"], 2);
+    assert_eq!(cases[0]["unreachable"], json!(["roll"]));
+    assert!(cases[0]["max_demand"].is_null());
+    assert_eq!(cases[0]["worst_ratio"], 0.0);
+    for case in &cases[1..] {
+        assert_eq!(case["rank"], 3, "{case}");
+        assert_eq!(case["unreachable"], json!([]));
+        let worst = case["worst_ratio"].as_f64().expect("ratio");
+        assert!(worst > 0.0 && worst <= 1.0 + 1e-12, "{case}");
+        assert_eq!(
+            case["max_demand_ratio"].as_array().expect("ratios").len(),
+            3
+        );
+    }
+    let mut pairs = roll_vehicle();
+    pairs["pairs"] = json!(true);
+    let answer = ok(&server, "/v1/mixing/failures", &pairs).await;
+    assert_eq!(answer["cases"].as_array().expect("cases").len(), 6);
+    // On a fixture: one case per effector with commands, worst first.
+    let base = fixture("multi_boost_6dof");
+    let request = json!({"dofs": base["dofs"], "vehicle": base["vehicle"]});
+    let answer = ok(&server, "/v1/mixing/failures", &request).await;
+    let cases = answer["cases"].as_array().expect("cases");
+    assert_eq!(cases.len(), 9);
+    let ratios: Vec<(u64, f64)> = cases
+        .iter()
+        .map(|case| {
+            (
+                case["rank"].as_u64().expect("rank"),
+                case["worst_ratio"].as_f64().expect("ratio"),
+            )
+        })
+        .collect();
+    assert!(
+        ratios.windows(2).all(|pair| pair[0] <= pair[1]),
+        "{ratios:?}"
+    );
+}
+
+async fn faults(server: &Server, path: &str, request: &Value) -> Vec<String> {
+    let (status, body) = post(server, path, request).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
+    assert_eq!(
+        body["type"], "urn:mixlogic:problem:invalid-request",
+        "{body}"
+    );
+    body["errors"]
+        .as_array()
+        .expect("errors")
+        .iter()
+        .map(|error| error["pointer"].as_str().expect("pointer").to_string())
+        .collect()
+}
+
+#[tokio::test]
+async fn faulty_failures_and_weights_are_located() {
+    let server = Server::default().await;
+    let base = fixture("shuttle_ascent_3rot");
+    for path in ["/v1/mixing", "/v1/allocate", "/v1/saturation"] {
+        let mut request = if path == "/v1/allocate" {
+            allocate_request("shuttle_ascent_3rot", "wls", json!([[0.1, 0.0, 0.0]]))
+        } else {
+            json!({"dofs": base["dofs"], "vehicle": base["vehicle"], "demands": [[0.1, 0.0, 0.0]]})
+        };
+        request["failures"] = json!([
+            {"effector": "SSME-1", "mode": "stuck", "pitch_deg": 50.0},
+            {"effector": "Nobody", "mode": "off"},
+        ]);
+        request["options"] = json!({"effector_weights": {"SRB-R": -1.0, "Ghost": 2.0}});
+        let mut pointers = faults(&server, path, &request).await;
+        pointers.sort();
+        assert_eq!(
+            pointers,
+            [
+                "/failures/0/pitch_deg",
+                "/failures/1/effector",
+                "/options/effector_weights/Ghost",
+                "/options/effector_weights/SRB-R",
+            ],
+            "{path}"
+        );
+        // A position for an effector switched off is a schema fault at the field.
+        request["failures"] = json!([{"effector": "SSME-1", "mode": "off", "pitch_deg": 1.0}]);
+        request["options"] = json!({});
+        assert_eq!(
+            faults(&server, path, &request).await,
+            ["/failures/0/pitch_deg"],
+            "{path}"
+        );
+    }
+    let mut request = allocate_request("shuttle_ascent_3rot", "wls", json!([[0.1, 0.0, 0.0]]));
+    request["options"] = json!({"wls_gamma": 0.5, "dof_weights": {"ax": 2.0}});
+    let mut pointers = faults(&server, "/v1/allocate", &request).await;
+    pointers.sort();
+    assert_eq!(pointers, ["/options/dof_weights/ax", "/options/wls_gamma"]);
+    request["method"] = json!("simplex");
+    assert_eq!(faults(&server, "/v1/allocate", &request).await, ["/method"]);
+}
+
+#[tokio::test]
+async fn losing_every_roll_effector_is_rank_deficient() {
+    let server = Server::default().await;
+    let mut request = roll_vehicle();
+    request["failures"] = json!([{"effector": "Roller", "mode": "off"}]);
+    let (status, body) = post(&server, "/v1/mixing", &request).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(
+        body["type"], "urn:mixlogic:problem:rank-deficient",
+        "{body}"
+    );
+    assert_eq!(body["unreachable"], json!(["roll"]));
+    let mut allocate = request.clone();
+    allocate["demands"] = json!([[0.0, 0.1, 0.0]]);
+    let (status, body) = post(&server, "/v1/allocate", &allocate).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(body["unreachable"], json!(["roll"]));
+}
+
+#[tokio::test]
+async fn a_batch_applies_its_failures_at_every_point() {
+    let server = Server::default().await;
+    let base = fixture("multi_boost_6dof");
+    let points: Vec<Value> = (0..4)
+        .map(|k| json!({"t": k as f64, "patch": {"mass": 101_000.0 - 500.0 * k as f64}}))
+        .collect();
+    let batch = json!({
+        "dofs": base["dofs"],
+        "vehicle": base["vehicle"],
+        "points": points,
+        "failures": [{"effector": "Booster-5", "mode": "off"}],
+        "options": {"effector_weights": {"SSME-1": 4.0}},
+    });
+    let answer = ok(&server, "/v1/mixing/batch", &batch).await;
+    let results = answer["results"].as_array().expect("results");
+    assert_eq!(results.len(), 4);
+    for (k, point) in results.iter().enumerate() {
+        let kmix = matrix(&point["matrix"]);
+        let outputs = point["outputs"].as_array().expect("outputs");
+        let mut marked = 0;
+        for (row, output) in outputs.iter().enumerate() {
+            if output["effector"] == "Booster-5" {
+                marked += 1;
+                assert_eq!(output["failed"], true);
+                assert!(kmix[row].iter().all(|x| *x == 0.0));
+            }
+        }
+        assert_eq!(marked, 3, "pitch, yaw and throttle");
+        // The same as a single request with the same failures and weights.
+        let mut single = json!({
+            "dofs": base["dofs"],
+            "vehicle": base["vehicle"],
+            "failures": batch["failures"],
+            "options": batch["options"],
+        });
+        single["vehicle"]["mass"] = json!(101_000.0 - 500.0 * k as f64);
+        let alone = mixing(&server, &single).await;
+        assert_eq!(point["cache_key"], alone["cache_key"]);
+        assert_eq!(point["matrix"], alone["matrix"]);
+    }
+    // A faulty failure refuses every point, located at the batch's own field.
+    let mut faulty = batch.clone();
+    faulty["failures"] = json!([{"effector": "SSME-1", "mode": "stuck", "yaw_deg": 90.0}]);
+    let answer = ok(&server, "/v1/mixing/batch", &faulty).await;
+    for point in answer["results"].as_array().expect("results") {
+        assert_eq!(
+            point["error"]["errors"][0]["pointer"], "/failures/0/yaw_deg",
+            "{point}"
+        );
+    }
+}
