@@ -410,7 +410,7 @@ async fn a_stuck_gimbal_is_cancelled_by_the_offset() {
         "dofs": base["dofs"],
         "vehicle": base["vehicle"],
         "failures": request["failures"],
-        "demands": [[0.0, 0.0, 0.0]],
+        "demands": [[0.0, 0.0, 0.0], [0.0, 0.05, 0.02]],
     });
     let answer = ok(&server, "/v1/saturation", &saturation).await;
     let check = &answer["saturation"][0];
@@ -419,6 +419,27 @@ async fn a_stuck_gimbal_is_cancelled_by_the_offset() {
         "{check}"
     );
     assert!((numbers(&check["commands"])[pitch] - 2f64.to_radians()).abs() < 1e-15);
+    assert!(check["scale_to_first_saturation"].is_null(), "{check}");
+    // The scale to the first saturation is that of the law held + offset + Kmix·d.
+    let shares = |check: &Value| -> Vec<f64> {
+        numbers(&check["commands"])
+            .iter()
+            .zip(&limits)
+            .map(|(c, max)| c / max)
+            .collect()
+    };
+    let start = shares(check);
+    let moved = &answer["saturation"][1];
+    let scale = moved["scale_to_first_saturation"].as_f64().expect("scale");
+    let peak = shares(moved)
+        .iter()
+        .zip(&start)
+        .map(|(u, b)| (b + scale * (u - b)).abs())
+        .fold(0.0, f64::max);
+    assert!((peak - 1.0).abs() < 1e-9, "{peak}");
+    for (got, want) in numbers(&moved["achieved"]).iter().zip([0.0, 0.05, 0.02]) {
+        assert!((got - want).abs() < 1e-9, "{moved}");
+    }
 }
 
 #[tokio::test]

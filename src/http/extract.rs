@@ -6,16 +6,13 @@ use super::AppState;
 use super::batch::Framing;
 use super::error::AppError;
 use crate::cache::CacheKey;
-use crate::domain::{MixingProblem, ProblemSpec};
 use crate::format::TextFormat;
 use crate::wire::batch::{Batch, BatchRequest};
-use crate::wire::parse::{Checkable, parse_checked, parse_document, parse_problem};
+use crate::wire::parse::{Checkable, parse_checked, parse_document};
 use axum::body::Bytes;
 use axum::extract::{FromRequest, FromRequestParts, Path, Request};
 use axum::http::{HeaderMap, header, request::Parts};
 use http_body_util::{BodyExt, LengthLimitError, Limited};
-use serde::de::DeserializeOwned;
-use std::marker::PhantomData;
 
 /// The body of a request declared JSON, read within the body limit.
 #[derive(Debug)]
@@ -101,45 +98,6 @@ impl<S: Send + Sync> FromRequestParts<S> for Framing {
     }
 }
 
-/// The body parsed as a `T` document and checked into a [`MixingProblem`].
-#[derive(Debug)]
-pub struct CheckedProblem<T> {
-    /// The checked problem.
-    pub problem: MixingProblem,
-    document: PhantomData<fn() -> T>,
-}
-
-impl<T> FromRequest<AppState> for CheckedProblem<T>
-where
-    T: DeserializeOwned + Into<ProblemSpec>,
-{
-    type Rejection = AppError;
-
-    async fn from_request(request: Request, state: &AppState) -> Result<Self, AppError> {
-        let JsonBody(body) = JsonBody::from_request(request, state).await?;
-        Ok(Self {
-            problem: check::<T>(&body)?,
-            document: PhantomData,
-        })
-    }
-}
-
-/// Checks `body` as a `T` document. A well-formed body is parsed by serde_json alone, twice
-/// as fast as with the path tracking that locates a fault; a faulty one is handed to
-/// [`parse_problem`], which parses it again to name the faulty field.
-pub fn check<T>(body: &[u8]) -> Result<MixingProblem, AppError>
-where
-    T: DeserializeOwned + Into<ProblemSpec>,
-{
-    match serde_json::from_slice::<T>(body) {
-        Ok(document) => MixingProblem::new(document.into()).map_err(AppError::Invalid),
-        Err(_) => Err(parse_problem::<T>(body).err().map_or_else(
-            || AppError::Internal("a body serde_json refused passed the wire parser".to_string()),
-            AppError::from,
-        )),
-    }
-}
-
 /// The body parsed as a `T` document and checked into its domain request.
 #[derive(Debug)]
 pub struct Checked<T: Checkable>(pub T::Checked);
@@ -149,19 +107,20 @@ impl<T: Checkable> FromRequest<AppState> for Checked<T> {
 
     async fn from_request(request: Request, state: &AppState) -> Result<Self, AppError> {
         let JsonBody(body) = JsonBody::from_request(request, state).await?;
-        let checked = match serde_json::from_slice::<T>(&body) {
-            Ok(document) => document.check().map_err(AppError::Invalid),
-            // As in [`check`]: parsed again with path tracking only to locate the fault.
-            Err(_) => Err(parse_checked::<T>(&body).err().map_or_else(
-                || {
-                    AppError::Internal(
-                        "a body serde_json refused passed the wire parser".to_string(),
-                    )
-                },
-                AppError::from,
-            )),
-        };
-        checked.map(Self)
+        check::<T>(&body).map(Self)
+    }
+}
+
+/// Checks `body` as a `T` document. A well-formed body is parsed by serde_json alone, twice
+/// as fast as with the path tracking that locates a fault; a faulty one is handed to
+/// [`parse_checked`], which parses it again to name the faulty field.
+pub fn check<T: Checkable>(body: &[u8]) -> Result<T::Checked, AppError> {
+    match serde_json::from_slice::<T>(body) {
+        Ok(document) => document.check().map_err(AppError::Invalid),
+        Err(_) => Err(parse_checked::<T>(body).err().map_or_else(
+            || AppError::Internal("a body serde_json refused passed the wire parser".to_string()),
+            AppError::from,
+        )),
     }
 }
 

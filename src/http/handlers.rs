@@ -5,9 +5,7 @@ use super::AppState;
 use super::batch::{self, Framing};
 use super::documents::{BatchResponse, MixingResponse, SaturationResponse, StatusDocument};
 use super::error::{AppError, ProblemBody, ProblemDocument};
-use super::extract::{
-    Checked, CheckedBatch, CheckedProblem, IfNoneMatch, JsonBody, KeyPath, Representation,
-};
+use super::extract::{Checked, CheckedBatch, IfNoneMatch, JsonBody, KeyPath, Representation};
 use crate::wire::allocation::{AllocateResponse, FailureWhatIfResponse};
 use crate::wire::batch::BatchRequest;
 use crate::wire::request::{
@@ -133,9 +131,9 @@ pub async fn get_mixing(
 )]
 pub async fn post_saturation(
     State(state): State<AppState>,
-    request: CheckedProblem<SaturationRequest>,
+    Checked(problem): Checked<SaturationRequest>,
 ) -> Result<Json<SaturationResponse>, AppError> {
-    state.results.saturation(&request.problem)
+    state.results.saturation(&problem)
 }
 
 /// Allocates demands inside every effector limit by the chosen method.

@@ -1,6 +1,6 @@
 //! From request bytes to a checked domain problem, with every fault located by JSON pointer.
 
-use super::request::{AllocateRequest, FailureWhatIfRequest};
+use super::request::{AllocateRequest, FailureWhatIfRequest, MixingRequest, SaturationRequest};
 use crate::domain::allocation::problem::{AllocationProblem, WhatIfProblem};
 use crate::domain::input_error::{FieldPath, InputError, InputErrors};
 use crate::domain::{MixingProblem, ProblemSpec};
@@ -53,6 +53,22 @@ pub trait Checkable: DeserializeOwned {
 
     /// Checks the document; faults are located from the request's root.
     fn check(self) -> Result<Self::Checked, InputErrors>;
+}
+
+impl Checkable for MixingRequest {
+    type Checked = MixingProblem;
+
+    fn check(self) -> Result<MixingProblem, InputErrors> {
+        MixingProblem::new(self.into())
+    }
+}
+
+impl Checkable for SaturationRequest {
+    type Checked = MixingProblem;
+
+    fn check(self) -> Result<MixingProblem, InputErrors> {
+        MixingProblem::new(self.into())
+    }
 }
 
 impl Checkable for AllocateRequest {
