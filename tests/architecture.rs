@@ -20,14 +20,29 @@ fn sources(directory: &Path) -> Vec<PathBuf> {
 fn the_domain_core_imports_no_io_http_or_serialization() {
     let core = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/domain");
     let forbidden = [
-        "axum", "tokio", "utoipa", "serde", "hyper", "tower", "moka", "tracing", "std::fs",
-        "std::net", "std::io", "crate::wire", "crate::http", "crate::cache",
+        "axum",
+        "tokio",
+        "utoipa",
+        "serde",
+        "hyper",
+        "tower",
+        "moka",
+        "tracing",
+        "std::fs",
+        "std::net",
+        "std::io",
+        "crate::wire",
+        "crate::http",
+        "crate::cache",
     ];
     let files = sources(&core);
     assert!(files.len() > 10, "the core's files were found");
     for file in files {
         let text = std::fs::read_to_string(&file).expect("readable");
-        for line in text.lines().filter(|line| !line.trim_start().starts_with("//")) {
+        for line in text
+            .lines()
+            .filter(|line| !line.trim_start().starts_with("//"))
+        {
             for name in forbidden {
                 assert!(
                     !line.contains(&format!("{name}::")) && !line.contains(&format!("use {name}")),

@@ -11,12 +11,14 @@
 //! The key depends on nothing but the problem and [`METHOD_VERSION`]: it is the same across
 //! restarts, machines and replicas.
 
-use crate::domain::MixingProblem;
+use crate::domain::allocation::failures::{Failures, OutputState};
+use crate::domain::allocation::weights::Weights;
 use crate::domain::dof::{Dof, DofSet};
 use crate::domain::mixing::MixingOptions;
 use crate::domain::vehicle::{
     AeroSpec, EngineSpec, GimbalSpec, InertiaSpec, SurfaceSpec, VehicleSpec,
 };
+use crate::domain::{Adjustments, MixingProblem};
 use std::fmt;
 use std::str::FromStr;
 
@@ -131,6 +133,7 @@ impl Encoder {
             vehicle,
             options,
             demands,
+            adjustments,
         } = problem;
         self.text(name);
         self.text(title);
@@ -141,6 +144,40 @@ impl Encoder {
         for demand in demands {
             self.numbers(demand);
         }
+        // Without failures and weights nothing more is encoded, so such a request keeps the
+        // key of the releases before them; the encoding stays prefix-free, as what precedes
+        // is self-delimiting and the hash input ends here.
+        if let Some(Adjustments { failures, weights }) = adjustments {
+            self.tag(1);
+            self.failures(failures);
+            self.weights(weights);
+        }
+    }
+
+    fn failures(&mut self, failures: &Failures) {
+        // The names are those of the failed outputs' effectors, listed in request order:
+        // the states say everything that changes the result.
+        let Failures {
+            states,
+            effectors: _,
+        } = failures;
+        self.length(states.len());
+        for state in states {
+            match state {
+                OutputState::Free => self.tag(0),
+                OutputState::Off => self.tag(1),
+                OutputState::Stuck { normalized } => {
+                    self.tag(2);
+                    self.number(*normalized);
+                }
+            }
+        }
+    }
+
+    fn weights(&mut self, weights: &Weights) {
+        let Weights { effort_sqrt, dof } = weights;
+        self.numbers(effort_sqrt);
+        self.numbers(dof);
     }
 
     fn dofs(&mut self, dofs: DofSet) {
@@ -367,6 +404,36 @@ mod tests {
             key(BASE).to_string(),
             "fe41fe288a920f45bc5313d9b3f8175560f70c8a59fa07e708c9ef48d7499df4"
         );
+    }
+
+    #[test]
+    fn failures_and_weights_change_the_key_and_their_absence_does_not() {
+        let base = key(BASE);
+        let with = |members: &str| {
+            key(&BASE.replacen(r#"{"dofs""#, &format!(r#"{{{members}, "dofs""#), 1))
+        };
+        // Nothing failed and every weight 1 is the plain request.
+        assert_eq!(base, with(r#""failures": []"#));
+        assert_eq!(
+            base,
+            with(r#""options": {"effector_weights": {}, "dof_weights": {}}"#)
+        );
+        assert_eq!(base, with(r#""options": {"effector_weights": {"E1": 1}}"#));
+        let off = with(r#""failures": [{"effector": "E1", "mode": "off"}]"#);
+        let other = with(r#""failures": [{"effector": "E2", "mode": "off"}]"#);
+        let stuck = with(r#""failures": [{"effector": "E1", "mode": "stuck", "pitch_deg": 1}]"#);
+        let held = with(r#""failures": [{"effector": "E1", "mode": "stuck"}]"#);
+        let zero = with(r#""failures": [{"effector": "E1", "mode": "stuck", "pitch_deg": 0}]"#);
+        let weighted = with(r#""options": {"effector_weights": {"E1": 2}}"#);
+        let dof = with(r#""options": {"dof_weights": {"yaw": 2}}"#);
+        let keys = [base, off, other, stuck, held, weighted, dof];
+        for (i, a) in keys.iter().enumerate() {
+            for b in &keys[i + 1..] {
+                assert_ne!(a, b);
+            }
+        }
+        // An omitted stuck position is 0.
+        assert_eq!(held, zero);
     }
 
     #[test]

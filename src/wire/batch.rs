@@ -3,7 +3,8 @@
 use super::merge_patch::merge_patch;
 use super::parse::{RequestError, data_fault};
 use super::request::{
-    DofName, MixingRequest, Object, OptionsDocument, VehicleDocument, objects, optional_object,
+    DofName, FailureDocument, MixingRequest, Object, OptionsDocument, VehicleDocument, objects,
+    optional_object,
 };
 use crate::domain::dof::{Dof, DofSet};
 use crate::domain::input_error::{FieldPath, InputError, InputErrors, PathSegment};
@@ -30,9 +31,12 @@ pub struct BatchRequest {
     /// The base vehicle that `points` patch (a v1 vehicle); required with `points`.
     #[schema(value_type = Option<super::request::VehicleDocument>)]
     pub vehicle: Option<Value>,
-    /// Numerical settings for every point.
+    /// Numerical settings and weights for every point.
     #[serde(default, deserialize_with = "optional_object")]
     pub options: Option<OptionsDocument>,
+    /// Failed effectors at every point (default none), as in a single request.
+    #[serde(default)]
+    pub failures: Vec<FailureDocument>,
     /// Thresholds of the continuity checks between consecutive points.
     #[serde(default, deserialize_with = "optional_object")]
     pub continuity: Option<ContinuityDocument>,
@@ -184,6 +188,7 @@ impl Batch {
         }
         if let Some(level) = request
             .options
+            .as_ref()
             .and_then(|options| options.condition_warning)
         {
             continuity.condition_warning = level;
@@ -274,8 +279,9 @@ impl Batch {
             title: self.request.title.clone(),
             dofs: self.request.dofs.clone(),
             vehicle: vehicle.map_err(|errors| relocate(errors, &source))?,
-            options: self.request.options,
+            options: self.request.options.clone(),
             demands: Vec::new(),
+            failures: self.request.failures.clone(),
         };
         MixingProblem::new(ProblemSpec::from(request)).map_err(|errors| relocate(errors, &source))
     }
