@@ -210,8 +210,10 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
         .iter()
         .map(|e| EngineFrame::new(e, spec.cg))
         .collect();
-    let mut outputs = Vec::new();
-    let mut columns = Vec::new();
+    // At most three outputs per engine (pitch, yaw, throttle) and one per surface.
+    let capacity = 3 * spec.engines.len() + spec.surfaces.len();
+    let mut outputs = Vec::with_capacity(capacity);
+    let mut columns = Vec::with_capacity(capacity);
 
     let double_gimbals: Vec<(usize, f64, f64)> = spec
         .engines
@@ -300,16 +302,19 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
     let inertia_inverse = vehicle.inertia_inverse();
     let inverse_mass = 1.0 / spec.mass;
     let selected: Vec<Dof> = dofs.iter().collect();
-    let matrix = Mat::from_fn(selected.len(), columns.len(), |row, column| {
-        let Column { moment, force } = &columns[column];
-        let axis = selected[row].index();
-        if axis < 3 {
-            let r = &inertia_inverse[axis];
-            r[0] * moment[0] + r[1] * moment[1] + r[2] * moment[2]
-        } else {
-            force[axis - 3] * inverse_mass
+    // Filled entry by entry: faer's `from_fn` costs more than the arithmetic at this size.
+    let mut matrix = Mat::zeros(selected.len(), columns.len());
+    for (column, Column { moment, force }) in columns.iter().enumerate() {
+        for (row, dof) in selected.iter().enumerate() {
+            let axis = dof.index();
+            matrix[(row, column)] = if axis < 3 {
+                let r = &inertia_inverse[axis];
+                r[0] * moment[0] + r[1] * moment[1] + r[2] * moment[2]
+            } else {
+                force[axis - 3] * inverse_mass
+            };
         }
-    });
+    }
     Effectiveness {
         dofs,
         outputs,

@@ -275,9 +275,13 @@ pub fn mix(effectiveness: Effectiveness, options: &MixingOptions) -> Result<Mixi
         Par::Seq,
         MemStack::new(&mut workspace),
     );
-    let matrix = Mat::from_fn(n, m, |i, j| {
-        effectiveness.outputs[i].max * normalized[(i, j)]
-    });
+    // Kmix = D_max·Kn: each row scaled by its output's limit.
+    let mut matrix = normalized.clone();
+    for j in 0..m {
+        for (i, output) in effectiveness.outputs.iter().enumerate() {
+            matrix[(i, j)] *= output.max;
+        }
+    }
 
     let product = a * &normalized;
     let identity_residual = (0..m)
