@@ -56,6 +56,13 @@ spec:
             limits:
               cpu: "2"
               memory: 384Mi
+          lifecycle:
+            # Keep serving for a few seconds after the pod leaves the Service's endpoints, so
+            # that load balancers stop sending before SIGTERM closes idle keep-alive
+            # connections (the image has no shell: the native sleep action, Kubernetes 1.30+).
+            preStop:
+              sleep:
+                seconds: 5
           readinessProbe:
             httpGet:
               path: /readyz
