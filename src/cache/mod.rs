@@ -7,11 +7,12 @@ pub mod key;
 pub use key::{BodyDigest, CacheKey};
 
 use crate::domain::MixingReport;
+use crate::wire::result::MixingDocument;
 use axum::body::Bytes;
 use moka::future::Cache;
 use moka::notification::RemovalCause;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 
 /// Limits of a [`ResultCache`].
@@ -29,13 +30,39 @@ pub struct CacheLimits {
 #[derive(Debug)]
 pub struct CachedResult {
     /// The JSON result document, without the `cache_key` and `cached` members that every
-    /// response adds.
-    pub document: Bytes,
-    /// The computed report, kept for the text renderings.
+    /// response adds; written the first time a response needs it, since a batch point (or a
+    /// text rendering) never does.
+    document: OnceLock<Bytes>,
+    /// The computed report: the source of every representation.
     pub report: MixingReport,
 }
 
+/// Bytes a serialized number takes in a result document, about (shortest round-trip form
+/// and a separator).
+const DOCUMENT_BYTES_PER_NUMBER: usize = 22;
+/// Bytes an output takes in a result document's `outputs`, about.
+const DOCUMENT_BYTES_PER_OUTPUT: usize = 160;
+/// Bytes of a result document beyond its matrices and outputs, about.
+const DOCUMENT_BYTES_OTHER: usize = 1536;
+
 impl CachedResult {
+    /// The entry of `report`; its document is written on first use.
+    pub fn new(report: MixingReport) -> Self {
+        Self {
+            document: OnceLock::new(),
+            report,
+        }
+    }
+
+    /// The JSON result document, written now if this is its first use.
+    pub fn document(&self) -> Result<&Bytes, serde_json::Error> {
+        if let Some(document) = self.document.get() {
+            return Ok(document);
+        }
+        let written = serde_json::to_vec(&MixingDocument::new(&self.report))?;
+        Ok(self.document.get_or_init(|| Bytes::from(written)))
+    }
+
     /// The entry's size in bytes: the document plus an estimate of the report's heap and
     /// inline size (its matrices, effector names, warnings, saturation checks and
     /// reconfiguration).
@@ -94,8 +121,13 @@ impl CachedResult {
         let texts = report.name.len()
             + report.title.len()
             + report.warnings.iter().map(String::len).sum::<usize>();
+        // The document may not be written yet, and the weight must not change once the entry
+        // is in: it counts by an estimate from the report's sizes.
+        let document = (matrices / float) * DOCUMENT_BYTES_PER_NUMBER
+            + mixing.effectiveness.outputs.len() * DOCUMENT_BYTES_PER_OUTPUT
+            + DOCUMENT_BYTES_OTHER;
         let total = std::mem::size_of::<Self>()
-            + self.document.len()
+            + document
             + matrices
             + outputs
             + vectors
@@ -280,8 +312,7 @@ mod tests {
         let problem =
             parse_problem::<MixingRequest>(&serde_json::to_vec(&request).unwrap()).expect("valid");
         let report = compute(&problem).expect("computes");
-        let document = Bytes::from(serde_json::to_vec(&request).unwrap());
-        (CacheKey::of(&problem), CachedResult { document, report })
+        (CacheKey::of(&problem), CachedResult::new(report))
     }
 
     async fn fill(cache: &ResultCache, count: u32) {

@@ -12,7 +12,7 @@ use crate::domain::mixing::MixingError;
 use crate::domain::{MixingProblem, MixingReport, compute};
 use crate::wire::allocation::{AllocateResponse, FailureWhatIfResponse};
 use crate::wire::request::MixingRequest;
-use crate::wire::result::{MixingDocument, RankDeficiencyDocument};
+use crate::wire::result::RankDeficiencyDocument;
 use axum::Json;
 use axum::body::Body;
 use axum::http::{HeaderName, HeaderValue, StatusCode, header};
@@ -57,7 +57,7 @@ impl Results {
                 return Ok(not_modified(&etag));
             }
             if let Some(result) = self.cache.hit(&key).await {
-                return Ok(represent(&key, &result, true, representation, etag));
+                return represent(&key, &result, true, representation, etag);
             }
         }
         let problem = check::<MixingRequest>(body)?;
@@ -76,7 +76,7 @@ impl Results {
             Lookup::Hit(result) => (result, true),
             Lookup::Miss(result) => (result, false),
         };
-        Ok(represent(&key, &result, cached, representation, etag))
+        represent(&key, &result, cached, representation, etag)
     }
 
     /// The cached result under `key` in `representation`, or 404.
@@ -93,7 +93,7 @@ impl Results {
         if if_none_match.matches(&etag) {
             return Ok(not_modified(&etag));
         }
-        Ok(represent(&key, &result, true, representation, etag))
+        represent(&key, &result, true, representation, etag)
     }
 
     /// The cached result of `problem`, or the one computed for it now (once, however many
@@ -171,13 +171,7 @@ fn report(problem: &MixingProblem) -> Result<MixingReport, AppError> {
 
 /// The cache entry of `problem`.
 fn computed(problem: &MixingProblem) -> Result<CachedResult, AppError> {
-    let report = report(problem)?;
-    let document = serde_json::to_vec(&MixingDocument::new(&report))
-        .map_err(|error| AppError::Internal(format!("result document: {error}")))?;
-    Ok(CachedResult {
-        document: document.into(),
-        report,
-    })
+    Ok(CachedResult::new(report(problem)?))
 }
 
 /// The entity tag of a result's representation: the cache key for JSON, the key and the
@@ -209,12 +203,17 @@ fn represent(
     cached: bool,
     representation: Representation,
     etag: String,
-) -> Response {
+) -> Result<Response, AppError> {
     let (content_type, body) = match representation {
-        Representation::Json => (
-            "application/json",
-            Body::new(with_cache_fields(&result.document, key, cached)),
-        ),
+        Representation::Json => {
+            let document = result
+                .document()
+                .map_err(|error| AppError::Internal(format!("result document: {error}")))?;
+            (
+                "application/json",
+                Body::new(with_cache_fields(document, key, cached)),
+            )
+        }
         Representation::Text(format) => (
             match format {
                 crate::format::TextFormat::Csv => "text/csv; charset=utf-8",
@@ -230,5 +229,5 @@ fn represent(
         X_CACHE,
         HeaderValue::from_static(if cached { "hit" } else { "miss" }),
     );
-    response
+    Ok(response)
 }
