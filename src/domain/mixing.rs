@@ -289,22 +289,7 @@ pub fn mix(effectiveness: Effectiveness, options: &MixingOptions) -> Result<Mixi
         .map(|(i, j)| (product[(i, j)] - if i == j { 1.0 } else { 0.0 }).abs())
         .fold(0.0, f64::max);
 
-    let mut max_demand = Vec::with_capacity(m);
-    let mut limiting_output = Vec::with_capacity(m);
-    for j in 0..m {
-        let (row, largest) =
-            (0..n)
-                .map(|i| (i, normalized[(i, j)].abs()))
-                .fold((0, 0.0), |best, candidate| {
-                    if candidate.1 > best.1 {
-                        candidate
-                    } else {
-                        best
-                    }
-                });
-        max_demand.push(1.0 / largest);
-        limiting_output.push(row);
-    }
+    let (max_demand, limiting_output) = saturation_limits(&normalized, 0..n);
 
     Ok(Mixing {
         diagnostics: Diagnostics {
@@ -318,6 +303,33 @@ pub fn mix(effectiveness: Effectiveness, options: &MixingOptions) -> Result<Mixi
         normalized,
         matrix,
     })
+}
+
+/// Per DOF (column j of Kn), the largest demand on that axis alone that the outputs `rows`
+/// serve before the first reaches its limit, 1 / max_i |Kn[i, j]|, and which output that is.
+pub(crate) fn saturation_limits(
+    normalized: &Mat<f64>,
+    rows: impl Iterator<Item = usize> + Clone,
+) -> (Vec<f64>, Vec<usize>) {
+    let m = normalized.ncols();
+    let mut max_demand = Vec::with_capacity(m);
+    let mut limiting_output = Vec::with_capacity(m);
+    for j in 0..m {
+        let first = rows.clone().next().unwrap_or(0);
+        let (row, largest) = rows.clone().map(|i| (i, normalized[(i, j)].abs())).fold(
+            (first, 0.0),
+            |best, candidate| {
+                if candidate.1 > best.1 {
+                    candidate
+                } else {
+                    best
+                }
+            },
+        );
+        max_demand.push(1.0 / largest);
+        limiting_output.push(row);
+    }
+    (max_demand, limiting_output)
 }
 
 impl Mixing {

@@ -9,7 +9,7 @@ use super::weights::Weights;
 use super::wls::WlsWarmStart;
 use super::{AllocationError, AllocationOptions, Method};
 use crate::domain::effectiveness::Effectiveness;
-use crate::domain::mixing::{Diagnostics, MixingError, MixingOptions, mix};
+use crate::domain::mixing::{Diagnostics, MixingError, MixingOptions, mix, saturation_limits};
 use crate::domain::tolerances::SATURATION_SLACK;
 use faer::Mat;
 
@@ -94,22 +94,7 @@ pub(crate) fn reconfigure(
         .flat_map(|i| (0..m).map(move |j| (i, j)))
         .map(|(i, j)| (product[(i, j)] - if i == j { 1.0 } else { 0.0 }).abs())
         .fold(0.0, f64::max);
-    let mut max_demand = Vec::with_capacity(m);
-    let mut limiting_output = Vec::with_capacity(m);
-    for j in 0..m {
-        let (row, largest) = free.iter().map(|&i| (i, normalized[(i, j)].abs())).fold(
-            (free.first().copied().unwrap_or(0), 0.0),
-            |best, candidate| {
-                if candidate.1 > best.1 {
-                    candidate
-                } else {
-                    best
-                }
-            },
-        );
-        max_demand.push(1.0 / largest);
-        limiting_output.push(row);
-    }
+    let (max_demand, limiting_output) = saturation_limits(&normalized, free.iter().copied());
     let held: Vec<usize> = (0..n).filter(|&i| states[i].is_failed()).collect();
     let held_values: Vec<f64> = held
         .iter()
