@@ -1,6 +1,10 @@
 //! Constrained allocation, attainable accelerations, failures and weights on the shipped
 //! fixtures and on constructed vehicles.
 
+mod common;
+
+use common::{fixture_bytes, fixture_names};
+
 use faer::Mat;
 use mixlogic::domain::MixingProblem;
 use mixlogic::domain::allocation::failures::{
@@ -18,7 +22,6 @@ use mixlogic::domain::vehicle::{EngineSpec, GimbalSpec, InertiaSpec, Vehicle, Ve
 use mixlogic::wire::parse::parse_problem;
 use mixlogic::wire::request::MixingRequest;
 use proptest::prelude::*;
-use std::path::Path;
 
 /// Agreement required between methods on a demand the pseudo-inverse serves unsaturated:
 /// max |u_method − u_pinv|. Weighted least squares carries a relative Tikhonov bias of at
@@ -33,25 +36,8 @@ const WLS_MET_RELATIVE: f64 = 1e-5;
 /// Required accuracy of A·Kn = I after reconfiguration, absolute.
 const IDENTITY_TOLERANCE: f64 = 1e-10;
 
-fn fixture_names() -> Vec<String> {
-    let directory = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures");
-    let mut names: Vec<String> = std::fs::read_dir(&directory)
-        .expect("fixtures/ exists")
-        .filter_map(|entry| {
-            let name = entry.ok()?.file_name().into_string().ok()?;
-            name.strip_suffix(".request.json").map(str::to_string)
-        })
-        .collect();
-    names.sort();
-    names
-}
-
 fn problem(name: &str) -> MixingProblem {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("fixtures")
-        .join(format!("{name}.request.json"));
-    let bytes = std::fs::read(path).expect("fixture is readable");
-    parse_problem::<MixingRequest>(&bytes).unwrap_or_else(|e| panic!("{name}: {e:?}"))
+    parse_problem::<MixingRequest>(&fixture_bytes(name)).unwrap_or_else(|e| panic!("{name}: {e:?}"))
 }
 
 fn fixture_effectiveness(name: &str) -> Effectiveness {

@@ -1,19 +1,15 @@
 //! Every way a request can be wrong gets an error naming the field by JSON pointer and what
 //! is wrong with it.
 
+mod common;
+
+use common::fixture;
+
 use mixlogic::domain::compute;
 use mixlogic::domain::mixing::MixingError;
 use mixlogic::wire::parse::{RequestError, parse_problem};
 use mixlogic::wire::request::MixingRequest;
 use serde_json::{Value, json};
-use std::path::Path;
-
-fn fixture(name: &str) -> Value {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("fixtures")
-        .join(format!("{name}.request.json"));
-    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
-}
 
 fn parse_text(text: &str) -> Result<(), RequestError> {
     parse_problem::<MixingRequest>(text.as_bytes()).map(|_| ())

@@ -1,6 +1,10 @@
 //! Every shipped example (`fixtures/NAME.request.json`) against the result of an independent
 //! implementation of the same equations (`fixtures/NAME.expected.json`).
 
+mod common;
+
+use common::fixture_names;
+
 use mixlogic::domain::compute;
 use mixlogic::wire::parse::parse_problem;
 use mixlogic::wire::request::MixingRequest;
@@ -12,19 +16,6 @@ use std::path::{Path, PathBuf};
 const RELATIVE_TOLERANCE: f64 = 1e-9;
 /// Required accuracy of the open-loop check A·Kn = I (eq. 6.5), absolute.
 const IDENTITY_TOLERANCE: f64 = 1e-10;
-
-fn fixture_names() -> Vec<String> {
-    let directory = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures");
-    let mut names: Vec<String> = std::fs::read_dir(&directory)
-        .expect("fixtures/ exists")
-        .filter_map(|entry| {
-            let name = entry.ok()?.file_name().into_string().ok()?;
-            name.strip_suffix(".request.json").map(str::to_string)
-        })
-        .collect();
-    names.sort();
-    names
-}
 
 fn fixture(name: &str, kind: &str) -> Value {
     let path: PathBuf = Path::new(env!("CARGO_MANIFEST_DIR"))

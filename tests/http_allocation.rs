@@ -2,33 +2,13 @@
 //! server on an ephemeral port, a real client, the shipped fixtures and a constructed vehicle.
 
 mod common;
+use common::{fixture, fixture_names};
 
 use common::Server;
 use reqwest::StatusCode;
 use serde_json::{Value, json};
-use std::path::Path;
 
 const METHODS: [&str; 4] = ["pseudo_inverse", "redistributed", "wls", "direct"];
-
-fn fixture_names() -> Vec<String> {
-    let mut names: Vec<String> =
-        std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures"))
-            .expect("fixtures/")
-            .filter_map(|entry| {
-                let name = entry.ok()?.file_name().into_string().ok()?;
-                name.strip_suffix(".request.json").map(str::to_string)
-            })
-            .collect();
-    names.sort();
-    names
-}
-
-fn fixture(name: &str) -> Value {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("fixtures")
-        .join(format!("{name}.request.json"));
-    serde_json::from_slice(&std::fs::read(path).expect("fixture")).expect("JSON")
-}
 
 async fn post(server: &Server, path: &str, body: &Value) -> (StatusCode, Value) {
     let response = server.post_json(path, body.to_string()).await;

@@ -13,37 +13,15 @@ use mixlogic::wire::result::MixingDocument;
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 use std::net::SocketAddr;
-use std::path::Path;
 use std::time::Duration;
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::{TcpListener, TcpStream};
 use tokio::sync::oneshot;
 
 mod common;
+use common::{fixture_bytes as fixture, fixture_names};
 
 use common::Server;
-
-fn fixture_names() -> Vec<String> {
-    let mut names: Vec<String> =
-        std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures"))
-            .expect("fixtures/")
-            .filter_map(|entry| {
-                let name = entry.ok()?.file_name().into_string().ok()?;
-                name.strip_suffix(".request.json").map(str::to_string)
-            })
-            .collect();
-    names.sort();
-    names
-}
-
-fn fixture(name: &str) -> Vec<u8> {
-    std::fs::read(
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("fixtures")
-            .join(format!("{name}.request.json")),
-    )
-    .expect("fixture")
-}
 
 fn multi_boost() -> Value {
     serde_json::from_slice(&fixture("multi_boost_6dof")).expect("JSON")

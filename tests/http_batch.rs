@@ -1,20 +1,13 @@
 //! `POST /v1/mixing/batch` end to end: the real server on an ephemeral port, a real client.
 
 mod common;
+use common::fixture;
 
 use common::Server;
 use mixlogic::cache::CacheLimits;
 use mixlogic::config::Config;
 use reqwest::StatusCode;
 use serde_json::{Value, json};
-use std::path::Path;
-
-fn fixture(name: &str) -> Value {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("fixtures")
-        .join(format!("{name}.request.json"));
-    serde_json::from_slice(&std::fs::read(path).expect("fixture")).expect("JSON")
-}
 
 fn batch_of(name: &str, points: Vec<Value>) -> Value {
     let base = fixture(name);

@@ -1,6 +1,10 @@
 //! Batches of points: merge-patch expansion, faults placed inside their point, and the
 //! continuity checks on constructed trajectories.
 
+mod common;
+
+use common::fixture;
+
 use mixlogic::domain::compute;
 use mixlogic::domain::mixing::MixingError;
 use mixlogic::domain::trajectory::{ContinuityFlag, PointState, SummaryBuilder, continuity};
@@ -8,14 +12,6 @@ use mixlogic::wire::batch::{Batch, BatchRequest};
 use mixlogic::wire::parse::{RequestError, parse_document, parse_problem};
 use mixlogic::wire::request::MixingRequest;
 use serde_json::{Value, json};
-use std::path::Path;
-
-fn fixture(name: &str) -> Value {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("fixtures")
-        .join(format!("{name}.request.json"));
-    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
-}
 
 fn batch(request: &Value) -> Result<Batch, RequestError> {
     let document: BatchRequest = parse_document(request.to_string().as_bytes())?;

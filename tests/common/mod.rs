@@ -1,4 +1,5 @@
-//! What the HTTP test suites share: the real server on an ephemeral port and a client.
+//! What the test suites share: the shipped fixtures, and the real server on an ephemeral
+//! port with a client.
 #![allow(
     dead_code,
     reason = "each test crate includes this module and uses only part of it"
@@ -77,4 +78,33 @@ impl Server {
         }
         self.task.await.expect("server task")
     }
+}
+
+/// The names of the shipped examples (`fixtures/NAME.request.json`), sorted.
+pub fn fixture_names() -> Vec<String> {
+    let directory = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures");
+    let mut names: Vec<String> = std::fs::read_dir(directory)
+        .expect("fixtures/")
+        .filter_map(|entry| {
+            let name = entry.ok()?.file_name().into_string().ok()?;
+            name.strip_suffix(".request.json").map(str::to_string)
+        })
+        .collect();
+    names.sort();
+    names
+}
+
+/// The bytes of `fixtures/NAME.request.json`.
+pub fn fixture_bytes(name: &str) -> Vec<u8> {
+    std::fs::read(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("fixtures")
+            .join(format!("{name}.request.json")),
+    )
+    .expect("fixture")
+}
+
+/// `fixtures/NAME.request.json` as JSON.
+pub fn fixture(name: &str) -> serde_json::Value {
+    serde_json::from_slice(&fixture_bytes(name)).expect("JSON")
 }
