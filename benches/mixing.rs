@@ -1,13 +1,21 @@
 //! Model build + Kmix + diagnostics for every fixture (`domain::compute`), and the whole
 //! pipeline from request bytes to result JSON.
+//!
+//! The benchmarks allocate through mimalloc, the allocator of the `mixlogic` binary, so that
+//! they measure what the service does.
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use mixlogic::domain::effectiveness::effectiveness;
+use mixlogic::domain::mixing::mix;
 use mixlogic::domain::{MixingProblem, ProblemSpec, compute};
 use mixlogic::wire::parse::parse_problem;
 use mixlogic::wire::request::MixingRequest;
 use mixlogic::wire::result::MixingDocument;
 use std::hint::black_box;
 use std::path::Path;
+
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 fn fixtures() -> Vec<(String, Vec<u8>)> {
     let directory = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures");
@@ -33,6 +41,30 @@ fn compute_every_fixture(c: &mut Criterion) {
         let problem = parse_problem::<MixingRequest>(&bytes).expect("fixture parses");
         group.bench_function(&name, |b| {
             b.iter(|| compute(black_box(&problem)).expect("full rank"))
+        });
+    }
+    group.finish();
+}
+
+/// The two stages of `compute` for `multi_boost_6dof`: building A (eq. 6.3) and the
+/// pseudo-inverse with its diagnostics (eq. 6.4).
+fn compute_stages(c: &mut Criterion) {
+    let mut group = c.benchmark_group("stages");
+    for (name, bytes) in fixtures()
+        .into_iter()
+        .filter(|(name, _)| name == "multi_boost_6dof")
+    {
+        let problem = parse_problem::<MixingRequest>(&bytes).expect("fixture parses");
+        group.bench_function(format!("{name}/effectiveness"), |b| {
+            b.iter(|| effectiveness(black_box(&problem.vehicle), problem.dofs))
+        });
+        let built = effectiveness(&problem.vehicle, problem.dofs);
+        group.bench_function(format!("{name}/mix"), |b| {
+            b.iter_batched(
+                || built.clone(),
+                |built| mix(built, &problem.options).expect("full rank"),
+                BatchSize::SmallInput,
+            )
         });
     }
     group.finish();
@@ -79,6 +111,7 @@ fn parse_and_check(c: &mut Criterion) {
 criterion_group!(
     benches,
     compute_every_fixture,
+    compute_stages,
     bytes_to_json,
     parse_and_check
 );

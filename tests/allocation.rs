@@ -261,7 +261,7 @@ fn constructed(dofs: &[Dof], columns: &[&[f64]]) -> Effectiveness {
         .map(|i| Output {
             kind: OutputKind::Surface,
             effector: EffectorRef::Surface(i),
-            effector_name: format!("S{i}"),
+            effector_name: format!("S{i}").into(),
             max: 10f64.to_radians(),
         })
         .collect();
@@ -477,7 +477,7 @@ fn a_failed_engine_has_zero_rows_and_the_rest_still_decouples() {
     assert_eq!(n, effectiveness.outputs.len(), "row positions are kept");
     let mut failed_rows = 0;
     for (i, output) in effectiveness.outputs.iter().enumerate() {
-        if output.effector_name == "SSME-2" {
+        if &*output.effector_name == "SSME-2" {
             failed_rows += 1;
             assert!(reconfiguration.states[i].is_failed());
             for j in 0..m {
@@ -504,7 +504,7 @@ fn a_failed_engine_has_zero_rows_and_the_rest_still_decouples() {
     for method in Method::ALL {
         let allocation = allocator.allocate(method, &vec![0.01; m]).unwrap();
         for (i, output) in effectiveness.outputs.iter().enumerate() {
-            if output.effector_name == "SSME-2" {
+            if &*output.effector_name == "SSME-2" {
                 assert!(
                     allocation.normalized[i].to_bits() == 0,
                     "{method:?} commands SSME-2"
@@ -520,7 +520,7 @@ fn losing_every_engine_that_rolls_is_rank_deficient() {
     let everything: Vec<FailureSpec> = effectiveness
         .outputs
         .iter()
-        .map(|output| output.effector_name.clone())
+        .map(|output| output.effector_name.to_string())
         .fold(Vec::<String>::new(), |mut names, name| {
             if !names.contains(&name) {
                 names.push(name);
@@ -578,7 +578,7 @@ fn a_stuck_gimbal_disturbance_is_cancelled() {
     let pitch_row = effectiveness
         .outputs
         .iter()
-        .position(|o| o.effector_name == "SSME-1" && o.kind == OutputKind::PitchGimbal)
+        .position(|o| &*o.effector_name == "SSME-1" && o.kind == OutputKind::PitchGimbal)
         .unwrap();
     assert!((u[pitch_row] - 3.0 / 10.5).abs() <= 1e-12);
     // Every method holding zero acceleration cancels the disturbance too.
@@ -643,7 +643,7 @@ fn failure_faults_are_located() {
 /// leaves roll unreachable.
 fn roll_vehicle() -> Effectiveness {
     let engine = |name: &str, position: [f64; 3], gimbal| EngineSpec {
-        name: name.to_string(),
+        name: name.into(),
         thrust: 10_000.0,
         position,
         elevation_deg: 0.0,
@@ -753,7 +753,7 @@ fn a_heavy_weight_moves_effort_off_an_effector() {
         .outputs
         .iter()
         .enumerate()
-        .filter(|(_, o)| o.effector_name == "Booster-4")
+        .filter(|(_, o)| &*o.effector_name == "Booster-4")
         .map(|(i, _)| i)
         .collect();
     let m = effectiveness.dofs.len();

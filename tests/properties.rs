@@ -128,7 +128,7 @@ fn rows_by_output(report: &MixingReport) -> Vec<((String, &'static str), Vec<f64
         .enumerate()
         .map(|(i, output)| {
             (
-                (output.effector_name.clone(), output.kind.name()),
+                (output.effector_name.to_string(), output.kind.name()),
                 (0..k.ncols()).map(|j| k[(i, j)]).collect(),
             )
         })

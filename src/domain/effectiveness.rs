@@ -5,9 +5,10 @@
 //! accelerations that a full-scale input produces: I_n⁻¹·V for the rotations (eq. 6.1) and
 //! U/m_v for the translations (eq. 6.2), restricted to the selected directions.
 
-use super::dof::{Dof, DofSet};
+use super::dof::DofSet;
 use super::vehicle::{EngineSpec, GimbalSpec, Vehicle};
 use faer::Mat;
+use std::sync::Arc;
 
 /// What an output drives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -59,8 +60,8 @@ pub enum EffectorRef {
 pub struct Output {
     pub kind: OutputKind,
     pub effector: EffectorRef,
-    /// The effector's name.
-    pub effector_name: String,
+    /// The effector's name, shared with the vehicle.
+    pub effector_name: Arc<str>,
     /// The command's limit δmax: rad for gimbals and surfaces, a fraction for throttles.
     /// The diagonal of D_max in eq. 6.4.
     pub max: f64,
@@ -210,109 +211,123 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
         .iter()
         .map(|e| EngineFrame::new(e, spec.cg))
         .collect();
-    // At most three outputs per engine (pitch, yaw, throttle) and one per surface.
-    let capacity = 3 * spec.engines.len() + spec.surfaces.len();
-    let mut outputs = Vec::with_capacity(capacity);
-    let mut columns = Vec::with_capacity(capacity);
+    let double_gimbals = || {
+        spec.engines
+            .iter()
+            .enumerate()
+            .filter_map(|(index, engine)| match engine.gimbal {
+                Some(GimbalSpec::Double {
+                    max_pitch_deg,
+                    max_yaw_deg,
+                }) => Some((index, max_pitch_deg.to_radians(), max_yaw_deg.to_radians())),
+                _ => None,
+            })
+    };
+    let single_gimbals = || {
+        spec.engines
+            .iter()
+            .enumerate()
+            .filter_map(|(index, engine)| match engine.gimbal {
+                Some(GimbalSpec::Single {
+                    max_pitch_deg,
+                    max_yaw_deg,
+                }) => Some((
+                    index,
+                    max_yaw_deg.atan2(max_pitch_deg),
+                    max_pitch_deg.hypot(max_yaw_deg).to_radians(),
+                )),
+                _ => None,
+            })
+    };
+    let throttles = || {
+        spec.engines
+            .iter()
+            .enumerate()
+            .filter_map(|(index, engine)| Some((index, engine.throttle_max_fraction?)))
+    };
+    let surfaces = spec.aero.map_or(&[][..], |_| &spec.surfaces[..]);
+    let count = 2 * double_gimbals().count()
+        + single_gimbals().count()
+        + throttles().count()
+        + surfaces.len();
 
-    let double_gimbals: Vec<(usize, f64, f64)> = spec
-        .engines
-        .iter()
-        .enumerate()
-        .filter_map(|(index, engine)| match engine.gimbal {
-            Some(GimbalSpec::Double {
-                max_pitch_deg,
-                max_yaw_deg,
-            }) => Some((index, max_pitch_deg.to_radians(), max_yaw_deg.to_radians())),
-            _ => None,
-        })
-        .collect();
-    for &(index, max_pitch_rad, _) in &double_gimbals {
-        let engine = &spec.engines[index];
-        outputs.push(Output {
-            kind: OutputKind::PitchGimbal,
-            effector: EffectorRef::Engine(index),
-            effector_name: engine.name.clone(),
-            max: max_pitch_rad,
-        });
-        columns.push(frames[index].pitch_gimbal(max_pitch_rad));
-    }
-    for &(index, _, max_yaw_rad) in &double_gimbals {
-        let engine = &spec.engines[index];
-        outputs.push(Output {
-            kind: OutputKind::YawGimbal,
-            effector: EffectorRef::Engine(index),
-            effector_name: engine.name.clone(),
-            max: max_yaw_rad,
-        });
-        columns.push(frames[index].yaw_gimbal(max_yaw_rad));
-    }
-    for (index, engine) in spec.engines.iter().enumerate() {
-        if let Some(GimbalSpec::Single {
-            max_pitch_deg,
-            max_yaw_deg,
-        }) = engine.gimbal
-        {
-            let direction_rad = max_yaw_deg.atan2(max_pitch_deg);
-            let max_rad = max_pitch_deg.hypot(max_yaw_deg).to_radians();
-            outputs.push(Output {
-                kind: OutputKind::SingleGimbal,
-                effector: EffectorRef::Engine(index),
-                effector_name: engine.name.clone(),
-                max: max_rad,
-            });
-            columns.push(frames[index].single_gimbal(direction_rad, max_rad));
-        }
-    }
-    for (index, engine) in spec.engines.iter().enumerate() {
-        if let Some(max_fraction) = engine.throttle_max_fraction {
-            outputs.push(Output {
-                kind: OutputKind::Throttle,
-                effector: EffectorRef::Engine(index),
-                effector_name: engine.name.clone(),
-                max: max_fraction,
-            });
-            columns.push(frames[index].throttle(max_fraction));
-        }
-    }
-    if let Some(aero) = spec.aero {
-        let pressure_area = aero.dynamic_pressure * aero.reference_area;
-        for (index, surface) in spec.surfaces.iter().enumerate() {
-            let max_rad = surface.max_deflection_deg.to_radians();
-            let scale = pressure_area * max_rad;
-            outputs.push(Output {
-                kind: OutputKind::Surface,
-                effector: EffectorRef::Surface(index),
-                effector_name: surface.name.clone(),
-                max: max_rad,
-            });
-            // Eq. 5.1 and 5.2: moments Q̄·S·δmax·(span·Cl, chord·Cm, span·Cn),
-            // forces Q̄·S·δmax·(−CA, CY, CZ).
-            columns.push(Column {
-                moment: [
-                    scale * aero.span * surface.cl,
-                    scale * aero.chord * surface.cm,
-                    scale * aero.span * surface.cn,
-                ],
-                force: [-scale * surface.ca, scale * surface.cy, scale * surface.cz],
-            });
-        }
-    }
-
+    // Each column is written into A as soon as it is known: I_n⁻¹·moment for the rotations
+    // (eq. 6.1), force/m_v for the translations (eq. 6.2).
     let inertia_inverse = vehicle.inertia_inverse();
     let inverse_mass = 1.0 / spec.mass;
-    let selected: Vec<Dof> = dofs.iter().collect();
-    // Filled entry by entry: faer's `from_fn` costs more than the arithmetic at this size.
-    let mut matrix = Mat::zeros(selected.len(), columns.len());
-    for (column, Column { moment, force }) in columns.iter().enumerate() {
-        for (row, dof) in selected.iter().enumerate() {
-            let axis = dof.index();
-            matrix[(row, column)] = if axis < 3 {
+    let mut axes = [0; 6];
+    for (row, dof) in dofs.iter().enumerate() {
+        axes[row] = dof.index();
+    }
+    let axes = &axes[..dofs.len()];
+    let mut matrix = Mat::zeros(dofs.len(), count);
+    let mut outputs = Vec::with_capacity(count);
+    let mut push = |output: Output, Column { moment, force }: Column| {
+        let column = matrix.col_as_slice_mut(outputs.len());
+        for (entry, &axis) in column.iter_mut().zip(axes) {
+            *entry = if axis < 3 {
                 let r = &inertia_inverse[axis];
                 r[0] * moment[0] + r[1] * moment[1] + r[2] * moment[2]
             } else {
                 force[axis - 3] * inverse_mass
             };
+        }
+        outputs.push(output);
+    };
+    let engine_output = |kind, index: usize, max| Output {
+        kind,
+        effector: EffectorRef::Engine(index),
+        effector_name: Arc::clone(&spec.engines[index].name),
+        max,
+    };
+
+    for (index, max_pitch_rad, _) in double_gimbals() {
+        push(
+            engine_output(OutputKind::PitchGimbal, index, max_pitch_rad),
+            frames[index].pitch_gimbal(max_pitch_rad),
+        );
+    }
+    for (index, _, max_yaw_rad) in double_gimbals() {
+        push(
+            engine_output(OutputKind::YawGimbal, index, max_yaw_rad),
+            frames[index].yaw_gimbal(max_yaw_rad),
+        );
+    }
+    for (index, direction_rad, max_rad) in single_gimbals() {
+        push(
+            engine_output(OutputKind::SingleGimbal, index, max_rad),
+            frames[index].single_gimbal(direction_rad, max_rad),
+        );
+    }
+    for (index, max_fraction) in throttles() {
+        push(
+            engine_output(OutputKind::Throttle, index, max_fraction),
+            frames[index].throttle(max_fraction),
+        );
+    }
+    if let Some(aero) = spec.aero {
+        let pressure_area = aero.dynamic_pressure * aero.reference_area;
+        for (index, surface) in surfaces.iter().enumerate() {
+            let max_rad = surface.max_deflection_deg.to_radians();
+            let scale = pressure_area * max_rad;
+            // Eq. 5.1 and 5.2: moments Q̄·S·δmax·(span·Cl, chord·Cm, span·Cn),
+            // forces Q̄·S·δmax·(−CA, CY, CZ).
+            push(
+                Output {
+                    kind: OutputKind::Surface,
+                    effector: EffectorRef::Surface(index),
+                    effector_name: Arc::clone(&surface.name),
+                    max: max_rad,
+                },
+                Column {
+                    moment: [
+                        scale * aero.span * surface.cl,
+                        scale * aero.chord * surface.cm,
+                        scale * aero.span * surface.cn,
+                    ],
+                    force: [-scale * surface.ca, scale * surface.cy, scale * surface.cz],
+                },
+            );
         }
     }
     Effectiveness {

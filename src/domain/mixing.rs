@@ -9,18 +9,10 @@
 
 use super::dof::{Dof, DofSet};
 use super::effectiveness::{Effectiveness, OutputKind};
-use super::small_svd::{MAX_ORDER, RightVectors, small_svd};
+use super::householder::TransposedQr;
+use super::small_svd::{RightVectors, small_svd};
 use super::tolerances::{DIRECTION_COMPONENT_SHOWN, default_rank_tolerance};
-use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
-use faer::linalg::householder::{
-    apply_block_householder_sequence_on_the_left_in_place_scratch,
-    apply_block_householder_sequence_on_the_left_in_place_with_conj,
-};
-use faer::linalg::qr::no_pivoting::factor::{
-    qr_in_place, qr_in_place_scratch, recommended_block_size,
-};
-use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
-use faer::{Conj, Mat, Par};
+use faer::Mat;
 
 /// Numerical settings of one computation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -209,7 +201,7 @@ fn too_few_outputs(effectiveness: &Effectiveness, options: &MixingOptions) -> Mi
 
 /// Computes Kmix and its diagnostics for the effectiveness `effectiveness`.
 ///
-/// Aᵀ = Q·R by Householder QR (faer), so A = Rᵀ·Qᵀ: the singular values of A are those of the
+/// Aᵀ = Q·R by Householder QR ([`TransposedQr`]), so A = Rᵀ·Qᵀ: the singular values of A are those of the
 /// m × m factor R, the left singular vectors of A are R's right singular vectors (the basis of
 /// unreachable directions), and at full rank Kn = Q·R⁻ᵀ, since A·Q·R⁻ᵀ = Rᵀ·R⁻ᵀ = I and Kn's
 /// columns lie in the row space of A (the minimum-norm solution, eq. 6.4).
@@ -219,30 +211,16 @@ pub fn mix(effectiveness: Effectiveness, options: &MixingOptions) -> Result<Mixi
     if n < m {
         return Err(too_few_outputs(&effectiveness, options));
     }
-    let mut factors = a.transpose().to_owned();
-    let block_size = recommended_block_size::<f64>(n, m);
-    let mut householder_factor = Mat::<f64>::zeros(block_size, m);
-    let mut workspace = MemBuffer::new(StackReq::any_of(&[
-        qr_in_place_scratch::<f64>(n, m, block_size, Par::Seq, Default::default()),
-        apply_block_householder_sequence_on_the_left_in_place_scratch::<f64>(n, block_size, m),
-    ]));
-    qr_in_place(
-        factors.as_mut(),
-        householder_factor.as_mut(),
-        Par::Seq,
-        MemStack::new(&mut workspace),
-        Default::default(),
-    );
-    let r_columns: Vec<[f64; MAX_ORDER]> = (0..m)
-        .map(|j| std::array::from_fn(|i| if i <= j { factors[(i, j)] } else { 0.0 }))
-        .collect();
-    let singular_values = small_svd(&r_columns, RightVectors::NotWanted)
+    let factors = TransposedQr::new(a.as_ref());
+    let r_columns = factors.r_columns();
+    let r_columns = &r_columns[..m];
+    let singular_values = small_svd(r_columns, RightVectors::NotWanted)
         .ok_or(MixingError::NoConvergence)?
         .singular_values;
     let report = rank_report(singular_values, m, n, options);
     if report.rank < m {
         // Rare: decompose again, now with the vectors that span the unreachable directions.
-        let right_vectors = small_svd(&r_columns, RightVectors::Wanted)
+        let right_vectors = small_svd(r_columns, RightVectors::Wanted)
             .ok_or(MixingError::NoConvergence)?
             .right_vectors;
         let unreachable = directions(
@@ -257,29 +235,13 @@ pub fn mix(effectiveness: Effectiveness, options: &MixingOptions) -> Result<Mixi
     let singular_values = &report.singular_values;
     let (sigma_max, sigma_min) = (singular_values[0], singular_values[m - 1]);
 
-    // Kn = Q·[R⁻ᵀ; 0]: solve Rᵀ·X = I (Rᵀ is lower triangular), then apply Q.
-    let mut normalized = Mat::<f64>::zeros(n, m);
-    for k in 0..m {
-        normalized[(k, k)] = 1.0;
-    }
-    solve_lower_triangular_in_place(
-        factors.get(..m, ..m).transpose(),
-        normalized.get_mut(..m, ..),
-        Par::Seq,
-    );
-    apply_block_householder_sequence_on_the_left_in_place_with_conj(
-        factors.as_ref(),
-        householder_factor.as_ref(),
-        Conj::No,
-        normalized.as_mut(),
-        Par::Seq,
-        MemStack::new(&mut workspace),
-    );
+    let normalized = factors.pseudo_inverse();
     // Kmix = D_max·Kn: each row scaled by its output's limit.
     let mut matrix = normalized.clone();
     for j in 0..m {
-        for (i, output) in effectiveness.outputs.iter().enumerate() {
-            matrix[(i, j)] *= output.max;
+        let column = matrix.col_as_slice_mut(j);
+        for (entry, output) in column.iter_mut().zip(&effectiveness.outputs) {
+            *entry *= output.max;
         }
     }
 
@@ -316,16 +278,17 @@ pub(crate) fn saturation_limits(
     let mut limiting_output = Vec::with_capacity(m);
     for j in 0..m {
         let first = rows.clone().next().unwrap_or(0);
-        let (row, largest) = rows.clone().map(|i| (i, normalized[(i, j)].abs())).fold(
-            (first, 0.0),
-            |best, candidate| {
-                if candidate.1 > best.1 {
-                    candidate
-                } else {
-                    best
-                }
-            },
-        );
+        let column = normalized.col_as_slice(j);
+        let (row, largest) =
+            rows.clone()
+                .map(|i| (i, column[i].abs()))
+                .fold((first, 0.0), |best, candidate| {
+                    if candidate.1 > best.1 {
+                        candidate
+                    } else {
+                        best
+                    }
+                });
         max_demand.push(1.0 / largest);
         limiting_output.push(row);
     }

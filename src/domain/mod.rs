@@ -8,6 +8,7 @@
 pub mod allocation;
 pub mod dof;
 pub mod effectiveness;
+mod householder;
 pub mod input_error;
 pub mod mixing;
 pub mod saturation;

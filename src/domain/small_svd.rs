@@ -42,33 +42,48 @@ pub const MAX_ORDER: usize = 6;
 /// orthogonal, accumulating the rotations in V; at convergence R·V = W has orthogonal
 /// columns, σₖ = ‖Wₖ‖ and R = (W·Σ⁻¹)·Σ·Vᵀ.
 pub fn small_svd(columns: &[[f64; MAX_ORDER]], vectors: RightVectors) -> Option<SmallSvd> {
-    let m = columns.len();
-    if m > MAX_ORDER {
-        return None;
+    // One instance per order, so that every inner loop has a length known at compile time.
+    match columns.len() {
+        0 => Some(SmallSvd {
+            singular_values: Vec::new(),
+            right_vectors: Vec::new(),
+        }),
+        1 => jacobi::<1>(columns, vectors),
+        2 => jacobi::<2>(columns, vectors),
+        3 => jacobi::<3>(columns, vectors),
+        4 => jacobi::<4>(columns, vectors),
+        5 => jacobi::<5>(columns, vectors),
+        6 => jacobi::<6>(columns, vectors),
+        _ => None,
     }
+}
+
+/// [`small_svd`] of an M × M matrix.
+fn jacobi<const M: usize>(columns: &[[f64; MAX_ORDER]], vectors: RightVectors) -> Option<SmallSvd> {
+    let norm_squared = |column: &[f64; M]| column.iter().map(|x| x * x).sum::<f64>();
+    let given: [[f64; M]; M] = std::array::from_fn(|j| std::array::from_fn(|i| columns[j][i]));
     // Columns in order of decreasing norm converge in fewer sweeps (de Rijk, 1989); V starts
     // as the matching permutation.
-    let norm_squared = |column: &[f64; MAX_ORDER]| column.iter().map(|x| x * x).sum::<f64>();
-    let mut start: Vec<usize> = (0..m).collect();
-    start.sort_by(|&a, &b| norm_squared(&columns[b]).total_cmp(&norm_squared(&columns[a])));
-    let mut w = [[0.0; MAX_ORDER]; MAX_ORDER];
-    let mut v = [[0.0; MAX_ORDER]; MAX_ORDER];
+    let given_norms: [f64; M] = std::array::from_fn(|k| norm_squared(&given[k]));
+    let mut start: [usize; M] = std::array::from_fn(|k| k);
+    start.sort_by(|&a, &b| given_norms[b].total_cmp(&given_norms[a]));
+    let mut w = [[0.0; M]; M];
+    let mut v = [[0.0; M]; M];
     for (k, &original) in start.iter().enumerate() {
-        w[k] = columns[original];
+        w[k] = given[original];
         v[k][original] = 1.0;
     }
     let threshold_squared = JACOBI_ORTHOGONALITY * JACOBI_ORTHOGONALITY;
+    // ‖Wₖ‖², recomputed from W whenever a rotation changes column k (never updated by
+    // formula, which would lose the small norms to cancellation).
+    let mut norms_squared: [f64; M] = std::array::from_fn(|k| norm_squared(&w[k]));
     let mut converged = false;
     for _ in 0..JACOBI_MAX_SWEEPS {
         let mut rotated = false;
-        for p in 0..m {
-            for q in p + 1..m {
-                let (mut alpha, mut beta, mut gamma) = (0.0, 0.0, 0.0);
-                for i in 0..m {
-                    alpha += w[p][i] * w[p][i];
-                    beta += w[q][i] * w[q][i];
-                    gamma += w[p][i] * w[q][i];
-                }
+        for p in 0..M {
+            for q in p + 1..M {
+                let (alpha, beta) = (norms_squared[p], norms_squared[q]);
+                let gamma: f64 = (0..M).map(|i| w[p][i] * w[q][i]).sum();
                 // |γ| ≤ tol·√(αβ), squared to spare a square root.
                 if gamma == 0.0 || gamma * gamma <= threshold_squared * alpha * beta {
                     continue;
@@ -83,9 +98,11 @@ pub fn small_svd(columns: &[[f64; MAX_ORDER]], vectors: RightVectors) -> Option<
                 };
                 let c = 1.0 / (1.0 + t * t).sqrt();
                 let s = c * t;
-                rotate(&mut w, m, p, q, c, s);
+                rotate(&mut w, p, q, c, s);
+                norms_squared[p] = norm_squared(&w[p]);
+                norms_squared[q] = norm_squared(&w[q]);
                 if vectors == RightVectors::Wanted {
-                    rotate(&mut v, m, p, q, c, s);
+                    rotate(&mut v, p, q, c, s);
                 }
             }
         }
@@ -97,31 +114,21 @@ pub fn small_svd(columns: &[[f64; MAX_ORDER]], vectors: RightVectors) -> Option<
     if !converged {
         return None;
     }
-    let mut norms = [0.0; MAX_ORDER];
-    for (norm, column) in norms.iter_mut().zip(&w).take(m) {
-        *norm = column[..m].iter().map(|x| x * x).sum::<f64>().sqrt();
-    }
-    let mut order: Vec<usize> = (0..m).collect();
+    let norms: [f64; M] = std::array::from_fn(|k| norm_squared(&w[k]).sqrt());
+    let mut order: [usize; M] = std::array::from_fn(|k| k);
     order.sort_by(|&a, &b| norms[b].total_cmp(&norms[a]));
     Some(SmallSvd {
         singular_values: order.iter().map(|&k| norms[k]).collect(),
         right_vectors: match vectors {
-            RightVectors::Wanted => order.iter().map(|&k| v[k][..m].to_vec()).collect(),
+            RightVectors::Wanted => order.iter().map(|&k| v[k].to_vec()).collect(),
             RightVectors::NotWanted => Vec::new(),
         },
     })
 }
 
-/// Columns p and q of the first m rows of `matrix` become c·p − s·q and s·p + c·q.
-fn rotate(
-    matrix: &mut [[f64; MAX_ORDER]; MAX_ORDER],
-    m: usize,
-    p: usize,
-    q: usize,
-    c: f64,
-    s: f64,
-) {
-    for i in 0..m {
+/// Columns p and q of `matrix` become c·p − s·q and s·p + c·q.
+fn rotate<const M: usize>(matrix: &mut [[f64; M]; M], p: usize, q: usize, c: f64, s: f64) {
+    for i in 0..M {
         let (x, y) = (matrix[p][i], matrix[q][i]);
         matrix[p][i] = c * x - s * y;
         matrix[q][i] = s * x + c * y;

@@ -7,6 +7,7 @@
 
 use super::input_error::{Faults, FieldPath, InputErrors};
 use super::tolerances::{INERTIA_PIVOT_RELATIVE, MAX_EFFECTORS, MAX_MOUNTING_ANGLE_DEG};
+use std::sync::Arc;
 
 /// Moments and products of inertia about the CG, in mass·length² (slug·ft² in the seed).
 ///
@@ -67,8 +68,9 @@ pub enum GimbalSpec {
 /// An engine or RCS jet.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EngineSpec {
-    /// Unique among all effectors of the vehicle.
-    pub name: String,
+    /// Unique among all effectors of the vehicle. Shared, not copied, by every output the
+    /// effector drives.
+    pub name: Arc<str>,
     /// Nominal thrust T_e, force (lbf in the seed).
     pub thrust: f64,
     /// Gimbal (or nozzle) position, length, body axes.
@@ -87,8 +89,9 @@ pub struct EngineSpec {
 /// An aerodynamic control surface, with per-radian control derivatives (eq. 5.1, 5.2).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SurfaceSpec {
-    /// Unique among all effectors of the vehicle.
-    pub name: String,
+    /// Unique among all effectors of the vehicle. Shared, not copied, by every output the
+    /// effector drives.
+    pub name: Arc<str>,
     /// Maximum deflection δcs,max, degrees, in (0, 90).
     pub max_deflection_deg: f64,
     /// Roll moment derivative Clδ, per radian (scaled by span).
@@ -395,8 +398,8 @@ fn check_unique_names(faults: &mut Faults, spec: &VehicleSpec) {
     let mut named: Vec<(&str, usize)> = spec
         .engines
         .iter()
-        .map(|engine| engine.name.as_str())
-        .chain(spec.surfaces.iter().map(|surface| surface.name.as_str()))
+        .map(|engine| &*engine.name)
+        .chain(spec.surfaces.iter().map(|surface| &*surface.name))
         .enumerate()
         .map(|(position, name)| (name, position))
         .collect();

@@ -527,7 +527,7 @@ impl From<VehicleDocument> for VehicleSpec {
 impl From<EngineDocument> for EngineSpec {
     fn from(engine: EngineDocument) -> Self {
         EngineSpec {
-            name: engine.name,
+            name: engine.name.into(),
             thrust: engine.thrust,
             position: engine.position,
             elevation_deg: engine.elevation_deg,
@@ -550,7 +550,7 @@ impl From<EngineDocument> for EngineSpec {
 impl From<SurfaceDocument> for SurfaceSpec {
     fn from(surface: SurfaceDocument) -> Self {
         SurfaceSpec {
-            name: surface.name,
+            name: surface.name.into(),
             max_deflection_deg: surface.max_deflection_deg,
             cl: surface.cl,
             cm: surface.cm,

@@ -115,8 +115,12 @@ impl ReconfigurationDocument {
         let outputs = &mixing.effectiveness.outputs;
         let mut failed_effectors: Vec<String> = Vec::new();
         for (output, state) in outputs.iter().zip(&reconfiguration.states) {
-            if state.is_failed() && !failed_effectors.contains(&output.effector_name) {
-                failed_effectors.push(output.effector_name.clone());
+            if state.is_failed()
+                && !failed_effectors
+                    .iter()
+                    .any(|name| **name == *output.effector_name)
+            {
+                failed_effectors.push(output.effector_name.to_string());
             }
         }
         Self {
@@ -253,7 +257,7 @@ impl OutputDocument {
             .enumerate()
             .map(|(index, output)| OutputDocument {
                 label: output.label(),
-                effector: output.effector_name.clone(),
+                effector: output.effector_name.to_string(),
                 kind: output.kind.name(),
                 max: output.max,
                 unit: output.kind.unit(),
@@ -281,7 +285,7 @@ impl DiagnosticsDocument {
                 diagnostics
                     .limiting_output
                     .iter()
-                    .map(|&i| outputs[i].effector_name.clone()),
+                    .map(|&i| outputs[i].effector_name.to_string()),
             ),
             limiting_output: per_dof(
                 dofs,

@@ -105,7 +105,7 @@ impl Failures {
             .outputs
             .iter()
             .map(|output| {
-                if names.contains(&output.effector_name.as_str()) {
+                if names.contains(&&*output.effector_name) {
                     OutputState::Off
                 } else {
                     OutputState::Free
@@ -136,7 +136,7 @@ impl Failures {
                 .outputs
                 .iter()
                 .enumerate()
-                .filter(|(_, output)| output.effector_name == name)
+                .filter(|(_, output)| &*output.effector_name == name)
                 .map(|(position, _)| position)
                 .collect();
             if outputs.is_empty() {
@@ -270,7 +270,7 @@ mod tests {
         Output {
             kind,
             effector: EffectorRef::Engine(0),
-            effector_name: effector.to_string(),
+            effector_name: effector.into(),
             max,
         }
     }

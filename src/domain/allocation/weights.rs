@@ -70,7 +70,7 @@ impl Weights {
                 .outputs
                 .iter()
                 .enumerate()
-                .filter(|(_, output)| output.effector_name == *name)
+                .filter(|(_, output)| *output.effector_name == **name)
                 .map(|(index, _)| index)
                 .collect();
             if outputs.is_empty() {

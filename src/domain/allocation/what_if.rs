@@ -67,7 +67,7 @@ pub fn failure_what_if(
     let intact_max_demand = intact.diagnostics.max_demand;
     let mut names: Vec<&str> = Vec::new();
     for output in &effectiveness.outputs {
-        if !names.contains(&output.effector_name.as_str()) {
+        if !names.contains(&&*output.effector_name) {
             names.push(&output.effector_name);
         }
     }
@@ -76,7 +76,7 @@ pub fn failure_what_if(
         effectiveness
             .outputs
             .iter()
-            .find(|output| output.effector_name == *name)
+            .find(|output| &*output.effector_name == *name)
             .map(|output| match output.effector {
                 EffectorRef::Engine(index) => (0, index),
                 EffectorRef::Surface(index) => (1, index),
