@@ -10,11 +10,11 @@ cd "$(dirname "$0")/.."
 
 cargo build --release --locked --bin mixlogic >/dev/null
 PORT=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])')
-target/release/mixlogic serve --addr "127.0.0.1:$PORT" --log-level warn &
+"${CARGO_TARGET_DIR:-target}"/release/mixlogic serve --addr "127.0.0.1:$PORT" --log-level warn &
 SERVER=$!
 trap 'kill "$SERVER" 2>/dev/null || true' EXIT
 for _ in $(seq 50); do
-  if target/release/mixlogic healthcheck --addr "127.0.0.1:$PORT" 2>/dev/null; then break; fi
+  if "${CARGO_TARGET_DIR:-target}"/release/mixlogic healthcheck --addr "127.0.0.1:$PORT" 2>/dev/null; then break; fi
   sleep 0.1
 done
 

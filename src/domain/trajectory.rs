@@ -46,8 +46,9 @@ pub enum PointState {
         /// Each output's limit δmax (rad or fraction): Kmix rows divided by it are Kn rows,
         /// shares of the limit, comparable across kinds.
         limits: Vec<f64>,
-        /// Kmix, row-major, outputs × DOFs.
-        matrix: Vec<Vec<f64>>,
+        /// Kmix, row-major, outputs × DOFs: row i is `matrix[i * n..(i + 1) * n]` for n
+        /// DOFs.
+        matrix: Vec<f64>,
         condition_number: f64,
         /// Per DOF, the demand served before the first saturation.
         max_demand: Vec<f64>,
@@ -76,9 +77,13 @@ impl PointState {
                 .iter()
                 .map(|output| output.max)
                 .collect(),
-            matrix: (0..matrix.nrows())
-                .map(|i| (0..matrix.ncols()).map(|j| matrix[(i, j)]).collect())
-                .collect(),
+            matrix: {
+                let mut rows = Vec::with_capacity(matrix.nrows() * matrix.ncols());
+                for i in 0..matrix.nrows() {
+                    rows.extend((0..matrix.ncols()).map(|j| matrix[(i, j)]));
+                }
+                rows
+            },
             condition_number: mixing.diagnostics.condition_number,
             max_demand: mixing.diagnostics.max_demand.clone(),
             rank: mixing.diagnostics.rank.rank,
@@ -186,16 +191,32 @@ pub fn continuity(
         result.flags.push(ContinuityFlag::OutputsChanged);
         return result;
     }
-    let squared = |rows: &[Vec<f64>]| rows.iter().flatten().map(|x| x * x).sum::<f64>();
-    let difference_squared: f64 = before
-        .iter()
-        .flatten()
-        .zip(after.iter().flatten())
-        .map(|(x, y)| (y - x) * (y - x))
-        .sum();
-    let reference = squared(before).sqrt();
+    let columns = dofs.len();
+    // One pass over the rows: the squared norms of the matrix before and of the difference
+    // (summed in row-major order), and per row its norm before and after and its change.
+    let (mut reference_squared, mut difference_squared) = (0.0, 0.0);
+    let mut row_norms = Vec::with_capacity(limits.len());
+    let mut peak_before = [0.0f64; Dof::ALL.len()];
+    let mut peak_after = [0.0f64; Dof::ALL.len()];
+    for (row_before, row_after) in before
+        .chunks_exact(columns)
+        .zip(after.chunks_exact(columns))
+    {
+        let (mut norm_before, mut norm_after, mut change) = (0.0f64, 0.0f64, 0.0f64);
+        for (j, (&x, &y)) in row_before.iter().zip(row_after).enumerate() {
+            reference_squared += x * x;
+            difference_squared += (y - x) * (y - x);
+            norm_before += x * x;
+            norm_after += y * y;
+            change += (y - x) * (y - x);
+            peak_before[j] = peak_before[j].max(x.abs());
+            peak_after[j] = peak_after[j].max(y.abs());
+        }
+        row_norms.push((norm_before.sqrt(), norm_after.sqrt(), change.sqrt()));
+    }
+    let reference = f64::sqrt(reference_squared);
     let relative_change = if reference > 0.0 {
-        difference_squared.sqrt() / reference
+        f64::sqrt(difference_squared) / reference
     } else {
         f64::INFINITY
     };
@@ -205,26 +226,19 @@ pub fn continuity(
     }
     // Significance is judged on Kn rows (Kmix rows over their limits): a throttle row in
     // fractions and a gimbal row in radians are not comparable, their shares of a limit are.
-    let row_norm = |row: &[f64]| row.iter().map(|x| x * x).sum::<f64>().sqrt();
-    let normalized_norms = |rows: &[Vec<f64>]| -> Vec<f64> {
-        rows.iter()
-            .zip(limits)
-            .map(|(row, limit)| row_norm(row) / limit)
-            .collect()
-    };
-    let (shares_before, shares_after) = (normalized_norms(before), normalized_norms(after));
-    let largest = |shares: &[f64]| shares.iter().copied().fold(0.0, f64::max);
-    let (largest_before, largest_after) = (largest(&shares_before), largest(&shares_after));
-    for (i, (row_before, row_after)) in before.iter().zip(after).enumerate() {
-        let (norm_before, norm_after) = (row_norm(row_before), row_norm(row_after));
-        let significant = shares_before[i] >= SIGNIFICANT_ROW_FRACTION * largest_before
-            || shares_after[i] >= SIGNIFICANT_ROW_FRACTION * largest_after;
-        let change: f64 = row_before
-            .iter()
-            .zip(row_after)
-            .map(|(x, y)| (y - x) * (y - x))
-            .sum::<f64>()
-            .sqrt();
+    let (largest_before, largest_after) = row_norms.iter().zip(limits).fold(
+        (0.0f64, 0.0f64),
+        |(largest_before, largest_after), ((norm_before, norm_after, _), limit)| {
+            (
+                largest_before.max(norm_before / limit),
+                largest_after.max(norm_after / limit),
+            )
+        },
+    );
+    for (i, (&(norm_before, norm_after, change), limit)) in row_norms.iter().zip(limits).enumerate()
+    {
+        let significant = norm_before / limit >= SIGNIFICANT_ROW_FRACTION * largest_before
+            || norm_after / limit >= SIGNIFICANT_ROW_FRACTION * largest_after;
         let scale = norm_before.max(norm_after);
         if significant && scale > 0.0 && change / scale > options.jump_relative_change {
             result.flags.push(ContinuityFlag::OutputJump {
@@ -234,13 +248,13 @@ pub fn continuity(
         }
     }
     for (j, dof) in dofs.iter().enumerate() {
-        let column_peak =
-            |rows: &[Vec<f64>]| rows.iter().map(|row| row[j].abs()).fold(0.0, f64::max);
-        let (peak_before, peak_after) = (column_peak(before), column_peak(after));
-        for (i, (row_before, row_after)) in before.iter().zip(after).enumerate() {
+        let rows = before
+            .chunks_exact(columns)
+            .zip(after.chunks_exact(columns));
+        for (i, (row_before, row_after)) in rows.enumerate() {
             let (x, y) = (row_before[j], row_after[j]);
-            let dominant = x.abs() >= options.dominant_gain_fraction * peak_before
-                && y.abs() >= options.dominant_gain_fraction * peak_after;
+            let dominant = x.abs() >= options.dominant_gain_fraction * peak_before[j]
+                && y.abs() >= options.dominant_gain_fraction * peak_after[j];
             if dominant && x * y < 0.0 {
                 result.flags.push(ContinuityFlag::SignChange {
                     output: i,
@@ -359,7 +373,7 @@ mod tests {
                 .collect(),
             limits: vec![1.0; matrix.len()],
             max_demand: vec![1.0; matrix[0].len()],
-            matrix,
+            matrix: matrix.concat(),
             condition_number,
             rank: 1,
         }
@@ -431,7 +445,7 @@ mod tests {
             let state = PointState::Mixed {
                 outputs: vec![(EffectorRef::Engine(0), OutputKind::Throttle)],
                 limits: vec![1.0],
-                matrix: vec![vec![1.0]],
+                matrix: vec![1.0],
                 condition_number: condition,
                 max_demand: vec![demand],
                 rank: 1,

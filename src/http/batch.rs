@@ -12,10 +12,11 @@
 use super::documents::{BatchSummaryDocument, ContinuityReport, PointDocument};
 use super::error::AppError;
 use super::results::Results;
-use crate::cache::{CachedResult, Lookup};
+use crate::cache::{CacheKey, CachedResult, Lookup};
+use crate::domain::effectiveness::Output;
 use crate::domain::trajectory::{Continuity, PointState, SummaryBuilder, continuity};
 use crate::wire::batch::Batch;
-use crate::wire::result::{DiagnosticsDocument, OutputDocument, rows_of};
+use crate::wire::result::{DiagnosticsDocument, OutputDocument};
 use axum::body::Bytes;
 use axum::http::{HeaderValue, header};
 use axum::response::{IntoResponse, Response};
@@ -58,13 +59,18 @@ impl Framing {
 
 /// What a chunk hands back to the writer: its points, written, and what the summary needs.
 struct ChunkOutcome {
-    /// The points' documents, each followed by the framing's separator.
+    /// The points' documents, each with the framing's separator (JSON: a comma before
+    /// every point but the batch's first; NDJSON: a newline after every point).
     written: Vec<u8>,
     /// Per point: its time, its state and its continuity with the point before.
     states: Vec<(f64, PointState, Continuity)>,
     cache_hits: usize,
     cache_misses: usize,
 }
+
+/// Bytes a chunk's buffer is first given per point: a `multi_boost_6dof` point (24 outputs,
+/// 6 DOFs) takes about 4 kB, so that the buffer is seldom grown.
+const POINT_BYTES: usize = 4608;
 
 /// The answer to a checked batch: a streamed body in `framing`.
 pub fn respond(results: Results, batch: Batch, framing: Framing) -> Response {
@@ -99,7 +105,6 @@ async fn write_batch(
     }
     let mut in_flight = VecDeque::new();
     let mut next = 0;
-    let mut first_chunk = true;
     loop {
         while in_flight.len() < chunks_in_flight() && next < batch.len() {
             let range = next..(next + CHUNK_POINTS).min(batch.len());
@@ -122,12 +127,7 @@ async fn write_batch(
         }
         hits += chunk.cache_hits;
         misses += chunk.cache_misses;
-        let mut written = chunk.written;
-        if framing == Framing::Json && !first_chunk {
-            written.insert(0, b',');
-        }
-        first_chunk = false;
-        if sender.send(Bytes::from(written)).await.is_err() {
+        if sender.send(Bytes::from(chunk.written)).await.is_err() {
             return;
         }
     }
@@ -161,88 +161,137 @@ fn compute_chunk(
     handle: &tokio::runtime::Handle,
 ) -> ChunkOutcome {
     let mut outcome = ChunkOutcome {
-        written: Vec::with_capacity(range.len() * 4096),
+        written: Vec::with_capacity(range.len() * POINT_BYTES),
         states: Vec::with_capacity(range.len()),
         cache_hits: 0,
         cache_misses: 0,
     };
-    let mut previous = range
+    let before_chunk = range
         .start
         .checked_sub(1)
-        .map(|before| point(results, batch, before, handle).1);
+        .map(|before| point(results, batch, before, handle).state);
     for index in range {
-        let (mut document, state, lookup) = point(results, batch, index, handle);
-        match lookup {
-            Some(true) => outcome.cache_hits += 1,
-            Some(false) => outcome.cache_misses += 1,
-            None => {}
-        }
+        let Point { t, found, state } = point(results, batch, index, handle);
+        let previous = outcome
+            .states
+            .last()
+            .map(|(_, state, _)| state)
+            .or(before_chunk.as_ref());
         let checks = previous
-            .as_ref()
             .map(|before| continuity(before, &state, batch.dofs(), &batch.continuity))
             .unwrap_or_default();
-        if index > 0 {
-            let labels: Vec<String> = document
-                .outputs
-                .as_ref()
-                .map(|outputs| outputs.iter().map(|o| o.label.clone()).collect())
-                .unwrap_or_default();
-            document.continuity = Some(ContinuityReport::new(&checks, &labels));
-        }
         // The outputs are the same from point to point unless a patch changes the effectors:
         // they are written on the first point and wherever they change, not 24 times over.
-        if previous.as_ref().and_then(PointState::outputs)
-            == Some(state.outputs().unwrap_or_default())
-            && state.outputs().is_some()
-        {
-            document.outputs = None;
+        let outputs_unchanged = previous
+            .and_then(PointState::outputs)
+            .is_some_and(|before| Some(before) == state.outputs());
+        if framing == Framing::Json && index > 0 {
+            outcome.written.push(b',');
         }
-        if let Err(error) = serde_json::to_writer(&mut outcome.written, &document) {
+        let written = match &found {
+            Ok(Found {
+                key,
+                result,
+                cached,
+            }) => {
+                if *cached {
+                    outcome.cache_hits += 1;
+                } else {
+                    outcome.cache_misses += 1;
+                }
+                let outputs = &result.report.mixing.effectiveness.outputs;
+                let continuity = (index > 0)
+                    .then(|| ContinuityReport::new(&checks, |i| outputs.get(i).map(Output::label)));
+                let point = MixedPoint {
+                    t,
+                    key,
+                    result,
+                    cached: *cached,
+                    outputs: !outputs_unchanged,
+                    continuity: continuity.as_ref(),
+                };
+                point.write(&mut outcome.written)
+            }
+            Err(Refused { key, error }) => {
+                let document = PointDocument {
+                    t,
+                    cache_key: key.as_ref().map(CacheKey::to_string),
+                    cached: None,
+                    dofs: None,
+                    outputs: None,
+                    matrix: None,
+                    diagnostics: None,
+                    warnings: None,
+                    continuity: (index > 0).then(|| ContinuityReport::new(&checks, |_| None)),
+                    error: Some(error.document()),
+                };
+                serde_json::to_writer(&mut outcome.written, &document)
+            }
+        };
+        if let Err(error) = written {
             tracing::error!(%error, "cannot write a batch point");
         }
-        outcome.written.push(match framing {
-            Framing::Json => b',',
-            Framing::NdJson => b'\n',
-        });
-        outcome.states.push((document.t, state.clone(), checks));
-        previous = Some(state);
-    }
-    if framing == Framing::Json {
-        outcome.written.pop();
+        if framing == Framing::NdJson {
+            outcome.written.push(b'\n');
+        }
+        outcome.states.push((t, state, checks));
     }
     outcome
 }
 
-/// The document and state of point `index`, and whether it came from the cache (`None`
-/// when it was refused before reaching it).
-fn point(
-    results: &Results,
-    batch: &Batch,
-    index: usize,
-    handle: &tokio::runtime::Handle,
-) -> (PointDocument, PointState, Option<bool>) {
+/// A point computed or fetched: its time, its result or why it has none, and its state.
+struct Point {
+    t: f64,
+    found: Result<Found, Refused>,
+    state: PointState,
+}
+
+/// A point's result: its key, the cache entry, and whether it came from the cache.
+struct Found {
+    key: CacheKey,
+    result: Arc<CachedResult>,
+    cached: bool,
+}
+
+/// Why a point has no result, with its key when it was keyed.
+struct Refused {
+    key: Option<CacheKey>,
+    error: AppError,
+}
+
+/// Point `index` of `batch`, through the cache.
+fn point(results: &Results, batch: &Batch, index: usize, handle: &tokio::runtime::Handle) -> Point {
     let t = batch.time(index);
-    let refused = |error: AppError, cache_key: Option<String>, state: PointState| {
-        let document = PointDocument {
-            t,
-            cache_key,
-            cached: None,
-            dofs: None,
-            outputs: None,
-            matrix: None,
-            diagnostics: None,
-            warnings: None,
-            continuity: None,
-            error: Some(error.document()),
-        };
-        (document, state, None)
-    };
     let problem = match batch.problem(index) {
         Ok(problem) => problem,
-        Err(errors) => return refused(AppError::Invalid(errors), None, PointState::Invalid),
+        Err(errors) => {
+            return Point {
+                t,
+                found: Err(Refused {
+                    key: None,
+                    error: AppError::Invalid(errors),
+                }),
+                state: PointState::Invalid,
+            };
+        }
     };
-    let (key, lookup) = match handle.block_on(results.lookup(&problem)) {
-        Ok(found) => found,
+    match handle.block_on(results.lookup(&problem)) {
+        Ok((key, lookup)) => {
+            let (result, cached) = match lookup {
+                Lookup::Hit(result) => (result, true),
+                Lookup::Miss(result) => (result, false),
+            };
+            let state = PointState::of(&result.report.mixing);
+            Point {
+                t,
+                found: Ok(Found {
+                    key,
+                    result,
+                    cached,
+                }),
+                state,
+            }
+        }
         Err((key, error)) => {
             let state = match &error {
                 AppError::RankDeficient(document) => PointState::RankDeficient {
@@ -250,34 +299,87 @@ fn point(
                 },
                 _ => PointState::Invalid,
             };
-            return refused(error, Some(key.to_string()), state);
+            Point {
+                t,
+                found: Err(Refused {
+                    key: Some(key),
+                    error,
+                }),
+                state,
+            }
         }
-    };
-    let (result, cached): (Arc<CachedResult>, bool) = match lookup {
-        Lookup::Hit(result) => (result, true),
-        Lookup::Miss(result) => (result, false),
-    };
-    let mixing = &result.report.mixing;
-    let document = PointDocument {
-        t,
-        cache_key: Some(key.to_string()),
-        cached: Some(cached),
-        dofs: Some(mixing.dofs().iter().map(|dof| dof.name()).collect()),
-        outputs: Some(OutputDocument::all(
-            mixing,
-            result
-                .report
+    }
+}
+
+/// The document of a point with a matrix, written straight from its cache entry: the
+/// members of a [`PointDocument`] in its order, without building one.
+struct MixedPoint<'a> {
+    t: f64,
+    key: &'a CacheKey,
+    result: &'a CachedResult,
+    cached: bool,
+    /// Whether `outputs` is written (the first point, or the effectors changed).
+    outputs: bool,
+    continuity: Option<&'a ContinuityReport>,
+}
+
+impl MixedPoint<'_> {
+    /// Appends the document to `out`.
+    fn write(&self, out: &mut Vec<u8>) -> Result<(), serde_json::Error> {
+        use serde::ser::{SerializeMap, Serializer};
+        let report = &self.result.report;
+        let mixing = &report.mixing;
+        let mut serializer = serde_json::Serializer::new(out);
+        let mut map = serializer.serialize_map(None)?;
+        map.serialize_entry("t", &self.t)?;
+        map.serialize_entry("cache_key", &Displayed(self.key))?;
+        map.serialize_entry("cached", &self.cached)?;
+        let dofs: Vec<&str> = mixing.dofs().iter().map(|dof| dof.name()).collect();
+        map.serialize_entry("dofs", &dofs)?;
+        if self.outputs {
+            let reconfiguration = report
                 .reconfiguration
                 .as_ref()
-                .map(|reconfigured| &reconfigured.reconfiguration),
-        )),
-        matrix: Some(rows_of(&mixing.matrix)),
-        diagnostics: Some(DiagnosticsDocument::new(mixing)),
-        warnings: Some(result.report.warnings.clone()),
-        continuity: None,
-        error: None,
-    };
-    (document, PointState::of(mixing), Some(cached))
+                .map(|reconfigured| &reconfigured.reconfiguration);
+            map.serialize_entry("outputs", &OutputDocument::all(mixing, reconfiguration))?;
+        }
+        map.serialize_entry("matrix", &Rows(&mixing.matrix))?;
+        map.serialize_entry("diagnostics", &DiagnosticsDocument::new(mixing))?;
+        map.serialize_entry("warnings", &report.warnings)?;
+        if let Some(continuity) = self.continuity {
+            map.serialize_entry("continuity", continuity)?;
+        }
+        map.end()
+    }
+}
+
+/// A value written as the JSON string of its `Display`.
+struct Displayed<'a, T>(&'a T);
+
+impl<T: std::fmt::Display> serde::Serialize for Displayed<'_, T> {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_str(self.0)
+    }
+}
+
+/// A matrix written as its rows, each an array of numbers.
+struct Rows<'a>(&'a faer::Mat<f64>);
+
+impl serde::Serialize for Rows<'_> {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let matrix = self.0;
+        serializer.collect_seq((0..matrix.nrows()).map(|i| Row(matrix, i)))
+    }
+}
+
+/// Row `.1` of a matrix.
+struct Row<'a>(&'a faer::Mat<f64>, usize);
+
+impl serde::Serialize for Row<'_> {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let Row(matrix, i) = *self;
+        serializer.collect_seq((0..matrix.ncols()).map(|j| matrix[(i, j)]))
+    }
 }
 
 /// A response body fed by a channel, one frame per message, ending when the sender is
@@ -304,5 +406,102 @@ impl Body for ChannelBody {
 impl IntoResponse for ChannelBody {
     fn into_response(self) -> Response {
         Response::new(axum::body::Body::new(self))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{MixedPoint, PointDocument};
+    use crate::cache::{CacheKey, CachedResult};
+    use crate::domain::compute;
+    use crate::domain::dof::Dof;
+    use crate::domain::trajectory::{Continuity, ContinuityFlag};
+    use crate::http::documents::{ContinuityReport, REQUEST_EXAMPLES};
+    use crate::wire::parse::parse_problem;
+    use crate::wire::request::MixingRequest;
+    use crate::wire::result::{DiagnosticsDocument, OutputDocument, rows_of};
+
+    /// A point written straight from its entry is the serialized [`PointDocument`], byte for
+    /// byte, with and without its outputs and continuity.
+    #[test]
+    fn a_written_point_is_its_point_document() {
+        let with_a_failure = REQUEST_EXAMPLES.iter().map(|(name, request)| {
+            let mut request: serde_json::Value = serde_json::from_str(request).expect(name);
+            let effector = request["vehicle"]["engines"][0]["name"].clone();
+            request["failures"] = serde_json::json!([{"effector": effector, "mode": "off"}]);
+            (*name, request.to_string())
+        });
+        let requests = REQUEST_EXAMPLES
+            .iter()
+            .map(|(name, request)| (*name, request.to_string()))
+            .chain(with_a_failure);
+        for (name, request) in requests {
+            let problem = parse_problem::<MixingRequest>(request.as_bytes()).expect(name);
+            let key = CacheKey::of(&problem);
+            let Ok(report) = compute(&problem) else {
+                continue;
+            };
+            let result = CachedResult::new(report);
+            let mixing = &result.report.mixing;
+            let labels: Vec<String> = mixing
+                .effectiveness
+                .outputs
+                .iter()
+                .map(|output| output.label())
+                .collect();
+            let checks = Continuity {
+                relative_change: Some(0.5),
+                flags: vec![
+                    ContinuityFlag::Jump {
+                        relative_change: 0.5,
+                    },
+                    ContinuityFlag::OutputJump {
+                        output: 1,
+                        relative_change: 0.7,
+                    },
+                    ContinuityFlag::SignChange {
+                        output: 0,
+                        dof: Dof::Roll,
+                        before: 1.0,
+                        after: -1.0,
+                    },
+                ],
+            };
+            let continuity = ContinuityReport::new(&checks, |i| labels.get(i).cloned());
+            for (outputs, continuity) in [(true, None), (false, Some(&continuity))] {
+                let mut written = Vec::new();
+                MixedPoint {
+                    t: 1.5,
+                    key: &key,
+                    result: &result,
+                    cached: outputs,
+                    outputs,
+                    continuity,
+                }
+                .write(&mut written)
+                .expect("written");
+                let document = PointDocument {
+                    t: 1.5,
+                    cache_key: Some(key.to_string()),
+                    cached: Some(outputs),
+                    dofs: Some(mixing.dofs().iter().map(|dof| dof.name()).collect()),
+                    outputs: outputs.then(|| {
+                        let reconfigured = result.report.reconfiguration.as_ref();
+                        OutputDocument::all(mixing, reconfigured.map(|r| &r.reconfiguration))
+                    }),
+                    matrix: Some(rows_of(&mixing.matrix)),
+                    diagnostics: Some(DiagnosticsDocument::new(mixing)),
+                    warnings: Some(result.report.warnings.clone()),
+                    continuity: continuity.cloned(),
+                    error: None,
+                };
+                let expected = serde_json::to_vec(&document).expect("serialized");
+                assert_eq!(
+                    String::from_utf8(written).expect("UTF-8"),
+                    String::from_utf8(expected).expect("UTF-8"),
+                    "{name}"
+                );
+            }
+        }
     }
 }

@@ -185,9 +185,9 @@ pub struct FlagDocument {
 }
 
 impl ContinuityReport {
-    /// The report of `continuity`, naming outputs by the labels `labels` (this point's).
-    pub fn new(continuity: &Continuity, labels: &[String]) -> Self {
-        let label = |output: usize| labels.get(output).cloned();
+    /// The report of `continuity`, naming output `i` by `label(i)` (this point's label of
+    /// its output row `i`, made only for a flag that names an output).
+    pub fn new(continuity: &Continuity, label: impl Fn(usize) -> Option<String>) -> Self {
         let flags = continuity
             .flags
             .iter()

@@ -3,14 +3,14 @@
 use super::merge_patch::merge_patch;
 use super::parse::{RequestError, data_fault};
 use super::request::{
-    DofName, FailureDocument, MixingRequest, Object, OptionsDocument, VehicleDocument, objects,
-    optional_object,
+    AeroDocument, DofName, EngineDocument, FailureDocument, InertiaDocument, MixingRequest, Object,
+    OptionsDocument, SurfaceDocument, VehicleDocument, objects, optional_object,
 };
 use crate::domain::dof::{Dof, DofSet};
 use crate::domain::input_error::{FieldPath, InputError, InputErrors, PathSegment};
 use crate::domain::trajectory::ContinuityOptions;
 use crate::domain::{MixingProblem, ProblemSpec};
-use serde::Deserialize;
+use serde::{Deserialize, Deserializer};
 use serde_json::Value;
 use utoipa::ToSchema;
 
@@ -102,6 +102,9 @@ enum Source<'a> {
 #[derive(Debug, Clone)]
 pub struct Batch {
     request: BatchRequest,
+    /// The base vehicle read once, when it is a v1 vehicle document: the typed patches of
+    /// [`VehiclePatch`] apply to it without its JSON.
+    base: Option<VehicleDocument>,
     dofs: DofSet,
     /// Continuity thresholds, defaults applied.
     pub continuity: ContinuityOptions,
@@ -202,6 +205,12 @@ impl Batch {
         });
         match dofs {
             Ok(dofs) if faults.is_empty() => Ok(Self {
+                base: request
+                    .vehicle
+                    .as_ref()
+                    .filter(|_| request.points.is_some())
+                    .and_then(|vehicle| Object::<VehicleDocument>::deserialize(vehicle).ok())
+                    .map(|Object(vehicle)| vehicle),
                 request,
                 dofs,
                 continuity,
@@ -243,20 +252,34 @@ impl Batch {
     /// The checked problem of point `index`, or its faults with pointers into the batch
     /// request (`/points/3/patch/mass` when the patch supplied the faulty value,
     /// `/vehicle/mass` when the base did, `/vehicles/3/mass` for a full vehicle).
+    ///
+    /// A patch that [`VehiclePatch`] reads is applied to the typed base; any other (and any
+    /// whose result would not be a vehicle) is merged into the base's JSON, which is then
+    /// read as a vehicle, the faults found on the way.
     pub fn problem(&self, index: usize) -> Result<MixingProblem, InputErrors> {
         let (vehicle, source) = match (&self.request.points, &self.request.vehicles) {
             (Some(points), _) => {
-                let mut vehicle = self.request.vehicle.clone().unwrap_or(Value::Null);
-                merge_patch(&mut vehicle, &points[index].patch);
-                (
-                    vehicle,
-                    Source::Patch {
-                        index,
-                        patch: &points[index].patch,
-                    },
-                )
+                let patch = &points[index].patch;
+                let source = Source::Patch { index, patch };
+                let typed = self.base.as_ref().and_then(|base| {
+                    Object::<VehiclePatch>::deserialize(patch)
+                        .ok()
+                        .and_then(|Object(typed)| typed.applied_to(base))
+                });
+                let vehicle = match typed {
+                    Some(vehicle) => Ok(vehicle),
+                    None => {
+                        let mut vehicle = self.request.vehicle.clone().unwrap_or(Value::Null);
+                        merge_patch(&mut vehicle, patch);
+                        vehicle_document(vehicle)
+                    }
+                };
+                (vehicle, source)
             }
-            (None, Some(vehicles)) => (vehicles[index].clone(), Source::Full { index }),
+            (None, Some(vehicles)) => (
+                vehicle_document(vehicles[index].clone()),
+                Source::Full { index },
+            ),
             (None, None) => {
                 return Err(vec![InputError::new(
                     FieldPath::root(),
@@ -264,16 +287,6 @@ impl Batch {
                 )]);
             }
         };
-        let vehicle: Result<VehicleDocument, InputErrors> =
-            serde_path_to_error::deserialize(vehicle)
-                .map(|Object(vehicle)| vehicle)
-                .map_err(|error| {
-                    let fault = data_fault(&error);
-                    vec![InputError::new(
-                        fault.path.under(&FieldPath::root().key("vehicle")),
-                        fault.message,
-                    )]
-                });
         let request = MixingRequest {
             name: self.request.name.clone(),
             title: self.request.title.clone(),
@@ -284,6 +297,181 @@ impl Batch {
             failures: self.request.failures.clone(),
         };
         MixingProblem::new(ProblemSpec::from(request)).map_err(|errors| relocate(errors, &source))
+    }
+}
+
+/// Reads `vehicle` as a v1 vehicle; its fault is located under `/vehicle`.
+fn vehicle_document(vehicle: Value) -> Result<VehicleDocument, InputErrors> {
+    serde_path_to_error::deserialize(vehicle)
+        .map(|Object(vehicle)| vehicle)
+        .map_err(|error| {
+            let fault = data_fault(&error);
+            vec![InputError::new(
+                fault.path.under(&FieldPath::root().key("vehicle")),
+                fault.message,
+            )]
+        })
+}
+
+/// A member of a typed merge patch: `None` when the patch leaves it out (the base's value
+/// holds), `Some(None)` when it is `null` (the member is removed), `Some(Some(value))`
+/// when it sets it.
+type Member<T> = Option<Option<T>>;
+
+/// Reads a member that is present in the patch (`#[serde(default)]` makes an absent one
+/// `None`).
+fn member<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+    deserializer: D,
+) -> Result<Member<T>, D::Error> {
+    Option::<T>::deserialize(deserializer).map(Some)
+}
+
+/// The value of a member after the patch, `None` when the patched vehicle has none.
+fn merged<T>(patch: Member<T>, base: Option<T>) -> Option<T> {
+    match patch {
+        None => base,
+        Some(value) => value,
+    }
+}
+
+/// The value of a member that defaults when it is absent, after the patch.
+fn merged_or_default<T: Default>(patch: Member<T>, base: T) -> T {
+    match patch {
+        None => base,
+        Some(value) => value.unwrap_or_default(),
+    }
+}
+
+/// An RFC 7386 merge patch of a v1 vehicle read as typed members, so that a point costs no
+/// copy of the base's JSON. It reads exactly the patches whose every member is a field of
+/// the vehicle, each either `null` or a value of the field's type (`inertia` and `aero` as
+/// objects of their own typed members: objects merge); any other patch is refused here and
+/// takes the JSON route, which reports its faults. Arrays (`cg`, `engines`, `surfaces`) and
+/// scalars replace the base's value whole, as the JSON merge would, and a `null` removes
+/// the member, so that the field takes its default or, when it has none,
+/// [`VehiclePatch::applied_to`] gives up.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct VehiclePatch {
+    #[serde(default, deserialize_with = "member")]
+    title: Member<String>,
+    #[serde(default, deserialize_with = "member")]
+    mass: Member<f64>,
+    #[serde(default, deserialize_with = "member")]
+    cg: Member<[f64; 3]>,
+    #[serde(default, deserialize_with = "member")]
+    inertia: Member<Object<InertiaPatch>>,
+    #[serde(default, deserialize_with = "member")]
+    aero: Member<Object<AeroPatch>>,
+    #[serde(default, deserialize_with = "member")]
+    engines: Member<Vec<Object<EngineDocument>>>,
+    #[serde(default, deserialize_with = "member")]
+    surfaces: Member<Vec<Object<SurfaceDocument>>>,
+}
+
+/// The typed merge patch of `inertia`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct InertiaPatch {
+    #[serde(default, deserialize_with = "member")]
+    ixx: Member<f64>,
+    #[serde(default, deserialize_with = "member")]
+    iyy: Member<f64>,
+    #[serde(default, deserialize_with = "member")]
+    izz: Member<f64>,
+    #[serde(default, deserialize_with = "member")]
+    ixy: Member<f64>,
+    #[serde(default, deserialize_with = "member")]
+    ixz: Member<f64>,
+    #[serde(default, deserialize_with = "member")]
+    iyz: Member<f64>,
+}
+
+/// The typed merge patch of `aero`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct AeroPatch {
+    #[serde(default, deserialize_with = "member")]
+    dynamic_pressure: Member<f64>,
+    #[serde(default, deserialize_with = "member")]
+    reference_area: Member<f64>,
+    #[serde(default, deserialize_with = "member")]
+    chord: Member<f64>,
+    #[serde(default, deserialize_with = "member")]
+    span: Member<f64>,
+}
+
+impl VehiclePatch {
+    /// The vehicle `base` patched, or `None` when the result lacks a required field (the
+    /// JSON route then reports it).
+    fn applied_to(self, base: &VehicleDocument) -> Option<VehicleDocument> {
+        let Self {
+            title,
+            mass,
+            cg,
+            inertia,
+            aero,
+            engines,
+            surfaces,
+        } = self;
+        Some(VehicleDocument {
+            title: match title {
+                None => base.title.clone(),
+                Some(title) => title.unwrap_or_default(),
+            },
+            mass: merged(mass, Some(base.mass))?,
+            cg: merged(cg, Some(base.cg))?,
+            inertia: match inertia {
+                None => base.inertia,
+                Some(patch) => patch?.0.applied_to(base.inertia)?,
+            },
+            aero: match aero {
+                None => base.aero,
+                Some(None) => None,
+                Some(Some(Object(patch))) => Some(patch.applied_to(base.aero)?),
+            },
+            engines: match engines {
+                None => base.engines.clone(),
+                Some(list) => unwrapped(list),
+            },
+            surfaces: match surfaces {
+                None => base.surfaces.clone(),
+                Some(list) => unwrapped(list),
+            },
+        })
+    }
+}
+
+/// The items of a patch's replacing list; `null` (no list) is the default, empty.
+fn unwrapped<T>(list: Option<Vec<Object<T>>>) -> Vec<T> {
+    list.unwrap_or_default()
+        .into_iter()
+        .map(|Object(item)| item)
+        .collect()
+}
+
+impl InertiaPatch {
+    fn applied_to(self, base: InertiaDocument) -> Option<InertiaDocument> {
+        Some(InertiaDocument {
+            ixx: merged(self.ixx, Some(base.ixx))?,
+            iyy: merged(self.iyy, Some(base.iyy))?,
+            izz: merged(self.izz, Some(base.izz))?,
+            ixy: merged_or_default(self.ixy, base.ixy),
+            ixz: merged_or_default(self.ixz, base.ixz),
+            iyz: merged_or_default(self.iyz, base.iyz),
+        })
+    }
+}
+
+impl AeroPatch {
+    /// The patched reference data; a base without any starts from an empty object.
+    fn applied_to(self, base: Option<AeroDocument>) -> Option<AeroDocument> {
+        Some(AeroDocument {
+            dynamic_pressure: merged(self.dynamic_pressure, base.map(|a| a.dynamic_pressure))?,
+            reference_area: merged(self.reference_area, base.map(|a| a.reference_area))?,
+            chord: merged(self.chord, base.map(|a| a.chord))?,
+            span: merged(self.span, base.map(|a| a.span))?,
+        })
     }
 }
 
@@ -332,4 +520,158 @@ fn supplied_by(patch: &Value, path: &[PathSegment]) -> bool {
         }
     }
     true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Batch, BatchRequest, Object, VehiclePatch};
+    use proptest::prelude::*;
+    use serde::Deserialize;
+    use serde_json::{Value, json};
+
+    fn fixture(name: &str) -> Value {
+        let path = format!(
+            "{}/fixtures/{name}.request.json",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        serde_json::from_str(&std::fs::read_to_string(path).expect("fixture")).expect("JSON")
+    }
+
+    fn batch(vehicle: &Value, patch: &Value) -> Batch {
+        let request: BatchRequest = serde_json::from_value(json!({
+            "dofs": ["roll", "pitch", "yaw"],
+            "vehicle": vehicle,
+            "points": [{"t": 0.0, "patch": patch}],
+        }))
+        .expect("a batch request");
+        Batch::new(request).expect("a valid batch")
+    }
+
+    /// Choices for one member of a patch: left out (`None`) or one of `values`.
+    fn member(values: Vec<Value>) -> impl Strategy<Value = Option<Value>> {
+        proptest::option::of(proptest::sample::select(values))
+    }
+
+    fn patches(engine: Value, surface: Value) -> impl Strategy<Value = Value> {
+        let mut broken_engine = engine.clone();
+        broken_engine["gimbal"] = Value::Null;
+        let mut unknown_engine = engine.clone();
+        unknown_engine["thrusts"] = json!(1.0);
+        let members = (
+            member(vec![json!(null), json!("T"), json!(3)]),
+            member(vec![
+                json!(null),
+                json!(5000.0),
+                json!(-1.0),
+                json!(0),
+                json!("heavy"),
+                json!({"a": null}),
+                json!([1]),
+            ]),
+            member(vec![
+                json!(null),
+                json!([1.0, 2, 3]),
+                json!([1, 2]),
+                json!([1, "x", 3]),
+                json!({}),
+            ]),
+            member(vec![
+                json!(null),
+                json!({}),
+                json!({"ixx": null}),
+                json!({"ixy": null, "iyz": null}),
+                json!({"ixx": 2.5e4, "ixz": 100}),
+                json!({"izz": -5}),
+                json!({"bogus": 1}),
+                json!([1, 2, 3, 4, 5, 6]),
+                json!(7),
+            ]),
+            member(vec![
+                json!(null),
+                json!({}),
+                json!({"dynamic_pressure": 500}),
+                json!({"chord": null}),
+                json!({"dynamic_pressure": 1, "reference_area": 2, "chord": 3, "span": 4}),
+                json!({"dynamic_pressure": "x"}),
+                json!([1, 2, 3, 4]),
+            ]),
+            member(vec![
+                json!(null),
+                json!([]),
+                json!([engine]),
+                json!([broken_engine]),
+                json!([unknown_engine]),
+                json!([5]),
+                json!({"a": null}),
+            ]),
+            member(vec![
+                json!(null),
+                json!([]),
+                json!([surface]),
+                json!([{"name": "X"}]),
+            ]),
+            member(vec![json!(1), json!(null)]),
+        );
+        let whole = proptest::sample::select(vec![json!(null), json!([]), json!(5)]);
+        prop_oneof![
+            20 => members.prop_map(|(title, mass, cg, inertia, aero, engines, surfaces, typo)| {
+                let mut patch = serde_json::Map::new();
+                for (key, value) in [
+                    ("title", title),
+                    ("mass", mass),
+                    ("cg", cg),
+                    ("inertia", inertia),
+                    ("aero", aero),
+                    ("engines", engines),
+                    ("surfaces", surfaces),
+                    ("mas", typo),
+                ] {
+                    if let Some(value) = value {
+                        patch.insert(key.to_string(), value);
+                    }
+                }
+                Value::Object(patch)
+            }),
+            1 => whole,
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 2048, ..ProptestConfig::default() })]
+
+        /// The typed patch gives what the JSON merge gives: the same problem, or the same
+        /// faults at the same pointers.
+        #[test]
+        fn a_typed_patch_equals_the_json_merge(
+            base in 0..3usize,
+            patch in patches(
+                fixture("reentry_6dof")["vehicle"]["engines"][0].clone(),
+                fixture("reentry_6dof")["vehicle"]["surfaces"][0].clone(),
+            ),
+        ) {
+            let mut vehicle = fixture(["reentry_6dof", "multi_boost_6dof", "shuttle_ascent_3rot"][base])["vehicle"].clone();
+            if base == 2 {
+                vehicle["aero"] = Value::Null;
+            }
+            let typed = batch(&vehicle, &patch);
+            prop_assert!(typed.base.is_some());
+            let mut merged = typed.clone();
+            merged.base = None;
+            prop_assert_eq!(typed.problem(0), merged.problem(0), "patch {}", patch);
+        }
+    }
+
+    #[test]
+    fn a_trajectory_patch_is_read_typed() {
+        let patch =
+            json!({"aero": {"dynamic_pressure": 400.5}, "mass": 101000, "cg": [-96.0, 0.3, -4.5]});
+        let vehicle = fixture("reentry_6dof")["vehicle"].clone();
+        let Object(typed) = Object::<VehiclePatch>::deserialize(&patch).expect("typed");
+        let batch = batch(&vehicle, &patch);
+        assert!(
+            typed
+                .applied_to(batch.base.as_ref().expect("a typed base"))
+                .is_some()
+        );
+    }
 }
