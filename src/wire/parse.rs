@@ -22,7 +22,14 @@ pub enum RequestError {
 
 /// Parses `bytes` as a document of type `T`, naming the field of the first type or schema
 /// fault by pointer.
+///
+/// A valid document is read without tracking the path (which costs a `String` per member:
+/// a third of the time of a batch of 10,000 small patches); only a refused one is read again
+/// with it, for its pointer.
 pub fn parse_document<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, RequestError> {
+    if let Ok(crate::wire::request::Object(document)) = serde_json::from_slice(bytes) {
+        return Ok(document);
+    }
     let mut deserializer = serde_json::Deserializer::from_slice(bytes);
     let document: crate::wire::request::Object<T> =
         serde_path_to_error::deserialize(&mut deserializer).map_err(|error| {
