@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Trajectory batches end to end over HTTP on this machine: a 10,000-point trajectory of
-# multi_boost_6dof patched per point (dynamic pressure, mass, CG), cache cold and warm
-# (every point a hit), median of 3 runs each; then 20,000 points streamed as NDJSON. The
+# multi_boost_6dof patched per point (dynamic pressure, mass, CG), cache cold and the same
+# batch again (its cache hits are printed: once the cache is full, it admits few of a new
+# batch's entries), median of 3 runs each; then 20,000 points streamed as NDJSON. The
 # server's resident memory (VmRSS) is sampled every 20 ms throughout.
 #
 #   bench/batch_bench.sh            # builds release, picks a free port
@@ -19,7 +20,7 @@ for _ in $(seq 50); do
 done
 
 python3 - "$PORT" "$SERVER" <<'PY'
-import http.client, json, statistics, sys, threading, time
+import http.client, json, re, statistics, sys, threading, time
 
 port, pid = int(sys.argv[1]), int(sys.argv[2])
 base = json.load(open("fixtures/multi_boost_6dof.request.json"))
@@ -59,31 +60,36 @@ def post(body, accept):
     connection.request("POST", "/v1/mixing/batch", payload,
                        {"Content-Type": "application/json", "Accept": accept})
     response = connection.getresponse()
-    size = 0
+    size, tail = 0, b""
     while True:
         chunk = response.read(1 << 20)
         if not chunk:
             break
         size += len(chunk)
+        tail = (tail + chunk)[-4096:]
     elapsed = time.perf_counter() - start
     assert response.status == 200, response.status
+    hits = re.search(rb'"cache_hits":(\d+)', tail)
+    post.hits = int(hits.group(1)) if hits else None
     return elapsed, size
 
 def run(points, offset, accept="application/json"):
     elapsed, size = post(trajectory(points, offset), accept)
     return elapsed, size
 
-cold, warm = [], []
+cold, warm, warm_hits = [], [], []
 for run_index in range(3):
     body = trajectory(10_000, 1000.0 * (run_index + 1))
     elapsed, size = post(body, "application/json")
     cold.append(elapsed)
     elapsed_warm, _ = post(body, "application/json")
     warm.append(elapsed_warm)
+    warm_hits.append(post.hits)
 print(f"10,000 points, JSON, cache cold: median {statistics.median(cold):.3f} s "
       f"({10_000 / statistics.median(cold):,.0f} points/s); runs {[round(x, 3) for x in cold]}; {size / 1e6:.1f} MB")
-print(f"10,000 points, JSON, cache warm (all hits): median {statistics.median(warm):.3f} s "
-      f"({10_000 / statistics.median(warm):,.0f} points/s); runs {[round(x, 3) for x in warm]}")
+print(f"10,000 points, JSON, the same batch again: median {statistics.median(warm):.3f} s "
+      f"({10_000 / statistics.median(warm):,.0f} points/s); runs {[round(x, 3) for x in warm]}; "
+      f"cache hits {warm_hits}")
 before_stream = resident()
 elapsed, size = post(trajectory(20_000, 99_999.0), "application/x-ndjson")
 stop.set()
