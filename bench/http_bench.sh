@@ -26,7 +26,7 @@ echo "== cargo build --release"
 cargo build --release --locked --quiet
 
 echo "== starting mixlogic serve on ${ADDR}"
-./target/release/mixlogic serve --addr "${ADDR}" --log-format json --log-level warn \
+"${CARGO_TARGET_DIR:-target}/release/mixlogic" serve --addr "${ADDR}" --log-format json --log-level warn \
     --max-concurrent-requests 4096 &
 SERVER=$!
 trap 'kill "${SERVER}" 2>/dev/null; wait "${SERVER}" 2>/dev/null || true' EXIT
