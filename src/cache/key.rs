@@ -20,6 +20,7 @@ use crate::domain::vehicle::{
 };
 use crate::domain::{Adjustments, MixingProblem};
 use std::fmt;
+use std::hash::{Hash, Hasher};
 use std::str::FromStr;
 
 /// The version of the method and of the result document. Bump it whenever the maths or the
@@ -27,32 +28,52 @@ use std::str::FromStr;
 /// old way under a new key's name.
 pub const METHOD_VERSION: &str = "mixlogic effector-combination-logic v1";
 
+/// Bytes the canonical encoding of a typical problem takes (a few engines and surfaces), so
+/// that it is written into one allocation.
+const ENCODING_CAPACITY: usize = 2048;
+
 /// A 256-bit BLAKE3 digest, written as 64 lower-case hex digits.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct CacheKey([u8; 32]);
 
 impl CacheKey {
     /// The key of `problem`.
+    ///
+    /// The encoding is written whole and hashed at once: BLAKE3 costs several times more
+    /// when fed the encoding's hundreds of 8-byte pieces one by one.
     pub fn of(problem: &MixingProblem) -> Self {
-        let mut encoder = Encoder(blake3::Hasher::new());
+        let mut encoder = Encoder(Vec::with_capacity(ENCODING_CAPACITY));
         encoder.text(METHOD_VERSION);
         encoder.problem(problem);
-        Self(*encoder.0.finalize().as_bytes())
+        Self(*blake3::hash(&encoder.0).as_bytes())
     }
 }
 
 impl fmt::Display for CacheKey {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        for byte in self.0 {
-            write!(f, "{byte:02x}")?;
+        const DIGITS: &[u8; 16] = b"0123456789abcdef";
+        let mut text = [0u8; 64];
+        for (pair, byte) in text.chunks_exact_mut(2).zip(self.0) {
+            pair[0] = DIGITS[usize::from(byte >> 4)];
+            pair[1] = DIGITS[usize::from(byte & 0x0f)];
         }
-        Ok(())
+        // Hex digits are ASCII, so this never fails.
+        f.write_str(std::str::from_utf8(&text).map_err(|_| fmt::Error)?)
+    }
+}
+
+/// Hashes the key's first 8 bytes: a digest is uniform already, so they spread keys as well
+/// as all 32 would, and the cache hashes every key on each lookup, insertion and rebuild of
+/// its tables.
+impl Hash for CacheKey {
+    fn hash<H: Hasher>(&self, state: &mut H) {
+        state.write_u64(digest_prefix(&self.0));
     }
 }
 
 /// A BLAKE3 digest of a request body's bytes, exactly as received: equal bytes make equal
 /// problems, so a body seen before names its [`CacheKey`] without being parsed again.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct BodyDigest([u8; 32]);
 
 impl BodyDigest {
@@ -60,6 +81,19 @@ impl BodyDigest {
     pub fn of(body: &[u8]) -> Self {
         Self(*blake3::hash(body).as_bytes())
     }
+}
+
+/// Hashes the digest's first 8 bytes, as [`CacheKey`] does.
+impl Hash for BodyDigest {
+    fn hash<H: Hasher>(&self, state: &mut H) {
+        state.write_u64(digest_prefix(&self.0));
+    }
+}
+
+/// The first 8 bytes of a digest, little-endian.
+fn digest_prefix(digest: &[u8; 32]) -> u64 {
+    let [b0, b1, b2, b3, b4, b5, b6, b7, ..] = *digest;
+    u64::from_le_bytes([b0, b1, b2, b3, b4, b5, b6, b7])
 }
 
 /// Why a string is not a cache key.
@@ -84,28 +118,28 @@ impl FromStr for CacheKey {
     }
 }
 
-/// Feeds the canonical encoding into the hasher: fixed-width little-endian integers,
+/// Writes the canonical encoding to be hashed: fixed-width little-endian integers,
 /// length-prefixed strings and lists, a tag byte before every optional or enum value.
-struct Encoder(blake3::Hasher);
+struct Encoder(Vec<u8>);
 
 impl Encoder {
     fn tag(&mut self, tag: u8) {
-        self.0.update(&[tag]);
+        self.0.push(tag);
     }
 
     fn length(&mut self, length: usize) {
-        self.0.update(&(length as u64).to_le_bytes());
+        self.0.extend_from_slice(&(length as u64).to_le_bytes());
     }
 
     fn text(&mut self, text: &str) {
         self.length(text.len());
-        self.0.update(text.as_bytes());
+        self.0.extend_from_slice(text.as_bytes());
     }
 
     fn number(&mut self, value: f64) {
         // −0.0 == 0.0, so this folds −0.0 into +0.0 and leaves every other value alone.
         let value = if value == 0.0 { 0.0 } else { value };
-        self.0.update(&value.to_bits().to_le_bytes());
+        self.0.extend_from_slice(&value.to_bits().to_le_bytes());
     }
 
     fn numbers(&mut self, values: &[f64]) {
