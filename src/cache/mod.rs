@@ -59,8 +59,27 @@ impl CachedResult {
         if let Some(document) = self.document.get() {
             return Ok(document);
         }
-        let written = serde_json::to_vec(&MixingDocument::new(&self.report))?;
+        // Written into a buffer of the estimated size, which is usually large enough: growing
+        // one by doubling from empty copies the document several times over.
+        let mut written = Vec::with_capacity(self.document_estimate());
+        serde_json::to_writer(&mut written, &MixingDocument::new(&self.report))?;
         Ok(self.document.get_or_init(|| Bytes::from(written)))
+    }
+
+    /// The size of the JSON result document, estimated from the report's sizes, bytes.
+    fn document_estimate(&self) -> usize {
+        let mixing = &self.report.mixing;
+        let numbers = [
+            &mixing.matrix,
+            &mixing.normalized,
+            &mixing.effectiveness.matrix,
+        ]
+        .iter()
+        .map(|matrix| matrix.nrows() * matrix.ncols())
+        .sum::<usize>();
+        numbers * DOCUMENT_BYTES_PER_NUMBER
+            + mixing.effectiveness.outputs.len() * DOCUMENT_BYTES_PER_OUTPUT
+            + DOCUMENT_BYTES_OTHER
     }
 
     /// The entry's size in bytes: the document plus an estimate of the report's heap and
@@ -122,10 +141,9 @@ impl CachedResult {
             + report.title.len()
             + report.warnings.iter().map(String::len).sum::<usize>();
         // The document may not be written yet, and the weight must not change once the entry
-        // is in: it counts by an estimate from the report's sizes.
-        let document = (matrices / float) * DOCUMENT_BYTES_PER_NUMBER
-            + mixing.effectiveness.outputs.len() * DOCUMENT_BYTES_PER_OUTPUT
-            + DOCUMENT_BYTES_OTHER;
+        // is in: it counts by an estimate from the report's sizes (the capacity the document
+        // is written into).
+        let document = self.document_estimate();
         let total = std::mem::size_of::<Self>()
             + document
             + matrices

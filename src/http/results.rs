@@ -23,15 +23,21 @@ use std::sync::Arc;
 pub const X_CACHE: HeaderName = HeaderName::from_static("x-cache");
 
 /// The results service: the engine behind the cache.
+///
+/// Every request clones the state that holds it several times (middleware, extractors), and
+/// a clone of the cache touches fifteen reference counts shared by all workers; behind an
+/// `Arc`, one.
 #[derive(Debug, Clone)]
 pub struct Results {
-    cache: ResultCache,
+    cache: Arc<ResultCache>,
 }
 
 impl Results {
     /// A service over `cache`.
     pub fn new(cache: ResultCache) -> Self {
-        Self { cache }
+        Self {
+            cache: Arc::new(cache),
+        }
     }
 
     /// The cache, for its metrics.
@@ -43,7 +49,10 @@ impl Results {
     /// `if_none_match` names it already (without computing anything), else from the cache
     /// or computed once.
     ///
-    /// A body received before (byte for byte) is not parsed again: its digest names its key.
+    /// A body whose result was served from the cache before (byte for byte the same body) is
+    /// not parsed again: its digest names its key. A body is remembered from its second
+    /// request on, when its result is a hit: most bodies are new flight conditions sent once,
+    /// and remembering each of those would evict a remembered body per request.
     pub async fn mixing(
         &self,
         body: &[u8],
@@ -71,9 +80,11 @@ impl Results {
             .get_or_compute(key, || computed(&problem))
             .await
             .map_err(|error| error.as_ref().clone())?;
-        self.cache.remember_body(digest, key).await;
         let (result, cached) = match lookup {
-            Lookup::Hit(result) => (result, true),
+            Lookup::Hit(result) => {
+                self.cache.remember_body(digest, key).await;
+                (result, true)
+            }
             Lookup::Miss(result) => (result, false),
         };
         represent(&key, &result, cached, representation, etag)

@@ -9,7 +9,7 @@ use crate::domain::mixing::{Direction, Mixing, RankReport};
 use crate::domain::saturation::SaturationCheck;
 use faer::Mat;
 use serde::Serialize;
-use serde::ser::SerializeMap;
+use serde::ser::{SerializeMap, SerializeSeq};
 use utoipa::openapi::RefOr;
 use utoipa::openapi::schema::{AdditionalProperties, ObjectBuilder, Schema};
 use utoipa::{PartialSchema, ToSchema};
@@ -195,11 +195,14 @@ pub struct MixingDocument {
     pub outputs: Vec<OutputDocument>,
     /// Kmix = D_max·Aᵀ(AAᵀ)⁻¹ (eq. 6.4): rows = outputs, columns = dofs; rad or fraction per
     /// unit demand.
-    pub matrix: Vec<Vec<f64>>,
+    #[schema(value_type = Vec<Vec<f64>>)]
+    pub matrix: Rows,
     /// Kn = Aᵀ(AAᵀ)⁻¹: normalized commands per unit demand, same shape as `matrix`.
-    pub normalized_matrix: Vec<Vec<f64>>,
+    #[schema(value_type = Vec<Vec<f64>>)]
+    pub normalized_matrix: Rows,
     /// A (eq. 6.3): rows = dofs, columns = outputs; accelerations per full-scale input.
-    pub effectiveness: Vec<Vec<f64>>,
+    #[schema(value_type = Vec<Vec<f64>>)]
+    pub effectiveness: Rows,
     /// Rank, conditioning, open-loop check and per-DOF authority of the matrix.
     pub diagnostics: DiagnosticsDocument,
     /// Sentences about the vehicle and the matrix worth a look (an effector that produces
@@ -212,6 +215,39 @@ pub struct MixingDocument {
     /// absent when the request gave neither failures nor weights.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reconfiguration: Option<ReconfigurationDocument>,
+}
+
+/// A matrix, serialized as an array of its rows: one copy of the matrix rather than a vector
+/// per row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rows(pub Mat<f64>);
+
+impl Serialize for Rows {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let matrix = &self.0;
+        let mut rows = serializer.serialize_seq(Some(matrix.nrows()))?;
+        for i in 0..matrix.nrows() {
+            rows.serialize_element(&Row { matrix, i })?;
+        }
+        rows.end()
+    }
+}
+
+/// Row `i` of `matrix`, serialized as an array.
+struct Row<'a> {
+    matrix: &'a Mat<f64>,
+    i: usize,
+}
+
+impl Serialize for Row<'_> {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let Self { matrix, i } = *self;
+        let mut row = serializer.serialize_seq(Some(matrix.ncols()))?;
+        for j in 0..matrix.ncols() {
+            row.serialize_element(&matrix[(i, j)])?;
+        }
+        row.end()
+    }
 }
 
 /// Row-major nested vectors of a matrix.
@@ -310,9 +346,9 @@ impl MixingDocument {
                     .as_ref()
                     .map(|reconfigured| &reconfigured.reconfiguration),
             ),
-            matrix: rows_of(&mixing.matrix),
-            normalized_matrix: rows_of(&mixing.normalized),
-            effectiveness: rows_of(&mixing.effectiveness.matrix),
+            matrix: Rows(mixing.matrix.clone()),
+            normalized_matrix: Rows(mixing.normalized.clone()),
+            effectiveness: Rows(mixing.effectiveness.matrix.clone()),
             diagnostics: DiagnosticsDocument::new(mixing),
             warnings: report.warnings.clone(),
             saturation: (!report.saturation.is_empty()).then(|| {
@@ -367,5 +403,21 @@ impl RankDeficiencyDocument {
                 .map(|d| PerDof(d.components.clone()))
                 .collect(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_serialize_as_nested_vectors_of_the_rows() {
+        let matrix = Mat::from_fn(3, 2, |i, j| (i * 2 + j) as f64 / 7.0 - 0.5);
+        assert_eq!(
+            serde_json::to_string(&Rows(matrix.clone())).unwrap(),
+            serde_json::to_string(&rows_of(&matrix)).unwrap()
+        );
+        let empty = Mat::<f64>::zeros(0, 4);
+        assert_eq!(serde_json::to_string(&Rows(empty)).unwrap(), "[]");
     }
 }
