@@ -39,8 +39,8 @@ pub struct CacheKey([u8; 32]);
 impl CacheKey {
     /// The key of `problem`.
     ///
-    /// The encoding is written whole and hashed at once: BLAKE3 costs several times more
-    /// when fed the encoding's hundreds of 8-byte pieces one by one.
+    /// The encoding is written whole and hashed at once: fed its hundreds of 8-byte pieces
+    /// one by one, BLAKE3 takes more than twice the instructions.
     pub fn of(problem: &MixingProblem) -> Self {
         let mut encoder = Encoder(Vec::with_capacity(ENCODING_CAPACITY));
         encoder.text(METHOD_VERSION);

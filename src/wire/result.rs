@@ -219,7 +219,7 @@ pub struct MixingDocument {
 
 /// A matrix, serialized as an array of its rows: one copy of the matrix rather than a vector
 /// per row.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct Rows(pub Mat<f64>);
 
 impl Serialize for Rows {
