@@ -27,7 +27,7 @@ fi
 echo "== cargo build --release --locked"
 cargo build --release --locked --quiet
 PORT="$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')"
-./target/release/mixlogic serve --addr "127.0.0.1:${PORT}" --log-format json --log-level warn \
+"${CARGO_TARGET_DIR:-target}"/release/mixlogic serve --addr "127.0.0.1:${PORT}" --log-format json --log-level warn \
     >"${REPORT}/server.log" 2>&1 &
 SERVER=$!
 trap 'kill -TERM "${SERVER}" 2>/dev/null; wait "${SERVER}" 2>/dev/null || true' EXIT

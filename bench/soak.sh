@@ -37,7 +37,7 @@ if ! command -v wrk >/dev/null; then
 fi
 echo "== cargo build --release --locked"
 cargo build --release --locked --quiet
-BIN=target/release/mixlogic
+BIN="${CARGO_TARGET_DIR:-target}/release/mixlogic"
 
 free_port() {
     python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'

@@ -8,7 +8,7 @@ use std::time::Duration;
 /// Default listening address.
 pub const DEFAULT_ADDR: &str = "127.0.0.1:8080";
 /// Default most cached results.
-pub const DEFAULT_CACHE_MAX_ENTRIES: u64 = 10_000;
+pub const DEFAULT_CACHE_MAX_ENTRIES: u64 = 50_000;
 /// Default most cached bytes: 256 MiB.
 pub const DEFAULT_CACHE_MAX_BYTES: u64 = 256 * 1024 * 1024;
 /// Default largest request body: 1 MiB.

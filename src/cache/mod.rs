@@ -11,6 +11,7 @@ use crate::wire::result::MixingDocument;
 use axum::body::Bytes;
 use moka::future::Cache;
 use moka::notification::RemovalCause;
+use moka::policy::EvictionPolicy;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, OnceLock};
 use std::time::Duration;
@@ -211,6 +212,11 @@ impl ResultCache {
     /// `max_bytes`, which keeps the bytes within `max_bytes` and the entries within
     /// `max_entries`. (Weights are `u32`: when that floor exceeds 2³¹ bytes, weights and
     /// capacity count in units of as many bytes as bring it below.)
+    ///
+    /// Eviction is least recently used. moka's default, TinyLFU, refuses a new key while
+    /// the cache is full of keys asked for as often: a trajectory tool that moves on to a new
+    /// trajectory and repeats it would find it never cached. With LRU the trajectory last
+    /// computed is the one kept.
     pub fn new(limits: CacheLimits) -> Self {
         let max_bytes = limits.max_bytes.max(1);
         let floor = max_bytes / limits.max_entries.max(1);
@@ -219,6 +225,7 @@ impl ResultCache {
         let listener_stats = Arc::clone(&stats);
         let mut builder = Cache::builder()
             .max_capacity(max_bytes / unit)
+            .eviction_policy(EvictionPolicy::lru())
             .weigher(move |_key: &CacheKey, value: &Arc<CachedResult>| {
                 u32::try_from(value.weight().max(floor).div_ceil(unit)).unwrap_or(u32::MAX)
             })
@@ -371,6 +378,34 @@ mod tests {
         let snapshot = cache.snapshot().await;
         assert!(snapshot.entries <= 4, "{snapshot:?}");
         assert_eq!(snapshot.evictions, 12 - snapshot.entries, "{snapshot:?}");
+    }
+
+    #[tokio::test]
+    async fn a_full_cache_keeps_the_results_computed_last() {
+        let cache = ResultCache::new(CacheLimits {
+            max_entries: 4,
+            max_bytes: 1 << 40,
+            time_to_live: None,
+        });
+        // The first four, asked for twice, then four new ones: the new ones are kept.
+        fill(&cache, 4).await;
+        for step in 0..4 {
+            let (key, _) = result(100_000.0 + f64::from(step));
+            assert!(cache.hit(&key).await.is_some());
+        }
+        for step in 4..8 {
+            let (key, value) = result(100_000.0 + f64::from(step));
+            let lookup = cache.get_or_compute(key, || Ok::<_, ()>(value)).await;
+            assert!(matches!(lookup, Ok(Lookup::Miss(_))));
+        }
+        cache.snapshot().await;
+        for step in 4..8 {
+            let (key, _) = result(100_000.0 + f64::from(step));
+            assert!(
+                cache.get(&key).await.is_some(),
+                "result {step} was not kept"
+            );
+        }
     }
 
     #[tokio::test]
