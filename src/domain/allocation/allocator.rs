@@ -269,6 +269,20 @@ impl Allocator {
             .collect())
     }
 
+    /// The unclipped pseudo-inverse commands Kn_w·`remaining` of the free outputs, in their
+    /// order.
+    pub(crate) fn linear_commands(&self, remaining: &[f64]) -> Vec<f64> {
+        let kn = &self.reconfiguration.normalized;
+        self.free
+            .iter()
+            .map(|&i| {
+                (0..remaining.len())
+                    .map(|j| kn[(i, j)] * remaining[j])
+                    .sum()
+            })
+            .collect()
+    }
+
     /// The largest multiple λ* of `remaining` that the free outputs reach, with its command.
     pub(crate) fn largest_multiple(
         &self,

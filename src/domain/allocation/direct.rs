@@ -24,16 +24,7 @@ impl Allocator {
         let (scale, optimal) = self.largest_multiple(&remaining)?;
         let attainable = scale >= 1.0 - ATTAINABLE_SCALE_SLACK;
         let commands = if attainable {
-            let kn = &self.reconfiguration.normalized;
-            let linear: Vec<f64> = self
-                .free
-                .iter()
-                .map(|&i| {
-                    (0..remaining.len())
-                        .map(|j| kn[(i, j)] * remaining[j])
-                        .sum()
-                })
-                .collect();
+            let linear = self.linear_commands(&remaining);
             let exact: Vec<f64> = if scale.is_finite() {
                 optimal.iter().map(|u| u / scale.max(1.0)).collect()
             } else {

@@ -9,16 +9,7 @@ impl Allocator {
     /// from the demand's. One iteration.
     pub fn pseudo_inverse(&self, demand: &[f64]) -> Result<Allocation, AllocationError> {
         let remaining = self.remaining_demand(demand)?;
-        let kn = &self.reconfiguration.normalized;
-        let commands: Vec<f64> = self
-            .free
-            .iter()
-            .map(|&i| {
-                (0..remaining.len())
-                    .map(|j| kn[(i, j)] * remaining[j])
-                    .sum()
-            })
-            .collect();
+        let commands = self.linear_commands(&remaining);
         self.answer(
             Method::PseudoInverse,
             demand,
