@@ -5,6 +5,7 @@
 //! they measure what the service does.
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use mixlogic::cache::CachedResult;
 use mixlogic::domain::effectiveness::effectiveness;
 use mixlogic::domain::mixing::mix;
 use mixlogic::domain::{MixingProblem, ProblemSpec, compute};
@@ -87,6 +88,27 @@ fn bytes_to_json(c: &mut Criterion) {
     group.finish();
 }
 
+/// Writing the JSON result document of a computed `multi_boost_6dof` report, as the service
+/// does on a cache miss.
+fn result_document(c: &mut Criterion) {
+    let mut group = c.benchmark_group("document");
+    for (name, bytes) in fixtures()
+        .into_iter()
+        .filter(|(name, _)| name == "multi_boost_6dof")
+    {
+        let problem = parse_problem::<MixingRequest>(&bytes).expect("fixture parses");
+        let report = compute(&problem).expect("full rank");
+        group.bench_function(&name, |b| {
+            b.iter_batched(
+                || CachedResult::new(report.clone()),
+                |result| result.document().expect("serializes").len(),
+                BatchSize::SmallInput,
+            )
+        });
+    }
+    group.finish();
+}
+
 /// The service's checking of a well-formed request: serde_json into the wire type, then the
 /// domain's rules (`MixingProblem::new`).
 fn parse_and_check(c: &mut Criterion) {
@@ -113,6 +135,7 @@ criterion_group!(
     compute_every_fixture,
     compute_stages,
     bytes_to_json,
+    result_document,
     parse_and_check
 );
 criterion_main!(benches);

@@ -26,7 +26,7 @@ fn the_domain_core_imports_no_io_http_or_serialization() {
         "serde",
         "hyper",
         "tower",
-        "moka",
+        "lru",
         "tracing",
         "std::fs",
         "std::net",

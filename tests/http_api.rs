@@ -713,11 +713,20 @@ async fn slow_and_oversize_clients_do_not_hold_up_others() {
     // A client that sends the head and a little of its body, then stalls.
     let mut slow = in_flight_post(server.addr, body.len()).await;
     slow.write_all(&body[..10]).await.expect("write");
-    // A client that sends far too much.
-    let oversize = server
-        .post_json("/v1/mixing", vec![b' '; 1024 * 1024])
-        .await;
-    problem(oversize, StatusCode::PAYLOAD_TOO_LARGE).await;
+    // A client that declares far too much and starts sending it. It writes no more than the
+    // socket buffers hold, so that it reads the refusal rather than racing the server's close
+    // of the connection (which resets a client still writing).
+    let mut oversize = TcpStream::connect(server.addr).await.expect("connect");
+    let head = format!(
+        "POST /v1/mixing HTTP/1.1\r\nhost: test\r\ncontent-type: application/json\r\n\
+         content-length: {}\r\n\r\n",
+        1024 * 1024
+    );
+    oversize.write_all(head.as_bytes()).await.expect("write");
+    oversize.write_all(&[b' '; 16 * 1024]).await.expect("write");
+    let refusal = read_until(&mut oversize, "}").await;
+    assert!(refusal.starts_with("HTTP/1.1 413"), "{refusal}");
+    assert!(refusal.contains("application/problem+json"), "{refusal}");
     for _ in 0..20 {
         let response = server.post_json("/v1/mixing", body.clone()).await;
         assert_eq!(response.status(), StatusCode::OK);

@@ -9,12 +9,12 @@ pub use key::{BodyDigest, CacheKey};
 use crate::domain::MixingReport;
 use crate::wire::result::MixingDocument;
 use axum::body::Bytes;
-use moka::future::Cache;
-use moka::notification::RemovalCause;
-use moka::policy::EvictionPolicy;
+use lru::LruCache;
+use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Arc, OnceLock};
-use std::time::Duration;
+use std::sync::{Arc, Mutex, MutexGuard, OnceLock, PoisonError};
+use std::time::{Duration, Instant};
+use tokio::sync::OnceCell;
 
 /// Limits of a [`ResultCache`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -157,14 +157,12 @@ impl CachedResult {
     }
 }
 
-/// Counts kept by the cache, for the metrics.
+/// Counts kept outside the lock, for the metrics.
 #[derive(Debug, Default)]
-pub struct CacheStats {
+struct CacheStats {
     hits: AtomicU64,
     misses: AtomicU64,
-    evictions: AtomicU64,
     computations: AtomicU64,
-    bytes: AtomicU64,
 }
 
 /// A snapshot of the cache's counts.
@@ -175,7 +173,8 @@ pub struct CacheSnapshot {
     pub hits: u64,
     /// Lookups that computed the result.
     pub misses: u64,
-    /// Entries removed to make room or because their time to live ran out.
+    /// Entries removed to make room or because their time to live ran out, and results
+    /// too large to be held at all.
     pub evictions: u64,
     /// Computations run, successful or not.
     pub computations: u64,
@@ -194,129 +193,233 @@ pub enum Lookup {
     Miss(Arc<CachedResult>),
 }
 
-/// The cache of computed results.
-#[derive(Debug, Clone)]
+/// A result as held, with what the limits need.
+#[derive(Debug)]
+struct Held {
+    result: Arc<CachedResult>,
+    /// [`CachedResult::weight`], taken once when stored.
+    weight_bytes: u64,
+    /// When the time to live runs out; `None` without one.
+    expires_at: Option<Instant>,
+}
+
+/// The result being computed for one key, which later requests for the key wait on.
+type Computation = Arc<OnceCell<Arc<CachedResult>>>;
+
+/// What the cache's lock guards: the results from least to most recently used, their byte
+/// total, and the keys being computed now.
+#[derive(Debug)]
+struct Shelf {
+    results: LruCache<CacheKey, Held>,
+    bytes: u64,
+    evictions: u64,
+    computing: HashMap<CacheKey, Computation>,
+}
+
+impl Shelf {
+    /// The result under `key`, now the most recently used; an expired one is removed.
+    /// `now` is `None` when entries never expire.
+    fn get(&mut self, key: &CacheKey, now: Option<Instant>) -> Option<Arc<CachedResult>> {
+        let held = self.results.get(key)?;
+        let expired = held
+            .expires_at
+            .zip(now)
+            .is_some_and(|(expires_at, now)| now >= expires_at);
+        if !expired {
+            return Some(Arc::clone(&held.result));
+        }
+        if let Some(expired) = self.results.pop(key) {
+            self.bytes -= expired.weight_bytes;
+            self.evictions += 1;
+        }
+        None
+    }
+
+    /// Holds `result` under `key`, evicting the least recently used entries until both limits
+    /// hold. Returns the evicted results, to be dropped once the lock is released. A result
+    /// larger than the byte limit on its own is not held (and counts as evicted).
+    fn store(
+        &mut self,
+        key: CacheKey,
+        result: Arc<CachedResult>,
+        limits: &CacheLimits,
+        now: Option<Instant>,
+    ) -> Vec<Held> {
+        let weight_bytes = result.weight();
+        let mut evicted = Vec::new();
+        if weight_bytes > limits.max_bytes {
+            self.evictions += 1;
+            return evicted;
+        }
+        if let Some(replaced) = self.results.pop(&key) {
+            self.bytes -= replaced.weight_bytes;
+            evicted.push(replaced);
+        }
+        while self.results.len() as u64 >= limits.max_entries
+            || self.bytes + weight_bytes > limits.max_bytes
+        {
+            let Some((_, oldest)) = self.results.pop_lru() else {
+                break;
+            };
+            self.bytes -= oldest.weight_bytes;
+            self.evictions += 1;
+            evicted.push(oldest);
+        }
+        let expires_at = limits.time_to_live.zip(now).map(|(ttl, now)| now + ttl);
+        self.results.put(
+            key,
+            Held {
+                result,
+                weight_bytes,
+                expires_at,
+            },
+        );
+        self.bytes += weight_bytes;
+        evicted
+    }
+}
+
+/// The cache of computed results: least recently used entries go first once either limit
+/// is reached, and each key is computed once however many requests ask for it together.
+///
+/// One mutex guards the whole cache. What it guards takes a hash lookup and a relink of the
+/// recency list, tens of nanoseconds against the tens of microseconds a request takes, so
+/// workers rarely meet at it; evicted results are freed after it is released.
+#[derive(Debug)]
 pub struct ResultCache {
-    entries: Cache<CacheKey, Arc<CachedResult>>,
-    /// The key of every body seen lately, as many as there are entries at most (each some
-    /// hundred bytes, not counted in the byte limit).
-    bodies: Cache<BodyDigest, CacheKey>,
-    stats: Arc<CacheStats>,
+    limits: CacheLimits,
+    shelf: Mutex<Shelf>,
+    /// The key each body digest names, least recently used first, at most
+    /// `limits.max_entries` of them. A key outlives its result harmlessly: a hit then finds
+    /// no result and the body is parsed.
+    bodies: Mutex<LruCache<BodyDigest, CacheKey>>,
+    stats: CacheStats,
+}
+
+/// Locks `mutex`. The cache's state is consistent between any two statements that can
+/// panic, so a panic elsewhere while it was held leaves nothing to repair.
+fn lock<T>(mutex: &Mutex<T>) -> MutexGuard<'_, T> {
+    mutex.lock().unwrap_or_else(PoisonError::into_inner)
 }
 
 impl ResultCache {
-    /// An empty cache within `limits`.
-    ///
-    /// moka bounds one weight, so both limits are folded into it: the weight is the byte
-    /// size, but never less than `max_bytes / max_entries`. The weights then sum to at most
-    /// `max_bytes`, which keeps the bytes within `max_bytes` and the entries within
-    /// `max_entries`. (Weights are `u32`: when that floor exceeds 2³¹ bytes, weights and
-    /// capacity count in units of as many bytes as bring it below.)
-    ///
-    /// Eviction is least recently used. moka's default, TinyLFU, refuses a new key while
-    /// the cache is full of keys asked for as often: a trajectory tool that moves on to a new
-    /// trajectory and repeats it would find it never cached. With LRU the trajectory last
-    /// computed is the one kept.
+    /// An empty cache within `limits` (each limit at least 1).
     pub fn new(limits: CacheLimits) -> Self {
-        let max_bytes = limits.max_bytes.max(1);
-        let floor = max_bytes / limits.max_entries.max(1);
-        let unit = floor.div_ceil(1 << 31).max(1);
-        let stats = Arc::new(CacheStats::default());
-        let listener_stats = Arc::clone(&stats);
-        let mut builder = Cache::builder()
-            .max_capacity(max_bytes / unit)
-            .eviction_policy(EvictionPolicy::lru())
-            .weigher(move |_key: &CacheKey, value: &Arc<CachedResult>| {
-                u32::try_from(value.weight().max(floor).div_ceil(unit)).unwrap_or(u32::MAX)
-            })
-            .eviction_listener(
-                move |_key: Arc<CacheKey>, value: Arc<CachedResult>, cause: RemovalCause| {
-                    listener_stats
-                        .bytes
-                        .fetch_sub(value.weight(), Ordering::Relaxed);
-                    if cause.was_evicted() {
-                        listener_stats.evictions.fetch_add(1, Ordering::Relaxed);
-                    }
-                },
-            );
-        if let Some(time_to_live) = limits.time_to_live {
-            builder = builder.time_to_live(time_to_live);
-        }
-        let mut bodies = Cache::builder().max_capacity(limits.max_entries.max(1));
-        if let Some(time_to_live) = limits.time_to_live {
-            bodies = bodies.time_to_live(time_to_live);
-        }
+        let limits = CacheLimits {
+            max_entries: limits.max_entries.max(1),
+            max_bytes: limits.max_bytes.max(1),
+            time_to_live: limits.time_to_live,
+        };
         Self {
-            entries: builder.build(),
-            bodies: bodies.build(),
-            stats,
+            limits,
+            shelf: Mutex::new(Shelf {
+                results: LruCache::unbounded(),
+                bytes: 0,
+                evictions: 0,
+                computing: HashMap::new(),
+            }),
+            bodies: Mutex::new(LruCache::unbounded()),
+            stats: CacheStats::default(),
         }
     }
 
-    /// The cached result of `key`, if any. Counts as neither hit nor miss.
-    pub async fn get(&self, key: &CacheKey) -> Option<Arc<CachedResult>> {
-        self.entries.get(key).await
+    /// The time that decides expiry, when entries expire at all.
+    fn now(&self) -> Option<Instant> {
+        self.limits.time_to_live.map(|_| Instant::now())
     }
 
-    /// The key of a request body whose problem was keyed before, if it is remembered.
-    pub async fn key_of_body(&self, body: &BodyDigest) -> Option<CacheKey> {
-        self.bodies.get(body).await
+    /// The cached result under `key`, if any (not counted as a hit).
+    pub fn get(&self, key: &CacheKey) -> Option<Arc<CachedResult>> {
+        let now = self.now();
+        lock(&self.shelf).get(key, now)
     }
 
-    /// Remembers that the body `body` has the key `key`.
-    pub async fn remember_body(&self, body: BodyDigest, key: CacheKey) {
-        self.bodies.insert(body, key).await;
+    /// The key a body with digest `body` was found to have, if remembered.
+    pub fn key_of_body(&self, body: &BodyDigest) -> Option<CacheKey> {
+        lock(&self.bodies).get(body).copied()
     }
 
-    /// The cached result of `key`, if any, counted as a hit when there is one.
-    pub async fn hit(&self, key: &CacheKey) -> Option<Arc<CachedResult>> {
-        let result = self.entries.get(key).await?;
+    /// Remembers that a body with digest `body` has the key `key`.
+    pub fn remember_body(&self, body: BodyDigest, key: CacheKey) {
+        let mut bodies = lock(&self.bodies);
+        bodies.put(body, key);
+        while bodies.len() as u64 > self.limits.max_entries {
+            bodies.pop_lru();
+        }
+    }
+
+    /// The cached result under `key`, counted as a hit when found.
+    pub fn hit(&self, key: &CacheKey) -> Option<Arc<CachedResult>> {
+        let result = self.get(key)?;
         self.stats.hits.fetch_add(1, Ordering::Relaxed);
         Some(result)
     }
 
-    /// The cached result of `key`, or the result of `compute` (then cached). Concurrent
-    /// calls for one key run `compute` once; the others wait for it and count as hits. A
-    /// failed computation is not cached, and every waiting call gets its error.
+    /// The result under `key`: cached, or computed by `compute` and cached. Requests for a
+    /// key being computed wait for that computation and count as hits. A failed computation
+    /// is not cached; a request that was waiting for it then computes in turn.
     pub async fn get_or_compute<E>(
         &self,
         key: CacheKey,
         compute: impl FnOnce() -> Result<CachedResult, E>,
-    ) -> Result<Lookup, Arc<E>>
-    where
-        E: Send + Sync + 'static,
-    {
-        let stats = &self.stats;
-        let entry = self
-            .entries
-            .entry(key)
-            .or_try_insert_with(async {
-                stats.computations.fetch_add(1, Ordering::Relaxed);
-                let result = compute()?;
-                stats.bytes.fetch_add(result.weight(), Ordering::Relaxed);
-                Ok(Arc::new(result))
+    ) -> Result<Lookup, E> {
+        let computation = {
+            let mut shelf = lock(&self.shelf);
+            if let Some(result) = shelf.get(&key, self.now()) {
+                drop(shelf);
+                self.stats.hits.fetch_add(1, Ordering::Relaxed);
+                return Ok(Lookup::Hit(result));
+            }
+            Arc::clone(shelf.computing.entry(key).or_default())
+        };
+        let mut computed_here = false;
+        let outcome = computation
+            .get_or_try_init(|| {
+                computed_here = true;
+                self.stats.computations.fetch_add(1, Ordering::Relaxed);
+                std::future::ready(compute().map(Arc::new))
             })
-            .await?;
-        if entry.is_fresh() {
-            stats.misses.fetch_add(1, Ordering::Relaxed);
-            Ok(Lookup::Miss(entry.into_value()))
-        } else {
-            stats.hits.fetch_add(1, Ordering::Relaxed);
-            Ok(Lookup::Hit(entry.into_value()))
+            .await
+            .map(Arc::clone);
+        if !computed_here {
+            // Only the request that ran the computation can see it fail.
+            self.stats.hits.fetch_add(1, Ordering::Relaxed);
+            return outcome.map(Lookup::Hit);
         }
+        let evicted = {
+            let mut shelf = lock(&self.shelf);
+            if shelf
+                .computing
+                .get(&key)
+                .is_some_and(|current| Arc::ptr_eq(current, &computation))
+            {
+                shelf.computing.remove(&key);
+            }
+            match &outcome {
+                Ok(result) => shelf.store(key, Arc::clone(result), &self.limits, self.now()),
+                Err(_) => Vec::new(),
+            }
+        };
+        drop(evicted);
+        let result = outcome?;
+        self.stats.misses.fetch_add(1, Ordering::Relaxed);
+        Ok(Lookup::Miss(result))
     }
 
-    /// The counts now, after the cache's pending evictions were carried out.
-    pub async fn snapshot(&self) -> CacheSnapshot {
-        self.entries.run_pending_tasks().await;
+    /// The cache's counts now.
+    pub fn snapshot(&self) -> CacheSnapshot {
+        let (entries, bytes, evictions) = {
+            let shelf = lock(&self.shelf);
+            (shelf.results.len() as u64, shelf.bytes, shelf.evictions)
+        };
         let stats = &self.stats;
         CacheSnapshot {
             hits: stats.hits.load(Ordering::Relaxed),
             misses: stats.misses.load(Ordering::Relaxed),
-            evictions: stats.evictions.load(Ordering::Relaxed),
+            evictions,
             computations: stats.computations.load(Ordering::Relaxed),
-            entries: self.entries.entry_count(),
-            bytes: stats.bytes.load(Ordering::Relaxed),
+            entries,
+            bytes,
         }
     }
 }
@@ -360,7 +463,7 @@ mod tests {
             time_to_live: None,
         });
         fill(&cache, 10).await;
-        let snapshot = cache.snapshot().await;
+        let snapshot = cache.snapshot();
         assert!(snapshot.entries <= 3, "{snapshot:?}");
         assert!(snapshot.bytes <= 3 * weight + weight / 2, "{snapshot:?}");
         assert_eq!(snapshot.evictions, 10 - snapshot.entries, "{snapshot:?}");
@@ -375,7 +478,7 @@ mod tests {
             time_to_live: None,
         });
         fill(&cache, 12).await;
-        let snapshot = cache.snapshot().await;
+        let snapshot = cache.snapshot();
         assert!(snapshot.entries <= 4, "{snapshot:?}");
         assert_eq!(snapshot.evictions, 12 - snapshot.entries, "{snapshot:?}");
     }
@@ -391,20 +494,17 @@ mod tests {
         fill(&cache, 4).await;
         for step in 0..4 {
             let (key, _) = result(100_000.0 + f64::from(step));
-            assert!(cache.hit(&key).await.is_some());
+            assert!(cache.hit(&key).is_some());
         }
         for step in 4..8 {
             let (key, value) = result(100_000.0 + f64::from(step));
             let lookup = cache.get_or_compute(key, || Ok::<_, ()>(value)).await;
             assert!(matches!(lookup, Ok(Lookup::Miss(_))));
         }
-        cache.snapshot().await;
+        cache.snapshot();
         for step in 4..8 {
             let (key, _) = result(100_000.0 + f64::from(step));
-            assert!(
-                cache.get(&key).await.is_some(),
-                "result {step} was not kept"
-            );
+            assert!(cache.get(&key).is_some(), "result {step} was not kept");
         }
     }
 
@@ -420,10 +520,10 @@ mod tests {
             .get_or_compute(key, || Ok::<_, ()>(value))
             .await
             .expect("computes");
-        assert!(cache.get(&key).await.is_some());
+        assert!(cache.get(&key).is_some());
         tokio::time::sleep(Duration::from_millis(200)).await;
-        assert!(cache.get(&key).await.is_none());
-        let snapshot = cache.snapshot().await;
+        assert!(cache.get(&key).is_none());
+        let snapshot = cache.snapshot();
         assert_eq!(
             (snapshot.entries, snapshot.bytes, snapshot.evictions),
             (0, 0, 1)
@@ -441,9 +541,9 @@ mod tests {
         let failed = cache
             .get_or_compute(key, || Err::<CachedResult, _>("no"))
             .await;
-        assert_eq!(failed.err().as_deref(), Some(&"no"));
+        assert_eq!(failed.err(), Some("no"));
         let lookup = cache.get_or_compute(key, || Ok::<_, &str>(value)).await;
         assert!(matches!(lookup, Ok(Lookup::Miss(_))));
-        assert_eq!(cache.snapshot().await.computations, 2);
+        assert_eq!(cache.snapshot().computations, 2);
     }
 }

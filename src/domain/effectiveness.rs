@@ -8,6 +8,7 @@
 use super::dof::DofSet;
 use super::vehicle::{EngineSpec, GimbalSpec, Vehicle};
 use faer::Mat;
+use std::fmt;
 use std::sync::Arc;
 
 /// What an output drives.
@@ -69,22 +70,43 @@ pub struct Output {
 
 impl Output {
     /// Flixan's label (`Dy(engine): 1 Pitch Deflection`); numbers are 1-based positions in
-    /// the vehicle's engine or surface list. Made on demand: most computations never show it.
-    pub fn label(&self) -> String {
+    /// the vehicle's engine or surface list. Written on demand: most computations never show
+    /// it.
+    pub fn label(&self) -> OutputLabel {
         let number = match self.effector {
             EffectorRef::Engine(index) | EffectorRef::Surface(index) => index + 1,
         };
+        OutputLabel {
+            kind: self.kind,
+            number,
+            effector_name: Arc::clone(&self.effector_name),
+        }
+    }
+}
+
+/// The label of an [`Output`], as [`Output::label`] makes it; its text is its `Display`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct OutputLabel {
+    kind: OutputKind,
+    /// The 1-based position of the effector in the vehicle's engines or surfaces.
+    number: usize,
+    /// Part of a surface's label.
+    effector_name: Arc<str>,
+}
+
+impl fmt::Display for OutputLabel {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let number = self.number;
         match self.kind {
-            OutputKind::PitchGimbal => format!("Dy(engine): {number} Pitch Deflection"),
-            OutputKind::YawGimbal => format!("Dz(engine): {number} Yaw Deflection"),
-            OutputKind::SingleGimbal => format!("Dg(engine): {number} Single Gimbal Deflect"),
-            OutputKind::Throttle => format!("Delta(throttle) of Engine No: {number}"),
-            OutputKind::Surface => {
-                format!(
-                    "Control Surface: {number} {} Deflection (radians)",
-                    self.effector_name
-                )
-            }
+            OutputKind::PitchGimbal => write!(f, "Dy(engine): {number} Pitch Deflection"),
+            OutputKind::YawGimbal => write!(f, "Dz(engine): {number} Yaw Deflection"),
+            OutputKind::SingleGimbal => write!(f, "Dg(engine): {number} Single Gimbal Deflect"),
+            OutputKind::Throttle => write!(f, "Delta(throttle) of Engine No: {number}"),
+            OutputKind::Surface => write!(
+                f,
+                "Control Surface: {number} {} Deflection (radians)",
+                self.effector_name
+            ),
         }
     }
 }

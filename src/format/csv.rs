@@ -26,7 +26,7 @@ pub fn to_csv(report: &MixingReport) -> String {
         let _ = write!(
             text,
             "{},{},{},{:?},{}",
-            field(&output.label()),
+            field(&output.label().to_string()),
             field(&output.effector_name),
             output.kind.name(),
             output.max,

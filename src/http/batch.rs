@@ -13,10 +13,9 @@ use super::documents::{BatchSummaryDocument, ContinuityReport, PointDocument};
 use super::error::AppError;
 use super::results::Results;
 use crate::cache::{CacheKey, CachedResult, Lookup};
-use crate::domain::effectiveness::Output;
 use crate::domain::trajectory::{Continuity, PointState, SummaryBuilder, continuity};
 use crate::wire::batch::Batch;
-use crate::wire::result::{DiagnosticsDocument, OutputDocument};
+use crate::wire::result::{DiagnosticsDocument, OutputDocument, Rows};
 use axum::body::Bytes;
 use axum::http::{HeaderValue, header};
 use axum::response::{IntoResponse, Response};
@@ -200,8 +199,11 @@ fn compute_chunk(
                     outcome.cache_misses += 1;
                 }
                 let outputs = &result.report.mixing.effectiveness.outputs;
-                let continuity = (index > 0)
-                    .then(|| ContinuityReport::new(&checks, |i| outputs.get(i).map(Output::label)));
+                let continuity = (index > 0).then(|| {
+                    ContinuityReport::new(&checks, |i| {
+                        outputs.get(i).map(|output| output.label().to_string())
+                    })
+                });
                 let point = MixedPoint {
                     t,
                     key,
@@ -362,26 +364,6 @@ impl<T: std::fmt::Display> serde::Serialize for Displayed<'_, T> {
     }
 }
 
-/// A matrix written as its rows, each an array of numbers.
-struct Rows<'a>(&'a faer::Mat<f64>);
-
-impl serde::Serialize for Rows<'_> {
-    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        let matrix = self.0;
-        serializer.collect_seq((0..matrix.nrows()).map(|i| Row(matrix, i)))
-    }
-}
-
-/// Row `.1` of a matrix.
-struct Row<'a>(&'a faer::Mat<f64>, usize);
-
-impl serde::Serialize for Row<'_> {
-    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        let Row(matrix, i) = *self;
-        serializer.collect_seq((0..matrix.ncols()).map(|j| matrix[(i, j)]))
-    }
-}
-
 /// A response body fed by a channel, one frame per message, ending when the sender is
 /// dropped.
 struct ChannelBody {
@@ -447,7 +429,7 @@ mod tests {
                 .effectiveness
                 .outputs
                 .iter()
-                .map(|output| output.label())
+                .map(|output| output.label().to_string())
                 .collect();
             let checks = Continuity {
                 relative_change: Some(0.5),

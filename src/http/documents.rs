@@ -24,10 +24,10 @@ use utoipa::ToSchema;
 /// response ([`with_cache_fields`]); this type is the schema of that body, and a test holds
 /// the two to the same JSON.
 #[derive(Debug, Clone, Serialize, ToSchema)]
-pub struct MixingResponse {
+pub struct MixingResponse<'a> {
     /// The result document.
     #[serde(flatten)]
-    pub document: MixingDocument,
+    pub document: MixingDocument<'a>,
     /// The result's key in the cache: 64 hex digits of a BLAKE3 hash of the validated
     /// request (defaults applied, DOFs as a set) and the method version. The same request
     /// gets the same key on every replica; `GET /v1/mixing/{cache_key}` fetches it again.
@@ -103,7 +103,7 @@ impl SaturationResponse {
             dofs,
             outputs,
             saturation: saturation.unwrap_or_default(),
-            warnings,
+            warnings: warnings.to_vec(),
         }
     }
 }

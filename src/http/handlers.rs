@@ -257,7 +257,7 @@ pub async fn readyz() -> Json<StatusDocument> {
     responses((status = 200, description = "Prometheus text exposition format 0.0.4.",
                body = String, content_type = "text/plain; version=0.0.4")))]
 pub async fn metrics(State(state): State<AppState>) -> Response {
-    let snapshot = state.results.cache().snapshot().await;
+    let snapshot = state.results.cache().snapshot();
     (
         [(
             header::CONTENT_TYPE,

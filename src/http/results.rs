@@ -60,12 +60,12 @@ impl Results {
         if_none_match: &IfNoneMatch,
     ) -> Result<Response, AppError> {
         let digest = BodyDigest::of(body);
-        if let Some(key) = self.cache.key_of_body(&digest).await {
+        if let Some(key) = self.cache.key_of_body(&digest) {
             let etag = entity_tag(&key, representation);
             if if_none_match.matches(&etag) {
                 return Ok(not_modified(&etag));
             }
-            if let Some(result) = self.cache.hit(&key).await {
+            if let Some(result) = self.cache.hit(&key) {
                 return represent(&key, &result, true, representation, etag);
             }
         }
@@ -78,11 +78,10 @@ impl Results {
         let lookup = self
             .cache
             .get_or_compute(key, || computed(&problem))
-            .await
-            .map_err(|error| error.as_ref().clone())?;
+            .await?;
         let (result, cached) = match lookup {
             Lookup::Hit(result) => {
-                self.cache.remember_body(digest, key).await;
+                self.cache.remember_body(digest, key);
                 (result, true)
             }
             Lookup::Miss(result) => (result, false),
@@ -97,7 +96,7 @@ impl Results {
         representation: Representation,
         if_none_match: &IfNoneMatch,
     ) -> Result<Response, AppError> {
-        let result = self.cache.get(&key).await.ok_or_else(|| {
+        let result = self.cache.get(&key).ok_or_else(|| {
             AppError::NotFound(format!("no result is cached under {key} (or no longer)"))
         })?;
         let etag = entity_tag(&key, representation);
@@ -116,7 +115,7 @@ impl Results {
         let key = CacheKey::of(problem);
         match self.cache.get_or_compute(key, || computed(problem)).await {
             Ok(lookup) => Ok((key, lookup)),
-            Err(error) => Err((key, error.as_ref().clone())),
+            Err(error) => Err((key, error)),
         }
     }
 

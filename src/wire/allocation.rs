@@ -119,7 +119,7 @@ impl AllocationDocument {
             saturated: allocation
                 .saturated
                 .iter()
-                .map(|&i| outputs[i].label())
+                .map(|&i| outputs[i].label().to_string())
                 .collect(),
             iterations: allocation.iterations,
             converged: allocation.converged,

@@ -5,11 +5,13 @@ use crate::domain::MixingReport;
 use crate::domain::allocation::Reconfiguration;
 use crate::domain::allocation::weights::Weights;
 use crate::domain::dof::{Dof, DofSet};
+use crate::domain::effectiveness::OutputLabel;
 use crate::domain::mixing::{Direction, Mixing, RankReport};
 use crate::domain::saturation::SaturationCheck;
 use faer::Mat;
 use serde::Serialize;
 use serde::ser::{SerializeMap, SerializeSeq};
+use std::sync::Arc;
 use utoipa::openapi::RefOr;
 use utoipa::openapi::schema::{AdditionalProperties, ObjectBuilder, Schema};
 use utoipa::{PartialSchema, ToSchema};
@@ -70,9 +72,11 @@ fn per_dof_names() -> Schema {
 #[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct OutputDocument {
     /// Flixan's label, e.g. `Dy(engine): 1 Pitch Deflection`.
-    pub label: String,
+    #[schema(value_type = String)]
+    pub label: OutputLabel,
     /// Name of the engine or surface.
-    pub effector: String,
+    #[schema(value_type = String)]
+    pub effector: Arc<str>,
     /// `pitch_gimbal`, `yaw_gimbal`, `single_gimbal`, `throttle` or `surface`.
     pub kind: &'static str,
     /// The command's limit δmax, in `unit`.
@@ -158,10 +162,10 @@ pub struct DiagnosticsDocument {
     pub max_demand: PerDof<f64>,
     /// Per DOF, the effector that reaches its limit first.
     #[schema(schema_with = per_dof_names)]
-    pub limiting_effector: PerDof<String>,
+    pub limiting_effector: PerDof<Arc<str>>,
     /// Per DOF, the label of the output that reaches its limit first.
     #[schema(schema_with = per_dof_names)]
-    pub limiting_output: PerDof<String>,
+    pub limiting_output: PerDof<OutputLabel>,
 }
 
 /// The saturation check of one demand.
@@ -174,7 +178,8 @@ pub struct SaturationDocument {
     /// |command| / max per output.
     pub utilization: Vec<f64>,
     /// Labels of the outputs whose utilization exceeds 1.
-    pub saturated: Vec<String>,
+    #[schema(value_type = Vec<String>)]
+    pub saturated: Vec<OutputLabel>,
     /// 1 / max utilization: how far the demand scales before the first saturation; null for
     /// a zero demand.
     pub scale_to_first_saturation: Option<f64>,
@@ -184,12 +189,13 @@ pub struct SaturationDocument {
 }
 
 /// The result of a mixing request.
+// It borrows the report it is written from: nothing is copied to write it.
 #[derive(Debug, Clone, Serialize, ToSchema)]
-pub struct MixingDocument {
+pub struct MixingDocument<'a> {
     /// Short name of the matrix (`Kmix` unless the request named it).
-    pub name: String,
+    pub name: &'a str,
     /// Title of the matrix (`Mixing Logic for <vehicle title>` unless the request gave one).
-    pub title: String,
+    pub title: &'a str,
     /// The controlled directions in canonical order (roll, pitch, yaw, ax, ay, az): the
     /// columns of `matrix`.
     pub dofs: Vec<&'static str>,
@@ -200,18 +206,18 @@ pub struct MixingDocument {
     /// Kmix = D_max·Aᵀ(AAᵀ)⁻¹ (eq. 6.4): rows = outputs, columns = dofs; rad or fraction per
     /// unit demand.
     #[schema(value_type = Vec<Vec<f64>>)]
-    pub matrix: Rows,
+    pub matrix: Rows<'a>,
     /// Kn = Aᵀ(AAᵀ)⁻¹: normalized commands per unit demand, same shape as `matrix`.
     #[schema(value_type = Vec<Vec<f64>>)]
-    pub normalized_matrix: Rows,
+    pub normalized_matrix: Rows<'a>,
     /// A (eq. 6.3): rows = dofs, columns = outputs; accelerations per full-scale input.
     #[schema(value_type = Vec<Vec<f64>>)]
-    pub effectiveness: Rows,
+    pub effectiveness: Rows<'a>,
     /// Rank, conditioning, open-loop check and per-DOF authority of the matrix.
     pub diagnostics: DiagnosticsDocument,
     /// Sentences about the vehicle and the matrix worth a look (an effector that produces
     /// no output, an ill-conditioned matrix).
-    pub warnings: Vec<String>,
+    pub warnings: &'a [String],
     /// One check per requested demand; absent when no demand was given.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub saturation: Option<Vec<SaturationDocument>>,
@@ -221,14 +227,13 @@ pub struct MixingDocument {
     pub reconfiguration: Option<ReconfigurationDocument>,
 }
 
-/// A matrix, serialized as an array of its rows: one copy of the matrix rather than a vector
-/// per row.
-#[derive(Debug, Clone)]
-pub struct Rows(pub Mat<f64>);
+/// A matrix, serialized as an array of its rows, straight from the matrix.
+#[derive(Debug, Clone, Copy)]
+pub struct Rows<'a>(pub &'a Mat<f64>);
 
-impl Serialize for Rows {
+impl Serialize for Rows<'_> {
     fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        let matrix = &self.0;
+        let matrix = self.0;
         let mut rows = serializer.serialize_seq(Some(matrix.nrows()))?;
         for i in 0..matrix.nrows() {
             rows.serialize_element(&Row { matrix, i })?;
@@ -251,6 +256,13 @@ impl Serialize for Row<'_> {
             row.serialize_element(&matrix[(i, j)])?;
         }
         row.end()
+    }
+}
+
+/// A label as a JSON string, written straight into the document.
+impl Serialize for OutputLabel {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_str(self)
     }
 }
 
@@ -293,7 +305,7 @@ impl OutputDocument {
             .enumerate()
             .map(|(index, output)| OutputDocument {
                 label: output.label(),
-                effector: output.effector_name.to_string(),
+                effector: Arc::clone(&output.effector_name),
                 kind: output.kind.name(),
                 max: output.max,
                 unit: output.kind.unit(),
@@ -321,7 +333,7 @@ impl DiagnosticsDocument {
                 diagnostics
                     .limiting_output
                     .iter()
-                    .map(|&i| outputs[i].effector_name.to_string()),
+                    .map(|&i| Arc::clone(&outputs[i].effector_name)),
             ),
             limiting_output: per_dof(
                 dofs,
@@ -334,13 +346,13 @@ impl DiagnosticsDocument {
     }
 }
 
-impl MixingDocument {
-    pub fn new(report: &MixingReport) -> Self {
+impl<'a> MixingDocument<'a> {
+    pub fn new(report: &'a MixingReport) -> Self {
         let mixing = &report.mixing;
         let dofs = mixing.dofs();
         Self {
-            name: report.name.clone(),
-            title: report.title.clone(),
+            name: &report.name,
+            title: &report.title,
             dofs: dofs.iter().map(Dof::name).collect(),
             inputs: dofs.iter().map(Dof::input_label).collect(),
             outputs: OutputDocument::all(
@@ -350,11 +362,11 @@ impl MixingDocument {
                     .as_ref()
                     .map(|reconfigured| &reconfigured.reconfiguration),
             ),
-            matrix: Rows(mixing.matrix.clone()),
-            normalized_matrix: Rows(mixing.normalized.clone()),
-            effectiveness: Rows(mixing.effectiveness.matrix.clone()),
+            matrix: Rows(&mixing.matrix),
+            normalized_matrix: Rows(&mixing.normalized),
+            effectiveness: Rows(&mixing.effectiveness.matrix),
             diagnostics: DiagnosticsDocument::new(mixing),
-            warnings: report.warnings.clone(),
+            warnings: &report.warnings,
             saturation: (!report.saturation.is_empty()).then(|| {
                 report
                     .saturation
@@ -418,10 +430,10 @@ mod tests {
     fn rows_serialize_as_nested_vectors_of_the_rows() {
         let matrix = Mat::from_fn(3, 2, |i, j| (i * 2 + j) as f64 / 7.0 - 0.5);
         assert_eq!(
-            serde_json::to_string(&Rows(matrix.clone())).unwrap(),
+            serde_json::to_string(&Rows(&matrix)).unwrap(),
             serde_json::to_string(&rows_of(&matrix)).unwrap()
         );
         let empty = Mat::<f64>::zeros(0, 4);
-        assert_eq!(serde_json::to_string(&Rows(empty)).unwrap(), "[]");
+        assert_eq!(serde_json::to_string(&Rows(&empty)).unwrap(), "[]");
     }
 }
