@@ -9,7 +9,7 @@ use mixlogic::cache::CachedResult;
 use mixlogic::domain::effectiveness::effectiveness;
 use mixlogic::domain::mixing::mix;
 use mixlogic::domain::{MixingProblem, ProblemSpec, compute};
-use mixlogic::wire::parse::parse_problem;
+use mixlogic::wire::parse::{parse_problem, parse_well_formed};
 use mixlogic::wire::request::MixingRequest;
 use mixlogic::wire::result::MixingDocument;
 use std::hint::black_box;
@@ -119,7 +119,7 @@ fn parse_and_check(c: &mut Criterion) {
     {
         let document: MixingRequest = serde_json::from_slice(&bytes).expect("parses");
         group.bench_function(format!("{name}/parse"), |b| {
-            b.iter(|| serde_json::from_slice::<MixingRequest>(black_box(&bytes)).expect("parses"))
+            b.iter(|| parse_well_formed::<MixingRequest>(black_box(&bytes)).expect("parses"))
         });
         group.bench_function(format!("{name}/check"), |b| {
             b.iter(|| {

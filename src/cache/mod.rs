@@ -8,6 +8,7 @@ pub use key::{BodyDigest, CacheKey};
 
 use crate::domain::MixingReport;
 use crate::wire::result::MixingDocument;
+use crate::wire::result_writer::write_document;
 use axum::body::Bytes;
 use lru::LruCache;
 use std::collections::HashMap;
@@ -63,7 +64,7 @@ impl CachedResult {
         // Written into a buffer of the estimated size, which is usually large enough: growing
         // one by doubling from empty copies the document several times over.
         let mut written = Vec::with_capacity(self.document_estimate());
-        serde_json::to_writer(&mut written, &MixingDocument::new(&self.report))?;
+        write_document(&mut written, &MixingDocument::new(&self.report))?;
         Ok(self.document.get_or_init(|| Bytes::from(written)))
     }
 

@@ -8,8 +8,7 @@ use super::error::AppError;
 use crate::cache::CacheKey;
 use crate::format::TextFormat;
 use crate::wire::batch::{Batch, BatchRequest};
-use crate::wire::parse::{Checkable, parse_checked, parse_document};
-use crate::wire::request::Object;
+use crate::wire::parse::{Checkable, parse_checked, parse_document, parse_well_formed};
 use axum::body::Bytes;
 use axum::extract::{FromRequest, FromRequestParts, Path, Request};
 use axum::http::{HeaderMap, header, request::Parts};
@@ -116,9 +115,9 @@ impl<T: Checkable> FromRequest<AppState> for Checked<T> {
 /// as fast as with the path tracking that locates a fault; a faulty one is handed to
 /// [`parse_checked`], which parses it again to name the faulty field.
 pub fn check<T: Checkable>(body: &[u8]) -> Result<T::Checked, AppError> {
-    match serde_json::from_slice::<Object<T>>(body) {
-        Ok(Object(document)) => document.check().map_err(AppError::Invalid),
-        Err(_) => Err(parse_checked::<T>(body).err().map_or_else(
+    match parse_well_formed::<T>(body) {
+        Some(document) => document.check().map_err(AppError::Invalid),
+        None => Err(parse_checked::<T>(body).err().map_or_else(
             || AppError::Internal("a body serde_json refused passed the wire parser".to_string()),
             AppError::from,
         )),

@@ -7,3 +7,4 @@ pub mod merge_patch;
 pub mod parse;
 pub mod request;
 pub mod result;
+pub mod result_writer;

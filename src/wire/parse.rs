@@ -27,7 +27,7 @@ pub enum RequestError {
 /// a third of the time of a batch of 10,000 small patches); only a refused one is read again
 /// with it, for its pointer.
 pub fn parse_document<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, RequestError> {
-    if let Ok(crate::wire::request::Object(document)) = serde_json::from_slice(bytes) {
+    if let Some(document) = parse_well_formed(bytes) {
         return Ok(document);
     }
     let mut deserializer = serde_json::Deserializer::from_slice(bytes);
@@ -43,6 +43,17 @@ pub fn parse_document<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, RequestErr
     // Anything but white space after the document is not JSON.
     deserializer.end().map_err(|error| syntax(&error))?;
     Ok(document.0)
+}
+
+/// `bytes` as a `T` document when it is one, or `None`: the fast path for well-formed
+/// bodies, which tracks no field paths. The body's UTF-8 is checked once, whole, and
+/// serde_json then reads it as text: reading bytes, it checks every string and key again
+/// (an eighth of the parse of a typical request).
+pub fn parse_well_formed<T: DeserializeOwned>(bytes: &[u8]) -> Option<T> {
+    let text = std::str::from_utf8(bytes).ok()?;
+    serde_json::from_str::<crate::wire::request::Object<T>>(text)
+        .ok()
+        .map(|crate::wire::request::Object(document)| document)
 }
 
 /// Parses and checks a mixing request.
