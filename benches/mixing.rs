@@ -1,5 +1,5 @@
 //! Model build + Kmix + diagnostics for every fixture (`domain::compute`), and the whole
-//! pipeline from request bytes to result JSON.
+//! pipeline from request bytes to result JSON as the service runs it on a cache miss.
 //!
 //! The benchmarks allocate through mimalloc, the allocator of the `mixlogic` binary, so that
 //! they measure what the service does.
@@ -9,9 +9,8 @@ use mixlogic::cache::CachedResult;
 use mixlogic::domain::effectiveness::effectiveness;
 use mixlogic::domain::mixing::mix;
 use mixlogic::domain::{MixingProblem, ProblemSpec, compute};
-use mixlogic::wire::parse::{parse_problem, parse_well_formed};
+use mixlogic::wire::parse::{Checkable, parse_problem, parse_well_formed};
 use mixlogic::wire::request::MixingRequest;
-use mixlogic::wire::result::MixingDocument;
 use std::hint::black_box;
 use std::path::Path;
 
@@ -79,9 +78,11 @@ fn bytes_to_json(c: &mut Criterion) {
     {
         group.bench_function(&name, |b| {
             b.iter(|| {
-                let problem = parse_problem::<MixingRequest>(black_box(&bytes)).expect("parses");
-                let report = compute(&problem).expect("full rank");
-                serde_json::to_vec(&MixingDocument::new(&report)).expect("serializes")
+                let document: MixingRequest =
+                    parse_well_formed(black_box(&bytes)).expect("parses");
+                let problem = document.check().expect("valid");
+                let result = CachedResult::new(compute(&problem).expect("full rank"));
+                result.document().expect("serializes").len()
             })
         });
     }
