@@ -78,8 +78,7 @@ fn bytes_to_json(c: &mut Criterion) {
     {
         group.bench_function(&name, |b| {
             b.iter(|| {
-                let document: MixingRequest =
-                    parse_well_formed(black_box(&bytes)).expect("parses");
+                let document: MixingRequest = parse_well_formed(black_box(&bytes)).expect("parses");
                 let problem = document.check().expect("valid");
                 let result = CachedResult::new(compute(&problem).expect("full rank"));
                 result.document().expect("serializes").len()
