@@ -29,6 +29,8 @@ TIMEOUT_MS="${TIMEOUT_MS:-3000}"
 BODY_LIMIT=65536
 export SOAK_DIR="target/soak"
 mkdir -p "${SOAK_DIR}"
+# The servers of this run append their logs here; the last step reports what they logged.
+: >"${SOAK_DIR}/server.log"
 FAILED=()
 
 if ! command -v wrk >/dev/null; then
