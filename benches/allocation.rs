@@ -4,13 +4,13 @@
 //! what-if of every effector ≤ 1 ms.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use mixlogic::domain::allocation::failures::Failures;
-use mixlogic::domain::allocation::weights::Weights;
-use mixlogic::domain::allocation::what_if::failure_what_if;
-use mixlogic::domain::allocation::{AllocationOptions, Allocator, Method};
-use mixlogic::domain::effectiveness::effectiveness;
 use mixlogic::wire::parse::parse_problem;
 use mixlogic::wire::request::MixingRequest;
+use mixlogic_core::allocation::failures::Failures;
+use mixlogic_core::allocation::weights::Weights;
+use mixlogic_core::allocation::what_if::failure_what_if;
+use mixlogic_core::allocation::{AllocationOptions, Allocator, Method};
+use mixlogic_core::effectiveness::effectiveness;
 use std::hint::black_box;
 
 fn multi_boost(criterion: &mut Criterion) {

@@ -6,11 +6,11 @@
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use mixlogic::cache::CachedResult;
-use mixlogic::domain::effectiveness::effectiveness;
-use mixlogic::domain::mixing::mix;
-use mixlogic::domain::{MixingProblem, ProblemSpec, compute};
 use mixlogic::wire::parse::{Checkable, parse_problem, parse_well_formed};
 use mixlogic::wire::request::MixingRequest;
+use mixlogic_core::effectiveness::effectiveness;
+use mixlogic_core::mixing::mix;
+use mixlogic_core::{MixingProblem, ProblemSpec, compute};
 use std::hint::black_box;
 use std::path::Path;
 

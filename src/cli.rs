@@ -1,11 +1,11 @@
 //! The `mixlogic compute` command: request files in, result documents out.
 
-use crate::domain::compute;
-use crate::domain::mixing::MixingError;
-use crate::format::TextFormat;
 use crate::wire::parse::{RequestError, parse_problem};
 use crate::wire::request::MixingRequest;
 use crate::wire::result::{MixingDocument, RankDeficiencyDocument};
+use mixlogic_core::compute;
+use mixlogic_core::format::TextFormat;
+use mixlogic_core::mixing::MixingError;
 use std::fmt;
 
 /// Output formats of `mixlogic compute`.

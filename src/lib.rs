@@ -15,8 +15,6 @@
 pub mod cache;
 pub mod cli;
 pub mod config;
-pub mod domain;
-pub mod format;
 pub mod healthcheck;
 pub mod http;
 pub mod startup;

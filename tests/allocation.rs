@@ -6,21 +6,19 @@ mod common;
 use common::{fixture_bytes, fixture_names};
 
 use faer::Mat;
-use mixlogic::domain::MixingProblem;
-use mixlogic::domain::allocation::failures::{
-    FailureModeSpec, FailureSpec, Failures, StuckPositionSpec,
-};
-use mixlogic::domain::allocation::weights::{Weights, WeightsSpec};
-use mixlogic::domain::allocation::what_if::failure_what_if;
-use mixlogic::domain::allocation::{AllocationOptions, Allocator, Method};
-use mixlogic::domain::dof::{Dof, DofSet};
-use mixlogic::domain::effectiveness::{
-    Effectiveness, EffectorRef, Output, OutputKind, effectiveness,
-};
-use mixlogic::domain::mixing::MixingError;
-use mixlogic::domain::vehicle::{EngineSpec, GimbalSpec, InertiaSpec, Vehicle, VehicleSpec};
 use mixlogic::wire::parse::parse_problem;
 use mixlogic::wire::request::MixingRequest;
+use mixlogic_core::MixingProblem;
+use mixlogic_core::allocation::failures::{
+    FailureModeSpec, FailureSpec, Failures, StuckPositionSpec,
+};
+use mixlogic_core::allocation::weights::{Weights, WeightsSpec};
+use mixlogic_core::allocation::what_if::failure_what_if;
+use mixlogic_core::allocation::{AllocationOptions, Allocator, Method};
+use mixlogic_core::dof::{Dof, DofSet};
+use mixlogic_core::effectiveness::{Effectiveness, EffectorRef, Output, OutputKind, effectiveness};
+use mixlogic_core::mixing::MixingError;
+use mixlogic_core::vehicle::{EngineSpec, GimbalSpec, InertiaSpec, Vehicle, VehicleSpec};
 use proptest::prelude::*;
 
 /// Agreement required between methods on a demand the pseudo-inverse serves unsaturated:
@@ -57,7 +55,7 @@ fn allocator(effectiveness: Effectiveness) -> Allocator {
     .expect("full rank")
 }
 
-fn relative_miss(allocation: &mixlogic::domain::allocation::Allocation) -> f64 {
+fn relative_miss(allocation: &mixlogic_core::allocation::Allocation) -> f64 {
     allocation.relative_error.unwrap_or(0.0)
 }
 

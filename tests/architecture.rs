@@ -1,55 +1,44 @@
-//! The layering of ARCHITECTURE.md, checked: the domain core knows nothing of HTTP, async,
-//! JSON, OpenAPI or I/O.
+//! The layering of ARCHITECTURE.md is the crate graph: `mixlogic-core` cannot import the
+//! service's modules, since it does not depend on the `mixlogic` crate. What it may depend
+//! on is checked here, from Cargo's own account of the workspace: faer and nothing else, so
+//! that no HTTP, async, serialization or OpenAPI crate ever enters the core.
 
-use std::path::{Path, PathBuf};
-
-fn sources(directory: &Path) -> Vec<PathBuf> {
-    let mut found = Vec::new();
-    for entry in std::fs::read_dir(directory).expect("a source directory") {
-        let path = entry.expect("an entry").path();
-        if path.is_dir() {
-            found.extend(sources(&path));
-        } else if path.extension().is_some_and(|extension| extension == "rs") {
-            found.push(path);
-        }
-    }
-    found
-}
+use serde_json::Value;
+use std::process::Command;
 
 #[test]
-fn the_domain_core_imports_no_io_http_or_serialization() {
-    let core = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/domain");
-    let forbidden = [
-        "axum",
-        "tokio",
-        "utoipa",
-        "serde",
-        "hyper",
-        "tower",
-        "lru",
-        "tracing",
-        "std::fs",
-        "std::net",
-        "std::io",
-        "crate::wire",
-        "crate::http",
-        "crate::cache",
-    ];
-    let files = sources(&core);
-    assert!(files.len() > 10, "the core's files were found");
-    for file in files {
-        let text = std::fs::read_to_string(&file).expect("readable");
-        for line in text
-            .lines()
-            .filter(|line| !line.trim_start().starts_with("//"))
-        {
-            for name in forbidden {
-                assert!(
-                    !line.contains(&format!("{name}::")) && !line.contains(&format!("use {name}")),
-                    "{} uses {name}: {line}",
-                    file.display()
-                );
-            }
-        }
-    }
+fn the_core_depends_on_faer_alone() {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_string());
+    let output = Command::new(cargo)
+        .args([
+            "metadata",
+            "--format-version",
+            "1",
+            "--no-deps",
+            "--offline",
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("cargo metadata runs");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let metadata: Value = serde_json::from_slice(&output.stdout).expect("JSON");
+    let core = metadata["packages"]
+        .as_array()
+        .expect("packages")
+        .iter()
+        .find(|package| package["name"] == "mixlogic-core")
+        .expect("the workspace has mixlogic-core");
+    let mut normal: Vec<&str> = core["dependencies"]
+        .as_array()
+        .expect("dependencies")
+        .iter()
+        .filter(|dependency| dependency["kind"].is_null())
+        .map(|dependency| dependency["name"].as_str().expect("a name"))
+        .collect();
+    normal.sort_unstable();
+    assert_eq!(normal, ["faer"]);
 }

@@ -5,10 +5,10 @@ mod common;
 
 use common::fixture;
 
-use mixlogic::domain::compute;
-use mixlogic::domain::mixing::MixingError;
 use mixlogic::wire::parse::{RequestError, parse_problem};
 use mixlogic::wire::request::MixingRequest;
+use mixlogic_core::compute;
+use mixlogic_core::mixing::MixingError;
 use serde_json::{Value, json};
 
 fn parse_text(text: &str) -> Result<(), RequestError> {

@@ -5,10 +5,10 @@ mod common;
 
 use common::fixture_names;
 
-use mixlogic::domain::compute;
 use mixlogic::wire::parse::parse_problem;
 use mixlogic::wire::request::MixingRequest;
 use mixlogic::wire::result::MixingDocument;
+use mixlogic_core::compute;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 

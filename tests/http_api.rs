@@ -3,13 +3,13 @@
 
 use mixlogic::cache::CacheLimits;
 use mixlogic::config::Config;
-use mixlogic::domain::compute;
-use mixlogic::format::TextFormat;
 use mixlogic::http::app;
 use mixlogic::startup::serve_with;
 use mixlogic::wire::parse::parse_problem;
 use mixlogic::wire::request::MixingRequest;
 use mixlogic::wire::result::MixingDocument;
+use mixlogic_core::compute;
+use mixlogic_core::format::TextFormat;
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 use std::net::SocketAddr;
@@ -65,7 +65,7 @@ async fn problem(response: reqwest::Response, status: StatusCode) -> Value {
 }
 
 /// The engine's own result document for `bytes`.
-fn engine_document(bytes: &[u8]) -> (Value, mixlogic::domain::MixingReport) {
+fn engine_document(bytes: &[u8]) -> (Value, mixlogic_core::MixingReport) {
     let problem = parse_problem::<MixingRequest>(bytes).expect("valid");
     let report = compute(&problem).expect("computes");
     (

@@ -1,10 +1,10 @@
 //! Properties of the mixing logic that hold for every vehicle, checked on random ones, and
 //! robustness of the parser on arbitrary input.
 
-use mixlogic::domain::mixing::MixingError;
-use mixlogic::domain::{MixingReport, compute};
 use mixlogic::wire::parse::parse_problem;
 use mixlogic::wire::request::MixingRequest;
+use mixlogic_core::mixing::MixingError;
+use mixlogic_core::{MixingReport, compute};
 use proptest::prelude::*;
 use serde_json::{Value, json};
 

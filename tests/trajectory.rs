@@ -5,12 +5,12 @@ mod common;
 
 use common::fixture;
 
-use mixlogic::domain::compute;
-use mixlogic::domain::mixing::MixingError;
-use mixlogic::domain::trajectory::{ContinuityFlag, PointState, SummaryBuilder, continuity};
 use mixlogic::wire::batch::{Batch, BatchRequest};
 use mixlogic::wire::parse::{RequestError, parse_document, parse_problem};
 use mixlogic::wire::request::MixingRequest;
+use mixlogic_core::compute;
+use mixlogic_core::mixing::MixingError;
+use mixlogic_core::trajectory::{ContinuityFlag, PointState, SummaryBuilder, continuity};
 use serde_json::{Value, json};
 
 fn batch(request: &Value) -> Result<Batch, RequestError> {

@@ -1,24 +1,13 @@
-//! The cache key of a mixing problem: a BLAKE3 hash of a canonical encoding of the
-//! *validated* problem.
-//!
-//! The encoding sees the problem after every default was applied and after the DOFs became
-//! a canonical set (and the demands were reordered to match), so key order, white space,
-//! number spelling (`1`, `1.0`, `1e0`), omitted defaults and the order of `dofs` never change
-//! the key, while any value that changes the result does. Floats enter by their bit pattern
-//! with −0.0 folded into 0.0. Every struct is destructured without `..`, so a field added to
-//! the domain fails to compile here until the encoding takes it in.
+//! The cache key of a mixing problem: a BLAKE3 hash of the canonical encoding of the
+//! *validated* problem ([`mixlogic_core::canonical`]), so that key order, white space, number
+//! spelling, omitted defaults and the order of `dofs` never change the key, while any value
+//! that changes the result does.
 //!
 //! The key depends on nothing but the problem and [`METHOD_VERSION`]: it is the same across
 //! restarts, machines and replicas.
 
-use crate::domain::allocation::failures::{Failures, OutputState};
-use crate::domain::allocation::weights::Weights;
-use crate::domain::dof::{Dof, DofSet};
-use crate::domain::mixing::MixingOptions;
-use crate::domain::vehicle::{
-    AeroSpec, EngineSpec, GimbalSpec, InertiaSpec, SurfaceSpec, VehicleSpec,
-};
-use crate::domain::{Adjustments, MixingProblem};
+use mixlogic_core::MixingProblem;
+use mixlogic_core::canonical;
 use std::fmt;
 use std::hash::{Hash, Hasher};
 use std::str::FromStr;
@@ -42,10 +31,9 @@ impl CacheKey {
     /// The encoding is written whole and hashed at once: fed its hundreds of 8-byte pieces
     /// one by one, BLAKE3 takes more than twice the instructions.
     pub fn of(problem: &MixingProblem) -> Self {
-        let mut encoder = Encoder(Vec::with_capacity(ENCODING_CAPACITY));
-        encoder.text(METHOD_VERSION);
-        encoder.problem(problem);
-        Self(*blake3::hash(&encoder.0).as_bytes())
+        let mut encoding = Vec::with_capacity(ENCODING_CAPACITY);
+        canonical::encode(METHOD_VERSION, problem, &mut encoding);
+        Self(*blake3::hash(&encoding).as_bytes())
     }
 }
 
@@ -115,214 +103,6 @@ impl FromStr for CacheKey {
             *byte = u8::from_str_radix(pair, 16).map_err(|_| NotACacheKey)?;
         }
         Ok(Self(bytes))
-    }
-}
-
-/// Writes the canonical encoding to be hashed: fixed-width little-endian integers,
-/// length-prefixed strings and lists, a tag byte before every optional or enum value.
-struct Encoder(Vec<u8>);
-
-impl Encoder {
-    fn tag(&mut self, tag: u8) {
-        self.0.push(tag);
-    }
-
-    fn length(&mut self, length: usize) {
-        self.0.extend_from_slice(&(length as u64).to_le_bytes());
-    }
-
-    fn text(&mut self, text: &str) {
-        self.length(text.len());
-        self.0.extend_from_slice(text.as_bytes());
-    }
-
-    fn number(&mut self, value: f64) {
-        // −0.0 == 0.0, so this folds −0.0 into +0.0 and leaves every other value alone.
-        let value = if value == 0.0 { 0.0 } else { value };
-        self.0.extend_from_slice(&value.to_bits().to_le_bytes());
-    }
-
-    fn numbers(&mut self, values: &[f64]) {
-        self.length(values.len());
-        for value in values {
-            self.number(*value);
-        }
-    }
-
-    fn optional_number(&mut self, value: Option<f64>) {
-        match value {
-            None => self.tag(0),
-            Some(value) => {
-                self.tag(1);
-                self.number(value);
-            }
-        }
-    }
-
-    fn problem(&mut self, problem: &MixingProblem) {
-        let MixingProblem {
-            name,
-            title,
-            dofs,
-            vehicle,
-            options,
-            demands,
-            adjustments,
-        } = problem;
-        self.text(name);
-        self.text(title);
-        self.dofs(*dofs);
-        self.vehicle(vehicle.spec());
-        self.options(options);
-        self.length(demands.len());
-        for demand in demands {
-            self.numbers(demand);
-        }
-        // Without failures and weights nothing more is encoded, so such a request keeps the
-        // key of the releases before them; the encoding stays prefix-free, as what precedes
-        // is self-delimiting and the hash input ends here.
-        if let Some(Adjustments { failures, weights }) = adjustments {
-            self.tag(1);
-            self.failures(failures);
-            self.weights(weights);
-        }
-    }
-
-    fn failures(&mut self, failures: &Failures) {
-        // The names are those of the failed outputs' effectors, listed in request order:
-        // the states say everything that changes the result.
-        let Failures {
-            states,
-            effectors: _,
-        } = failures;
-        self.length(states.len());
-        for state in states {
-            match state {
-                OutputState::Free => self.tag(0),
-                OutputState::Off => self.tag(1),
-                OutputState::Stuck { normalized } => {
-                    self.tag(2);
-                    self.number(*normalized);
-                }
-            }
-        }
-    }
-
-    fn weights(&mut self, weights: &Weights) {
-        let Weights { effort_sqrt, dof } = weights;
-        self.numbers(effort_sqrt);
-        self.numbers(dof);
-    }
-
-    fn dofs(&mut self, dofs: DofSet) {
-        let mask = Dof::ALL
-            .iter()
-            .filter(|dof| dofs.contains(**dof))
-            .fold(0u8, |mask, dof| mask | 1 << dof.index());
-        self.tag(mask);
-    }
-
-    fn options(&mut self, options: &MixingOptions) {
-        let MixingOptions {
-            rank_tolerance,
-            condition_warning,
-        } = options;
-        self.optional_number(*rank_tolerance);
-        self.number(*condition_warning);
-    }
-
-    fn vehicle(&mut self, vehicle: &VehicleSpec) {
-        let VehicleSpec {
-            title,
-            mass,
-            cg,
-            inertia,
-            aero,
-            engines,
-            surfaces,
-        } = vehicle;
-        self.text(title);
-        self.number(*mass);
-        self.numbers(cg);
-        let InertiaSpec {
-            ixx,
-            iyy,
-            izz,
-            ixy,
-            ixz,
-            iyz,
-        } = inertia;
-        self.numbers(&[*ixx, *iyy, *izz, *ixy, *ixz, *iyz]);
-        match aero {
-            None => self.tag(0),
-            Some(AeroSpec {
-                dynamic_pressure,
-                reference_area,
-                chord,
-                span,
-            }) => {
-                self.tag(1);
-                self.numbers(&[*dynamic_pressure, *reference_area, *chord, *span]);
-            }
-        }
-        self.length(engines.len());
-        for engine in engines {
-            self.engine(engine);
-        }
-        self.length(surfaces.len());
-        for surface in surfaces {
-            self.surface(surface);
-        }
-    }
-
-    fn engine(&mut self, engine: &EngineSpec) {
-        let EngineSpec {
-            name,
-            thrust,
-            position,
-            elevation_deg,
-            azimuth_deg,
-            gimbal,
-            throttle_max_fraction,
-        } = engine;
-        self.text(name);
-        self.number(*thrust);
-        self.numbers(position);
-        self.number(*elevation_deg);
-        self.number(*azimuth_deg);
-        match gimbal {
-            None => self.tag(0),
-            Some(GimbalSpec::Double {
-                max_pitch_deg,
-                max_yaw_deg,
-            }) => {
-                self.tag(1);
-                self.numbers(&[*max_pitch_deg, *max_yaw_deg]);
-            }
-            Some(GimbalSpec::Single {
-                max_pitch_deg,
-                max_yaw_deg,
-            }) => {
-                self.tag(2);
-                self.numbers(&[*max_pitch_deg, *max_yaw_deg]);
-            }
-        }
-        self.optional_number(*throttle_max_fraction);
-    }
-
-    fn surface(&mut self, surface: &SurfaceSpec) {
-        let SurfaceSpec {
-            name,
-            max_deflection_deg,
-            cl,
-            cm,
-            cn,
-            ca,
-            cy,
-            cz,
-        } = surface;
-        self.text(name);
-        self.numbers(&[*max_deflection_deg, *cl, *cm, *cn, *ca, *cy, *cz]);
     }
 }
 

@@ -6,11 +6,11 @@ pub mod key;
 
 pub use key::{BodyDigest, CacheKey};
 
-use crate::domain::MixingReport;
 use crate::wire::result::MixingDocument;
 use crate::wire::result_writer::write_document;
 use axum::body::Bytes;
 use lru::LruCache;
+use mixlogic_core::MixingReport;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, OnceLock, PoisonError};
@@ -428,9 +428,9 @@ impl ResultCache {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::domain::compute;
     use crate::wire::parse::parse_problem;
     use crate::wire::request::MixingRequest;
+    use mixlogic_core::compute;
 
     /// A result of the first example with its vehicle mass set to `mass`, and its key.
     fn result(mass: f64) -> (CacheKey, CachedResult) {

@@ -13,13 +13,13 @@ use super::documents::{BatchSummaryDocument, ContinuityReport, PointDocument};
 use super::error::AppError;
 use super::results::Results;
 use crate::cache::{CacheKey, CachedResult, Lookup};
-use crate::domain::trajectory::{Continuity, PointState, SummaryBuilder, continuity};
 use crate::wire::batch::Batch;
-use crate::wire::result::{DiagnosticsDocument, OutputDocument, Rows};
+use crate::wire::result::{DiagnosticsDocument, Displayed, OutputDocument, Rows};
 use axum::body::Bytes;
 use axum::http::{HeaderValue, header};
 use axum::response::{IntoResponse, Response};
 use http_body::{Body, Frame};
+use mixlogic_core::trajectory::{Continuity, PointState, SummaryBuilder, continuity};
 use std::collections::VecDeque;
 use std::convert::Infallible;
 use std::pin::Pin;
@@ -355,15 +355,6 @@ impl MixedPoint<'_> {
     }
 }
 
-/// A value written as the JSON string of its `Display`.
-struct Displayed<'a, T>(&'a T);
-
-impl<T: std::fmt::Display> serde::Serialize for Displayed<'_, T> {
-    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        serializer.collect_str(self.0)
-    }
-}
-
 /// A response body fed by a channel, one frame per message, ending when the sender is
 /// dropped.
 struct ChannelBody {
@@ -395,13 +386,13 @@ impl IntoResponse for ChannelBody {
 mod tests {
     use super::{MixedPoint, PointDocument};
     use crate::cache::{CacheKey, CachedResult};
-    use crate::domain::compute;
-    use crate::domain::dof::Dof;
-    use crate::domain::trajectory::{Continuity, ContinuityFlag};
     use crate::http::documents::{ContinuityReport, REQUEST_EXAMPLES};
     use crate::wire::parse::parse_problem;
     use crate::wire::request::MixingRequest;
     use crate::wire::result::{DiagnosticsDocument, OutputDocument, rows_of};
+    use mixlogic_core::compute;
+    use mixlogic_core::dof::Dof;
+    use mixlogic_core::trajectory::{Continuity, ContinuityFlag};
 
     /// A point written straight from its entry is the serialized [`PointDocument`], byte for
     /// byte, with and without its outputs and continuity.

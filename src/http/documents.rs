@@ -3,13 +3,13 @@
 
 use super::error::ProblemBody;
 use crate::cache::CacheKey;
-use crate::domain::MixingReport;
-use crate::domain::trajectory::{Continuity, ContinuityFlag, TrajectorySummary};
 use crate::wire::result::{
     DiagnosticsDocument, MixingDocument, OutputDocument, PerDof, SaturationDocument,
 };
 use axum::body::Bytes;
 use http_body::{Body, Frame, SizeHint};
+use mixlogic_core::MixingReport;
+use mixlogic_core::trajectory::{Continuity, ContinuityFlag, TrajectorySummary};
 use serde::Serialize;
 use serde_json::Value;
 use std::convert::Infallible;
@@ -458,10 +458,10 @@ pub fn allocate_example() -> Value {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::domain::compute;
     use crate::wire::parse::parse_problem;
     use crate::wire::request::{MixingRequest, SaturationRequest};
     use http_body_util::BodyExt;
+    use mixlogic_core::compute;
 
     #[tokio::test]
     async fn the_stored_body_equals_the_response_schema() {
@@ -494,7 +494,7 @@ mod tests {
         let bytes = serde_json::to_vec(&allocate_example()).unwrap();
         let problem = parse_checked::<AllocateRequest>(&bytes).expect("valid");
         assert_eq!(problem.problem.demands.len(), 2);
-        assert_eq!(problem.method, crate::domain::allocation::Method::Wls);
+        assert_eq!(problem.method, mixlogic_core::allocation::Method::Wls);
     }
 
     #[test]

@@ -1,12 +1,12 @@
 //! The one error type of the API and its RFC 9457 `application/problem+json` body. Every
 //! refusal of the service, axum's own rejections included, is made here.
 
-use crate::domain::input_error::InputErrors;
 use crate::wire::parse::RequestError;
 use crate::wire::result::RankDeficiencyDocument;
 use axum::Json;
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
+use mixlogic_core::input_error::InputErrors;
 use serde::Serialize;
 use utoipa::openapi::RefOr;
 use utoipa::openapi::schema::{AnyOfBuilder, Ref, Schema};

@@ -6,13 +6,13 @@ use super::AppState;
 use super::batch::Framing;
 use super::error::AppError;
 use crate::cache::CacheKey;
-use crate::format::TextFormat;
 use crate::wire::batch::{Batch, BatchRequest};
 use crate::wire::parse::{Checkable, parse_checked, parse_document, parse_well_formed};
 use axum::body::Bytes;
 use axum::extract::{FromRequest, FromRequestParts, Path, Request};
 use axum::http::{HeaderMap, header, request::Parts};
 use http_body_util::{BodyExt, LengthLimitError, Limited};
+use mixlogic_core::format::TextFormat;
 
 /// The body of a request declared JSON, read within the body limit.
 #[derive(Debug)]

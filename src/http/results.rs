@@ -5,11 +5,6 @@ use super::documents::{SaturationResponse, with_cache_fields};
 use super::error::AppError;
 use super::extract::{IfNoneMatch, Representation, check};
 use crate::cache::{BodyDigest, CacheKey, CachedResult, Lookup, ResultCache};
-use crate::domain::allocation::problem::{
-    AllocateError, AllocationProblem, WhatIfProblem, allocate, what_if,
-};
-use crate::domain::mixing::MixingError;
-use crate::domain::{MixingProblem, MixingReport, compute};
 use crate::wire::allocation::{AllocateResponse, FailureWhatIfResponse};
 use crate::wire::request::MixingRequest;
 use crate::wire::result::RankDeficiencyDocument;
@@ -17,6 +12,11 @@ use axum::Json;
 use axum::body::Body;
 use axum::http::{HeaderName, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
+use mixlogic_core::allocation::problem::{
+    AllocateError, AllocationProblem, WhatIfProblem, allocate, what_if,
+};
+use mixlogic_core::mixing::MixingError;
+use mixlogic_core::{MixingProblem, MixingReport, compute};
 use std::sync::Arc;
 
 /// `X-Cache`: `hit` or `miss`.
@@ -226,9 +226,9 @@ fn represent(
         }
         Representation::Text(format) => (
             match format {
-                crate::format::TextFormat::Csv => "text/csv; charset=utf-8",
-                crate::format::TextFormat::Matlab => "text/x-matlab; charset=utf-8",
-                crate::format::TextFormat::Flixan => "text/plain; charset=utf-8",
+                mixlogic_core::format::TextFormat::Csv => "text/csv; charset=utf-8",
+                mixlogic_core::format::TextFormat::Matlab => "text/x-matlab; charset=utf-8",
+                mixlogic_core::format::TextFormat::Flixan => "text/plain; charset=utf-8",
             },
             Body::from(format.render(&result.report)),
         ),

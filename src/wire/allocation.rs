@@ -2,11 +2,11 @@
 //! what-if (`POST /v1/mixing/failures`).
 
 use super::result::{OutputDocument, ReconfigurationDocument};
-use crate::domain::allocation::Allocation;
-use crate::domain::allocation::problem::{AllocationReport, Attainable};
-use crate::domain::allocation::what_if::{FailureCase, FailureWhatIf};
-use crate::domain::dof::{Dof, DofSet};
-use crate::domain::mixing::Mixing;
+use mixlogic_core::allocation::Allocation;
+use mixlogic_core::allocation::problem::{AllocationReport, Attainable};
+use mixlogic_core::allocation::what_if::{FailureCase, FailureWhatIf};
+use mixlogic_core::dof::{Dof, DofSet};
+use mixlogic_core::mixing::Mixing;
 use serde::Serialize;
 use utoipa::ToSchema;
 

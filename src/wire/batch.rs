@@ -6,10 +6,10 @@ use super::request::{
     AeroDocument, DofName, EngineDocument, FailureDocument, InertiaDocument, MixingRequest, Object,
     OptionsDocument, SurfaceDocument, VehicleDocument, objects, optional_object,
 };
-use crate::domain::dof::{Dof, DofSet};
-use crate::domain::input_error::{FieldPath, InputError, InputErrors, PathSegment};
-use crate::domain::trajectory::ContinuityOptions;
-use crate::domain::{MixingProblem, ProblemSpec};
+use mixlogic_core::dof::{Dof, DofSet};
+use mixlogic_core::input_error::{FieldPath, InputError, InputErrors, PathSegment};
+use mixlogic_core::trajectory::ContinuityOptions;
+use mixlogic_core::{MixingProblem, ProblemSpec};
 use serde::{Deserialize, Deserializer};
 use serde_json::Value;
 use utoipa::ToSchema;

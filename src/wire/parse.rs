@@ -1,9 +1,9 @@
 //! From request bytes to a checked domain problem, with every fault located by JSON pointer.
 
 use super::request::{AllocateRequest, FailureWhatIfRequest, MixingRequest, SaturationRequest};
-use crate::domain::allocation::problem::{AllocationProblem, WhatIfProblem};
-use crate::domain::input_error::{FieldPath, InputError, InputErrors};
-use crate::domain::{MixingProblem, ProblemSpec};
+use mixlogic_core::allocation::problem::{AllocationProblem, WhatIfProblem};
+use mixlogic_core::input_error::{FieldPath, InputError, InputErrors};
+use mixlogic_core::{MixingProblem, ProblemSpec};
 use serde::de::DeserializeOwned;
 use serde_json::error::Category;
 
@@ -174,5 +174,5 @@ fn field_path(path: &serde_path_to_error::Path) -> FieldPath {
 }
 
 fn path_ends_with(path: &FieldPath, name: &str) -> bool {
-    matches!(path.segments().last(), Some(crate::domain::input_error::PathSegment::Key(last)) if last == name)
+    matches!(path.segments().last(), Some(mixlogic_core::input_error::PathSegment::Key(last)) if last == name)
 }

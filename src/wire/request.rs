@@ -3,15 +3,15 @@
 //! Every struct refuses unknown fields, so a misspelt optional field is an error rather than
 //! a silent default. Conversion into the domain applies the documented defaults.
 
-use crate::domain::allocation::Method;
-use crate::domain::allocation::failures::{FailureModeSpec, FailureSpec, StuckPositionSpec};
-use crate::domain::allocation::problem::{AllocationSpec, WhatIfSpec};
-use crate::domain::allocation::weights::WeightsSpec;
-use crate::domain::dof::Dof;
-use crate::domain::vehicle::{
+use mixlogic_core::allocation::Method;
+use mixlogic_core::allocation::failures::{FailureModeSpec, FailureSpec, StuckPositionSpec};
+use mixlogic_core::allocation::problem::{AllocationSpec, WhatIfSpec};
+use mixlogic_core::allocation::weights::WeightsSpec;
+use mixlogic_core::dof::Dof;
+use mixlogic_core::vehicle::{
     AeroSpec, EngineSpec, GimbalSpec, InertiaSpec, SurfaceSpec, VehicleSpec,
 };
-use crate::domain::{OptionsSpec, ProblemSpec};
+use mixlogic_core::{OptionsSpec, ProblemSpec};
 use serde::{Deserialize, Deserializer};
 use std::collections::BTreeMap;
 use utoipa::ToSchema;

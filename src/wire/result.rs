@@ -1,14 +1,14 @@
 //! The result document: what `POST /v1/mixing` and `mixlogic compute` return, and the body
 //! of a rank-deficiency refusal.
 
-use crate::domain::MixingReport;
-use crate::domain::allocation::Reconfiguration;
-use crate::domain::allocation::weights::Weights;
-use crate::domain::dof::{Dof, DofSet};
-use crate::domain::effectiveness::OutputLabel;
-use crate::domain::mixing::{Direction, Mixing, RankReport};
-use crate::domain::saturation::SaturationCheck;
 use faer::Mat;
+use mixlogic_core::MixingReport;
+use mixlogic_core::allocation::Reconfiguration;
+use mixlogic_core::allocation::weights::Weights;
+use mixlogic_core::dof::{Dof, DofSet};
+use mixlogic_core::effectiveness::OutputLabel;
+use mixlogic_core::mixing::{Direction, Mixing, RankReport};
+use mixlogic_core::saturation::SaturationCheck;
 use serde::Serialize;
 use serde::ser::{SerializeMap, SerializeSeq};
 use std::sync::Arc;
@@ -73,7 +73,7 @@ fn per_dof_names() -> Schema {
 pub struct OutputDocument {
     /// Flixan's label, e.g. `Dy(engine): 1 Pitch Deflection`.
     #[schema(value_type = String)]
-    pub label: OutputLabel,
+    pub label: Displayed<OutputLabel>,
     /// Name of the engine or surface.
     #[schema(value_type = String)]
     pub effector: Arc<str>,
@@ -165,7 +165,7 @@ pub struct DiagnosticsDocument {
     pub limiting_effector: PerDof<Arc<str>>,
     /// Per DOF, the label of the output that reaches its limit first.
     #[schema(schema_with = per_dof_names)]
-    pub limiting_output: PerDof<OutputLabel>,
+    pub limiting_output: PerDof<Displayed<OutputLabel>>,
 }
 
 /// The saturation check of one demand.
@@ -179,7 +179,7 @@ pub struct SaturationDocument {
     pub utilization: Vec<f64>,
     /// Labels of the outputs whose utilization exceeds 1.
     #[schema(value_type = Vec<String>)]
-    pub saturated: Vec<OutputLabel>,
+    pub saturated: Vec<Displayed<OutputLabel>>,
     /// 1 / max utilization: how far the demand scales before the first saturation; null for
     /// a zero demand.
     pub scale_to_first_saturation: Option<f64>,
@@ -259,10 +259,14 @@ impl Serialize for Row<'_> {
     }
 }
 
-/// A label as a JSON string, written straight into the document.
-impl Serialize for OutputLabel {
+/// A value written as the JSON string of its `Display`, straight into the document (an
+/// output's label, a cache key): no `String` is made for it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Displayed<T>(pub T);
+
+impl<T: std::fmt::Display> Serialize for Displayed<T> {
     fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        serializer.collect_str(self)
+        serializer.collect_str(&self.0)
     }
 }
 
@@ -287,7 +291,7 @@ impl SaturationDocument {
             saturated: check
                 .saturated
                 .iter()
-                .map(|&i| outputs[i].label())
+                .map(|&i| Displayed(outputs[i].label()))
                 .collect(),
             scale_to_first_saturation: check.scale_to_first_saturation,
             achieved: check.achieved.clone(),
@@ -304,7 +308,7 @@ impl OutputDocument {
             .iter()
             .enumerate()
             .map(|(index, output)| OutputDocument {
-                label: output.label(),
+                label: Displayed(output.label()),
                 effector: Arc::clone(&output.effector_name),
                 kind: output.kind.name(),
                 max: output.max,
@@ -340,7 +344,7 @@ impl DiagnosticsDocument {
                 diagnostics
                     .limiting_output
                     .iter()
-                    .map(|&i| outputs[i].label()),
+                    .map(|&i| Displayed(outputs[i].label())),
             ),
         }
     }

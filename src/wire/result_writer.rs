@@ -85,7 +85,7 @@ fn write_output(
     } = output;
     label.clear();
     // Writing into a String cannot fail.
-    let _ = write!(label, "{output_label}");
+    let _ = write!(label, "{}", output_label.0);
     out.extend_from_slice(b"{\"label\":");
     string(out, label)?;
     out.extend_from_slice(b",\"effector\":");
@@ -165,9 +165,9 @@ fn rows(out: &mut Vec<u8>, matrix: &Mat<f64>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::domain::compute;
     use crate::wire::parse::parse_problem;
     use crate::wire::request::MixingRequest;
+    use mixlogic_core::compute;
     use serde_json::{Value, json};
 
     /// The document of `request` by both writers.

@@ -6,7 +6,7 @@
 //!
 //! Kn_w = W⁻¹Aᵀ(AW⁻¹Aᵀ)⁻¹ = W^(−1/2)·pinv(A·W^(−1/2)),
 //!
-//! is formed from the right-hand side through [`crate::domain::mixing::mix`] (its SVD,
+//! is formed from the right-hand side through [`crate::mixing::mix`] (its SVD,
 //! never the normal equations), and Kmix_w = D_max·Kn_w. It still satisfies A·Kn_w = I
 //! (eq. 6.5): weights only redistribute effort, so a heavily weighted effector (an RCS jet
 //! that wastes propellant) is used less without being removed.
@@ -17,9 +17,9 @@
 //! demand cannot be met exactly: in weighted least squares (W_v of Härkegård 2002) and in
 //! the redistributed pseudo-inverse once the free effectors no longer span every DOF.
 
-use crate::domain::dof::{Dof, DofSet};
-use crate::domain::effectiveness::Effectiveness;
-use crate::domain::input_error::{Faults, FieldPath, InputErrors};
+use crate::dof::{Dof, DofSet};
+use crate::effectiveness::Effectiveness;
+use crate::input_error::{Faults, FieldPath, InputErrors};
 
 use super::tolerances::WEIGHT_RANGE;
 

@@ -1,9 +1,9 @@
 //! The named tolerances and bounds of constrained allocation, in one place beside the
-//! domain's own [`crate::domain::tolerances`] (whose [`SATURATION_SLACK`] and
+//! domain's own [`crate::tolerances`] (whose [`SATURATION_SLACK`] and
 //! [`default_rank_tolerance`] are reused here).
 //!
-//! [`SATURATION_SLACK`]: crate::domain::tolerances::SATURATION_SLACK
-//! [`default_rank_tolerance`]: crate::domain::tolerances::default_rank_tolerance
+//! [`SATURATION_SLACK`]: crate::tolerances::SATURATION_SLACK
+//! [`default_rank_tolerance`]: crate::tolerances::default_rank_tolerance
 
 /// A demand counts as attainable when the largest multiple λ of it that admissible commands
 /// reach (the direct-allocation linear program) is at least `1 − this`: λ·d then lies within

@@ -1,6 +1,6 @@
 //! A labelled CSV table of Kmix: one row per output, one column per DOF.
 
-use crate::domain::MixingReport;
+use crate::MixingReport;
 use std::fmt::Write;
 
 /// Quotes a field when it holds a comma, quote or line break (RFC 4180).

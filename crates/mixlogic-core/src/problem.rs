@@ -1,31 +1,15 @@
-//! The pure domain core: vehicle model → effectiveness matrix → mixing logic, diagnostics
-//! and saturation. No I/O, no HTTP, no JSON: requests arrive as [`ProblemSpec`] and leave as
-//! [`MixingReport`] or [`MixingError`].
-//!
-//! Equation numbers refer to the specification, `effector-combination-logic.md` (Flixan's
-//! section 7).
+//! A mixing request, checked, and everything computed for it: A (eq. 6.3), Kmix (eq. 6.4)
+//! reconfigured for failures and weights, diagnostics and saturation checks.
 
-pub mod allocation;
-pub mod dof;
-pub mod effectiveness;
-mod householder;
-pub mod input_error;
-pub mod mixing;
-pub mod saturation;
-mod small_svd;
-pub mod tolerances;
-pub mod trajectory;
-pub mod vehicle;
-
-use allocation::Reconfiguration;
-use allocation::allocator::reconfigure;
-use allocation::failures::{FailureSpec, Failures};
-use allocation::weights::{Weights, WeightsSpec};
-use dof::{Dof, DofSet};
-use input_error::{Faults, FieldPath, InputErrors};
-use mixing::{Mixing, MixingError, MixingOptions};
-use saturation::SaturationCheck;
-use vehicle::{Vehicle, VehicleSpec};
+use crate::allocation::Reconfiguration;
+use crate::allocation::allocator::reconfigure;
+use crate::allocation::failures::{FailureSpec, Failures};
+use crate::allocation::weights::{Weights, WeightsSpec};
+use crate::dof::{Dof, DofSet};
+use crate::input_error::{Faults, FieldPath, InputErrors};
+use crate::mixing::{Mixing, MixingError, MixingOptions};
+use crate::saturation::SaturationCheck;
+use crate::vehicle::{Vehicle, VehicleSpec};
 
 /// Numerical settings as requested, `None` meaning the default.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -130,7 +114,7 @@ impl MixingProblem {
             || !spec.weights.dof_weights.is_empty();
         let adjustments = match (&dofs, &vehicle) {
             (Some(dofs), Some(vehicle)) if adjusted => {
-                let effectiveness = effectiveness::effectiveness(vehicle, *dofs);
+                let effectiveness = crate::effectiveness::effectiveness(vehicle, *dofs);
                 let failures = faults.take(&root, Failures::new(&effectiveness, &spec.failures));
                 let weights = faults.take(&root, Weights::new(&effectiveness, &spec.weights));
                 // Nothing failed and every weight 1 is the plain problem: same result, same key.
@@ -208,9 +192,9 @@ pub struct MixingReport {
 /// Computes the mixing logic of `problem`: A (eq. 6.3), Kmix (eq. 6.4) reconfigured for its
 /// failures and weights, diagnostics and the saturation checks of its demands.
 pub fn compute(problem: &MixingProblem) -> Result<MixingReport, MixingError> {
-    let effectiveness = effectiveness::effectiveness(&problem.vehicle, problem.dofs);
+    let effectiveness = crate::effectiveness::effectiveness(&problem.vehicle, problem.dofs);
     let (mixing, reconfiguration) = match &problem.adjustments {
-        None => (mixing::mix(effectiveness, &problem.options)?, None),
+        None => (crate::mixing::mix(effectiveness, &problem.options)?, None),
         Some(Adjustments { failures, weights }) => {
             let reconfiguration = reconfigure(&effectiveness, failures, weights, &problem.options)?;
             let mixing = Mixing {

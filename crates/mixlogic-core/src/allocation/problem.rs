@@ -6,10 +6,10 @@ use super::failures::Failures;
 use super::weights::Weights;
 use super::what_if::{FailureWhatIf, failure_what_if};
 use super::{Allocation, AllocationError, AllocationOptions, Allocator, Method};
-use crate::domain::effectiveness::{Effectiveness, effectiveness};
-use crate::domain::input_error::InputErrors;
-use crate::domain::mixing::MixingError;
-use crate::domain::{Adjustments, MixingProblem, ProblemSpec};
+use crate::effectiveness::{Effectiveness, effectiveness};
+use crate::input_error::InputErrors;
+use crate::mixing::MixingError;
+use crate::{Adjustments, MixingProblem, ProblemSpec};
 
 /// An allocation request as stated, not yet checked.
 #[derive(Debug, Clone, PartialEq)]

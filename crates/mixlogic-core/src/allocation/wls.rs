@@ -32,7 +32,7 @@ use super::allocator::Progress;
 use super::linear_algebra::{StepWorkspace, norm, regularized_step};
 use super::tolerances::WLS_MULTIPLIER_RELATIVE;
 use super::{Allocation, AllocationError, Allocator, Method};
-use crate::domain::tolerances::SATURATION_SLACK;
+use crate::tolerances::SATURATION_SLACK;
 
 /// Which bound holds an output in the working set.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

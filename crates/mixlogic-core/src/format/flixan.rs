@@ -1,6 +1,6 @@
 //! Flixan's `.Qdr` gain-matrix listing, as in the seed's section 7.8.
 
-use crate::domain::MixingReport;
+use crate::MixingReport;
 use std::fmt::Write;
 
 /// A number in Fortran `E19.12` style, as Flixan prints it: `0.332385989120E+00`,

@@ -1,6 +1,6 @@
 //! A MATLAB `.m` assignment of Kmix with its labels as comments.
 
-use crate::domain::MixingReport;
+use crate::MixingReport;
 use std::fmt::Write;
 
 /// A valid MATLAB identifier made from `name` (letters, digits, underscores, starting with a

@@ -5,7 +5,7 @@
 use super::allocator::Progress;
 use super::linear_algebra::{times_columns, weighted_least_squares_solve};
 use super::{Allocation, AllocationError, Allocator, Method};
-use crate::domain::tolerances::SATURATION_SLACK;
+use crate::tolerances::SATURATION_SLACK;
 
 impl Allocator {
     /// Iterates u_F = W_u⁻¹·pinv(W_v·A_F·W_u⁻¹)·W_v·r_F over the free set F, starting from

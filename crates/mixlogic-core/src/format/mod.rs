@@ -18,7 +18,7 @@ pub enum TextFormat {
 
 impl TextFormat {
     /// Renders `report` in this format.
-    pub fn render(self, report: &crate::domain::MixingReport) -> String {
+    pub fn render(self, report: &crate::MixingReport) -> String {
         match self {
             TextFormat::Flixan => to_flixan(report),
             TextFormat::Csv => to_csv(report),

@@ -2,7 +2,7 @@
 //! pseudo-inverse of a column subset and the regularized least-squares step of weighted
 //! least squares.
 
-use crate::domain::tolerances::default_rank_tolerance;
+use crate::tolerances::default_rank_tolerance;
 use faer::Mat;
 
 /// y = M·x over the columns listed in `columns` (x holds one value per listed column).

@@ -3,13 +3,13 @@
 //!
 //! Everything works in normalized commands u (u_i = δ_i/δ_i,max, |u_i| ≤ 1, the input of
 //! eq. 6.3), so that the limits are the unit box and A is the normalized effectiveness of
-//! [`crate::domain::effectiveness`]; physical commands δ_i = u_i·δ_i,max (rad or fraction)
+//! [`crate::effectiveness`]; physical commands δ_i = u_i·δ_i,max (rad or fraction)
 //! are reported beside them.
 //!
 //! The flow: check the request's [`failures::FailureSpec`]s and [`weights::WeightsSpec`]
-//! against an [`Effectiveness`](crate::domain::effectiveness::Effectiveness), prepare an
+//! against an [`Effectiveness`](crate::effectiveness::Effectiveness), prepare an
 //! [`Allocator`] (which reconfigures Kn on the effectors left and fails with
-//! [`MixingError::RankDeficient`](crate::domain::mixing::MixingError) when they no longer
+//! [`MixingError::RankDeficient`](crate::mixing::MixingError) when they no longer
 //! span the DOFs), then allocate demands by a [`Method`], ask for the [`attainable`]
 //! accelerations, or enumerate failures with [`what_if::failure_what_if`].
 
@@ -29,8 +29,8 @@ pub mod wls;
 
 pub use allocator::{Allocation, Allocator, Reconfiguration};
 
-use crate::domain::input_error::{Faults, FieldPath, InputErrors};
-use crate::domain::mixing::MixingOptions;
+use crate::input_error::{Faults, FieldPath, InputErrors};
+use crate::mixing::MixingOptions;
 use tolerances::{
     DEFAULT_WLS_GAMMA, DEFAULT_WLS_MAX_ITERATIONS, MAX_WLS_ITERATIONS, WLS_GAMMA_RANGE,
 };

@@ -9,7 +9,7 @@
 use super::linear_algebra::norm;
 use super::tolerances::{POLYTOPE_PLANE_SLACK, POLYTOPE_VERTEX_SLACK};
 use super::{AllocationError, Allocator};
-use crate::domain::dof::Dof;
+use crate::dof::Dof;
 use faer::Mat;
 
 /// The authority along one DOF axis.

@@ -8,9 +8,9 @@ use super::tolerances::{ATTAINABLE_SCALE_SLACK, ATTAINED_RELATIVE_ERROR};
 use super::weights::Weights;
 use super::wls::WlsWarmStart;
 use super::{AllocationError, AllocationOptions, Method};
-use crate::domain::effectiveness::Effectiveness;
-use crate::domain::mixing::{Diagnostics, MixingError, MixingOptions, mix, saturation_limits};
-use crate::domain::tolerances::SATURATION_SLACK;
+use crate::effectiveness::Effectiveness;
+use crate::mixing::{Diagnostics, MixingError, MixingOptions, mix, saturation_limits};
+use crate::tolerances::SATURATION_SLACK;
 use faer::Mat;
 
 /// The pseudo-inverse on the effectors left after failures, with the disturbance of the

@@ -14,8 +14,8 @@
 use super::allocator::reconfigure;
 use super::failures::Failures;
 use super::weights::Weights;
-use crate::domain::effectiveness::{Effectiveness, EffectorRef};
-use crate::domain::mixing::{Direction, MixingError, MixingOptions};
+use crate::effectiveness::{Effectiveness, EffectorRef};
+use crate::mixing::{Direction, MixingError, MixingOptions};
 use std::cmp::Ordering;
 
 /// What one failure case does.

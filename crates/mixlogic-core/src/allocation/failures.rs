@@ -19,9 +19,9 @@
 //!
 //! Each |u| must be ≤ 1: an actuator cannot stick beyond its own limit.
 
-use crate::domain::effectiveness::{Effectiveness, OutputKind};
-use crate::domain::input_error::{Faults, FieldPath, InputErrors};
-use crate::domain::tolerances::SATURATION_SLACK;
+use crate::effectiveness::{Effectiveness, OutputKind};
+use crate::input_error::{Faults, FieldPath, InputErrors};
+use crate::tolerances::SATURATION_SLACK;
 
 /// Where a stuck effector is held, each position `None` meaning 0.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -262,8 +262,8 @@ fn resolve_stuck(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::domain::dof::{Dof, DofSet};
-    use crate::domain::effectiveness::{EffectorRef, Output};
+    use crate::dof::{Dof, DofSet};
+    use crate::effectiveness::{EffectorRef, Output};
     use faer::Mat;
 
     fn output(kind: OutputKind, effector: &str, max: f64) -> Output {

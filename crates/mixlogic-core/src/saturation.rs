@@ -25,7 +25,7 @@ pub struct SaturationCheck {
 impl Mixing {
     /// Checks `demand` as the linear law u = base + Kn·demand serves it after a
     /// reconfiguration: `base` holds one normalized command per output
-    /// ([`Reconfiguration::base_command`](crate::domain::allocation::Reconfiguration::base_command):
+    /// ([`Reconfiguration::base_command`](crate::allocation::Reconfiguration::base_command):
     /// failed outputs at their held position, free ones at the offset cancelling the stuck
     /// outputs' disturbance). The commands are δmax·u, the achieved accelerations
     /// A·clip(u, −1, 1) (the stuck outputs' disturbance included), and the scale to the first

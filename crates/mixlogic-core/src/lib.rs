@@ -1,0 +1,26 @@
+//! mixlogic-core: the pure core of mixlogic. Vehicle model → effectiveness matrix →
+//! mixing logic, diagnostics, saturation, constrained allocation, trajectory continuity and
+//! the text renderings of a result. No I/O, no HTTP, no serialization: requests arrive as
+//! [`ProblemSpec`] and leave as [`MixingReport`] or [`MixingError`](mixing::MixingError).
+//!
+//! Equation numbers (eq. 6.4) are those of `docs/method.md`, which follows Flixan's
+//! chapter 7, *Effector Combination Logic*.
+
+pub mod allocation;
+pub mod canonical;
+pub mod dof;
+pub mod effectiveness;
+pub mod format;
+mod householder;
+pub mod input_error;
+pub mod mixing;
+mod problem;
+pub mod saturation;
+mod small_svd;
+pub mod tolerances;
+pub mod trajectory;
+pub mod vehicle;
+
+pub use problem::{
+    Adjustments, MixingProblem, MixingReport, OptionsSpec, ProblemSpec, Reconfigured, compute,
+};
