@@ -8,6 +8,7 @@ use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use mixlogic::cache::CachedResult;
 use mixlogic::wire::parse::{Checkable, parse_problem, parse_well_formed};
 use mixlogic::wire::request::MixingRequest;
+use mixlogic::wire::result_writer::write_result_document;
 use mixlogic_core::effectiveness::effectiveness;
 use mixlogic_core::mixing::mix;
 use mixlogic_core::{MixingProblem, ProblemSpec, compute};
@@ -81,7 +82,10 @@ fn bytes_to_json(c: &mut Criterion) {
                 let document: MixingRequest = parse_well_formed(black_box(&bytes)).expect("parses");
                 let problem = document.check().expect("valid");
                 let result = CachedResult::new(compute(&problem).expect("full rank"));
-                result.document().expect("serializes").len()
+                result
+                    .document(write_result_document)
+                    .expect("serializes")
+                    .len()
             })
         });
     }
@@ -101,7 +105,12 @@ fn result_document(c: &mut Criterion) {
         group.bench_function(&name, |b| {
             b.iter_batched(
                 || CachedResult::new(report.clone()),
-                |result| result.document().expect("serializes").len(),
+                |result| {
+                    result
+                        .document(write_result_document)
+                        .expect("serializes")
+                        .len()
+                },
                 BatchSize::SmallInput,
             )
         });

@@ -75,10 +75,16 @@ fn main() -> ExitCode {
                 ExitCode::from(1)
             }
         },
-        Command::Openapi => {
-            print!("{}", mixlogic::http::openapi_json());
-            ExitCode::SUCCESS
-        }
+        Command::Openapi => match mixlogic::http::openapi_json() {
+            Ok(spec) => {
+                print!("{spec}");
+                ExitCode::SUCCESS
+            }
+            Err(error) => {
+                eprintln!("mixlogic openapi: cannot write the spec: {error}");
+                ExitCode::from(1)
+            }
+        },
         Command::Healthcheck { addr } => match mixlogic::healthcheck::check(&addr) {
             Ok(()) => ExitCode::SUCCESS,
             Err(error) => {

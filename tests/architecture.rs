@@ -1,13 +1,14 @@
 //! The layering of ARCHITECTURE.md is the crate graph: `mixlogic-core` cannot import the
 //! service's modules, since it does not depend on the `mixlogic` crate. What it may depend
-//! on is checked here, from Cargo's own account of the workspace: faer and nothing else, so
-//! that no HTTP, async, serialization or OpenAPI crate ever enters the core.
+//! on is checked here, from Cargo's own account of the workspace: faer, and thiserror's
+//! derive for its errors, so that no HTTP, async, serialization or OpenAPI crate ever
+//! enters the core.
 
 use serde_json::Value;
 use std::process::Command;
 
 #[test]
-fn the_core_depends_on_faer_alone() {
+fn the_core_depends_on_faer_and_thiserror_alone() {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_string());
     let output = Command::new(cargo)
         .args([
@@ -40,5 +41,5 @@ fn the_core_depends_on_faer_alone() {
         .map(|dependency| dependency["name"].as_str().expect("a name"))
         .collect();
     normal.sort_unstable();
-    assert_eq!(normal, ["faer"]);
+    assert_eq!(normal, ["faer", "thiserror"]);
 }

@@ -15,7 +15,7 @@ fn committed_path() -> PathBuf {
 
 #[test]
 fn the_committed_spec_matches_the_code() {
-    let generated = mixlogic::http::openapi_json();
+    let generated = mixlogic::http::openapi_json().expect("the spec serializes");
     let path = committed_path();
     if std::env::var_os("MIXLOGIC_UPDATE_OPENAPI").is_some() {
         std::fs::write(&path, &generated).expect("openapi/openapi.json is writable");
@@ -32,7 +32,9 @@ fn the_committed_spec_matches_the_code() {
 /// Every property of every schema says what it means.
 #[test]
 fn every_schema_field_is_documented() {
-    let spec: Value = serde_json::from_str(&mixlogic::http::openapi_json()).expect("JSON");
+    let spec: Value =
+        serde_json::from_str(&mixlogic::http::openapi_json().expect("the spec serializes"))
+            .expect("JSON");
     let schemas = spec["components"]["schemas"].as_object().expect("schemas");
     let mut undocumented = Vec::new();
     for (name, schema) in schemas {

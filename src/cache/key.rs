@@ -23,7 +23,7 @@ const ENCODING_CAPACITY: usize = 2048;
 
 /// A 256-bit BLAKE3 digest, written as 64 lower-case hex digits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct CacheKey([u8; 32]);
+pub struct CacheKey(blake3::Hash);
 
 impl CacheKey {
     /// The key of `problem`.
@@ -33,20 +33,19 @@ impl CacheKey {
     pub fn of(problem: &MixingProblem) -> Self {
         let mut encoding = Vec::with_capacity(ENCODING_CAPACITY);
         canonical::encode(METHOD_VERSION, problem, &mut encoding);
-        Self(*blake3::hash(&encoding).as_bytes())
+        Self(blake3::hash(&encoding))
+    }
+
+    /// The key that is the digest `bytes`.
+    pub fn from_digest(bytes: [u8; 32]) -> Self {
+        Self(blake3::Hash::from_bytes(bytes))
     }
 }
 
+/// The 64 lower-case hex digits of the digest (BLAKE3's own encoding, without allocating).
 impl fmt::Display for CacheKey {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        const DIGITS: &[u8; 16] = b"0123456789abcdef";
-        let mut text = [0u8; 64];
-        for (pair, byte) in text.chunks_exact_mut(2).zip(self.0) {
-            pair[0] = DIGITS[usize::from(byte >> 4)];
-            pair[1] = DIGITS[usize::from(byte & 0x0f)];
-        }
-        // Hex digits are ASCII, so this never fails.
-        f.write_str(std::str::from_utf8(&text).map_err(|_| fmt::Error)?)
+        f.write_str(&self.0.to_hex())
     }
 }
 
@@ -55,26 +54,26 @@ impl fmt::Display for CacheKey {
 /// its tables.
 impl Hash for CacheKey {
     fn hash<H: Hasher>(&self, state: &mut H) {
-        state.write_u64(digest_prefix(&self.0));
+        state.write_u64(digest_prefix(self.0.as_bytes()));
     }
 }
 
 /// A BLAKE3 digest of a request body's bytes, exactly as received: equal bytes make equal
 /// problems, so a body seen before names its [`CacheKey`] without being parsed again.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct BodyDigest([u8; 32]);
+pub struct BodyDigest(blake3::Hash);
 
 impl BodyDigest {
     /// The digest of `body`.
     pub fn of(body: &[u8]) -> Self {
-        Self(*blake3::hash(body).as_bytes())
+        Self(blake3::hash(body))
     }
 }
 
 /// Hashes the digest's first 8 bytes, as [`CacheKey`] does.
 impl Hash for BodyDigest {
     fn hash<H: Hasher>(&self, state: &mut H) {
-        state.write_u64(digest_prefix(&self.0));
+        state.write_u64(digest_prefix(self.0.as_bytes()));
     }
 }
 
@@ -88,21 +87,14 @@ fn digest_prefix(digest: &[u8; 32]) -> u64 {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct NotACacheKey;
 
-/// Parses 64 hex digits (either case).
+/// Parses 64 hex digits (either case), by BLAKE3's own decoder.
 impl FromStr for CacheKey {
     type Err = NotACacheKey;
 
     fn from_str(text: &str) -> Result<Self, Self::Err> {
-        let digits = text.as_bytes();
-        if digits.len() != 64 {
-            return Err(NotACacheKey);
-        }
-        let mut bytes = [0u8; 32];
-        for (byte, pair) in bytes.iter_mut().zip(digits.chunks_exact(2)) {
-            let pair = std::str::from_utf8(pair).map_err(|_| NotACacheKey)?;
-            *byte = u8::from_str_radix(pair, 16).map_err(|_| NotACacheKey)?;
-        }
-        Ok(Self(bytes))
+        blake3::Hash::from_hex(text)
+            .map(Self)
+            .map_err(|_| NotACacheKey)
     }
 }
 

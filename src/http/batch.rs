@@ -12,13 +12,14 @@
 use super::documents::{BatchSummaryDocument, ContinuityReport, PointDocument};
 use super::error::AppError;
 use super::results::Results;
-use crate::cache::{CacheKey, CachedResult, Lookup};
+use crate::cache::{CacheKey, CachedResult};
 use crate::wire::batch::Batch;
 use crate::wire::result::{DiagnosticsDocument, Displayed, OutputDocument, Rows};
 use axum::body::Bytes;
 use axum::http::{HeaderValue, header};
 use axum::response::{IntoResponse, Response};
 use http_body::{Body, Frame};
+use mixlogic_core::mixing::MixingError;
 use mixlogic_core::trajectory::{Continuity, PointState, SummaryBuilder, continuity};
 use std::collections::VecDeque;
 use std::convert::Infallible;
@@ -279,10 +280,7 @@ fn point(results: &Results, batch: &Batch, index: usize, handle: &tokio::runtime
     };
     match handle.block_on(results.lookup(&problem)) {
         Ok((key, lookup)) => {
-            let (result, cached) = match lookup {
-                Lookup::Hit(result) => (result, true),
-                Lookup::Miss(result) => (result, false),
-            };
+            let (result, cached) = lookup.into_parts();
             let state = PointState::of(&result.report.mixing);
             Point {
                 t,
@@ -296,16 +294,16 @@ fn point(results: &Results, batch: &Batch, index: usize, handle: &tokio::runtime
         }
         Err((key, error)) => {
             let state = match &error {
-                AppError::RankDeficient(document) => PointState::RankDeficient {
-                    rank: document.rank,
-                },
-                _ => PointState::Invalid,
+                MixingError::RankDeficient { report, .. } => {
+                    PointState::RankDeficient { rank: report.rank }
+                }
+                MixingError::NoConvergence => PointState::Invalid,
             };
             Point {
                 t,
                 found: Err(Refused {
                     key: Some(key),
-                    error,
+                    error: AppError::from(error),
                 }),
                 state,
             }

@@ -7,6 +7,7 @@ use axum::Json;
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use mixlogic_core::input_error::InputErrors;
+use mixlogic_core::mixing::{Direction, MixingError, RankReport, describe_rank_deficiency};
 use serde::Serialize;
 use utoipa::openapi::RefOr;
 use utoipa::openapi::schema::{AnyOfBuilder, Ref, Schema};
@@ -15,10 +16,12 @@ use utoipa::{PartialSchema, ToSchema};
 /// Seconds a client is asked to wait after a 503 before it tries again.
 pub const RETRY_AFTER_SECONDS: u32 = 1;
 
-/// Why a request was not answered with a result.
-#[derive(Debug, Clone)]
+/// Why a request was not answered with a result. Its `Display` is the problem document's
+/// `detail`.
+#[derive(Debug, Clone, thiserror::Error)]
 pub enum AppError {
     /// 400: the body is not JSON at all.
+    #[error("not valid JSON at line {line} column {column}: {message}")]
     NotJson {
         /// What the JSON parser said.
         message: String,
@@ -28,29 +31,60 @@ pub enum AppError {
         column: usize,
     },
     /// 400: the query string names an unknown parameter or value.
+    #[error("{0}")]
     BadQuery(String),
     /// 400: the body could not be read (the client stopped sending it).
+    #[error("the connection ended before the whole body arrived")]
     BodyUnreadable,
     /// 404: no such route, or no such cached result.
+    #[error("{0}")]
     NotFound(String),
     /// 405: the route exists, the method does not.
+    #[error("this route does not answer this method; see the Allow header")]
     MethodNotAllowed,
     /// 406: none of the `Accept`ed media types can be produced.
+    #[error(
+        "the result is available as application/json, text/csv, text/x-matlab or text/plain \
+         (Flixan listing)"
+    )]
     NotAcceptable,
     /// 408: the request took longer than the request timeout.
+    #[error("the request was not complete within the request timeout")]
     Timeout,
     /// 413: the body exceeds the limit, in bytes.
+    #[error("the body exceeds the limit of {limit} bytes")]
     PayloadTooLarge { limit: usize },
     /// 415: the body is not declared as JSON.
+    #[error("{}", unsupported_media_type(found.as_deref()))]
     UnsupportedMediaType { found: Option<String> },
     /// 422: the JSON breaks the schema or the rules.
+    #[error("{} fault(s) in the request; see `errors`", .0.len())]
     Invalid(InputErrors),
     /// 422: the effectors cannot reach every demanded direction.
-    RankDeficient(Box<RankDeficiencyDocument>),
+    #[error("{}", describe_rank_deficiency(&.0.report, &.0.unreachable))]
+    RankDeficient(Box<RankDeficiency>),
     /// 503: too many requests at once.
+    #[error("too many requests at once; try again in {RETRY_AFTER_SECONDS} second(s)")]
     Overloaded,
-    /// 500: a bug. The cause is logged, never sent.
+    /// 500: a bug. The cause is logged, never sent: it is not part of the `Display`.
+    #[error("the service failed on this request; the failure was logged")]
     Internal(String),
+}
+
+/// The rank facts of a rank-deficient request.
+#[derive(Debug, Clone)]
+pub struct RankDeficiency {
+    /// The singular values and the rank they give.
+    pub report: RankReport,
+    /// A basis of the directions no effector reaches.
+    pub unreachable: Vec<Direction>,
+}
+
+fn unsupported_media_type(found: Option<&str>) -> String {
+    match found {
+        Some(found) => format!("the body must be application/json, not `{found}`"),
+        None => "the body must be application/json; the request has no Content-Type".to_string(),
+    }
 }
 
 /// One input fault.
@@ -140,6 +174,23 @@ impl ProblemBody {
     }
 }
 
+/// A rank deficiency is the client's (422, with the diagnostics); a decomposition that does
+/// not converge is a bug (500).
+impl From<MixingError> for AppError {
+    fn from(error: MixingError) -> Self {
+        match error {
+            MixingError::RankDeficient {
+                report,
+                unreachable,
+            } => AppError::RankDeficient(Box::new(RankDeficiency {
+                report,
+                unreachable,
+            })),
+            MixingError::NoConvergence => AppError::Internal(error.to_string()),
+        }
+    }
+}
+
 impl From<RequestError> for AppError {
     fn from(error: RequestError) -> Self {
         match error {
@@ -176,91 +227,46 @@ impl AppError {
         }
     }
 
-    /// The problem document of this error.
-    pub fn document(&self) -> ProblemBody {
-        let (problem_type, title, detail) = match self {
-            AppError::NotJson {
-                message,
-                line,
-                column,
-            } => (
-                "urn:mixlogic:problem:not-json",
-                "The body is not JSON",
-                format!("not valid JSON at line {line} column {column}: {message}"),
-            ),
-            AppError::BadQuery(detail) => (
-                "urn:mixlogic:problem:bad-query",
-                "Bad query string",
-                detail.clone(),
-            ),
+    /// The problem type (a stable URI for programs to switch on) and title of this error.
+    fn kind(&self) -> (&'static str, &'static str) {
+        match self {
+            AppError::NotJson { .. } => ("urn:mixlogic:problem:not-json", "The body is not JSON"),
+            AppError::BadQuery(_) => ("urn:mixlogic:problem:bad-query", "Bad query string"),
             AppError::BodyUnreadable => (
                 "urn:mixlogic:problem:body-unreadable",
                 "The body could not be read",
-                "the connection ended before the whole body arrived".to_string(),
             ),
-            AppError::NotFound(detail) => (
-                "urn:mixlogic:problem:not-found",
-                "Not found",
-                detail.clone(),
-            ),
+            AppError::NotFound(_) => ("urn:mixlogic:problem:not-found", "Not found"),
             AppError::MethodNotAllowed => (
                 "urn:mixlogic:problem:method-not-allowed",
                 "Method not allowed",
-                "this route does not answer this method; see the Allow header".to_string(),
             ),
-            AppError::NotAcceptable => (
-                "urn:mixlogic:problem:not-acceptable",
-                "Not acceptable",
-                "the result is available as application/json, text/csv, text/x-matlab or \
-                 text/plain (Flixan listing)"
-                    .to_string(),
-            ),
-            AppError::Timeout => (
-                "urn:mixlogic:problem:timeout",
-                "Request timeout",
-                "the request was not complete within the request timeout".to_string(),
-            ),
-            AppError::PayloadTooLarge { limit } => (
+            AppError::NotAcceptable => ("urn:mixlogic:problem:not-acceptable", "Not acceptable"),
+            AppError::Timeout => ("urn:mixlogic:problem:timeout", "Request timeout"),
+            AppError::PayloadTooLarge { .. } => (
                 "urn:mixlogic:problem:payload-too-large",
                 "Payload too large",
-                format!("the body exceeds the limit of {limit} bytes"),
             ),
-            AppError::UnsupportedMediaType { found } => (
+            AppError::UnsupportedMediaType { .. } => (
                 "urn:mixlogic:problem:unsupported-media-type",
                 "Unsupported media type",
-                match found {
-                    Some(found) => format!("the body must be application/json, not `{found}`"),
-                    None => "the body must be application/json; the request has no \
-                             Content-Type"
-                        .to_string(),
-                },
             ),
-            AppError::Invalid(errors) => (
+            AppError::Invalid(_) => (
                 "urn:mixlogic:problem:invalid-request",
                 "The request breaks the schema or the rules",
-                format!("{} fault(s) in the request; see `errors`", errors.len()),
             ),
-            AppError::RankDeficient(document) => (
+            AppError::RankDeficient(_) => (
                 "urn:mixlogic:problem:rank-deficient",
                 "The effectors cannot reach every demanded direction",
-                format!(
-                    "rank {} of {} required; unreachable: {}",
-                    document.rank,
-                    document.required_rank,
-                    document.unreachable.join(", ")
-                ),
             ),
-            AppError::Overloaded => (
-                "urn:mixlogic:problem:overloaded",
-                "Service overloaded",
-                format!("too many requests at once; try again in {RETRY_AFTER_SECONDS} second(s)"),
-            ),
-            AppError::Internal(_) => (
-                "urn:mixlogic:problem:internal",
-                "Internal server error",
-                "the service failed on this request; the failure was logged".to_string(),
-            ),
-        };
+            AppError::Overloaded => ("urn:mixlogic:problem:overloaded", "Service overloaded"),
+            AppError::Internal(_) => ("urn:mixlogic:problem:internal", "Internal server error"),
+        }
+    }
+
+    /// The problem document of this error.
+    pub fn document(&self) -> ProblemBody {
+        let (problem_type, title) = self.kind();
         let errors = match self {
             AppError::Invalid(errors) => errors
                 .iter()
@@ -275,14 +281,17 @@ impl AppError {
             problem_type,
             title,
             status: self.status().as_u16(),
-            detail,
+            detail: self.to_string(),
             errors,
         };
         match self {
-            AppError::RankDeficient(diagnostics) => {
+            AppError::RankDeficient(deficiency) => {
                 ProblemBody::RankDeficient(RankDeficientProblem {
                     problem,
-                    diagnostics: diagnostics.as_ref().clone(),
+                    diagnostics: RankDeficiencyDocument::new(
+                        &deficiency.report,
+                        &deficiency.unreachable,
+                    ),
                 })
             }
             _ => ProblemBody::Plain(problem),

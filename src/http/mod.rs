@@ -129,12 +129,10 @@ pub fn openapi() -> utoipa::openapi::OpenApi {
 }
 
 /// The OpenAPI spec as committed in `openapi/openapi.json`: pretty JSON and a final newline.
-pub fn openapi_json() -> String {
-    let mut text = openapi()
-        .to_pretty_json()
-        .unwrap_or_else(|error| format!("{{\"error\": \"{error}\"}}"));
+pub fn openapi_json() -> Result<String, serde_json::Error> {
+    let mut text = openapi().to_pretty_json()?;
     text.push('\n');
-    text
+    Ok(text)
 }
 
 /// The service's router: the API, `/openapi.json`, `/docs` (Swagger UI, assets built in),

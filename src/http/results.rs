@@ -7,7 +7,7 @@ use super::extract::{IfNoneMatch, Representation, check};
 use crate::cache::{BodyDigest, CacheKey, CachedResult, Lookup, ResultCache};
 use crate::wire::allocation::{AllocateResponse, FailureWhatIfResponse};
 use crate::wire::request::MixingRequest;
-use crate::wire::result::RankDeficiencyDocument;
+use crate::wire::result_writer::write_result_document;
 use axum::Json;
 use axum::body::Body;
 use axum::http::{HeaderName, HeaderValue, StatusCode, header};
@@ -16,7 +16,7 @@ use mixlogic_core::allocation::problem::{
     AllocateError, AllocationProblem, WhatIfProblem, allocate, what_if,
 };
 use mixlogic_core::mixing::MixingError;
-use mixlogic_core::{MixingProblem, MixingReport, compute};
+use mixlogic_core::{MixingProblem, compute};
 use std::sync::Arc;
 
 /// `X-Cache`: `hit` or `miss`.
@@ -29,19 +29,19 @@ pub const X_CACHE: HeaderName = HeaderName::from_static("x-cache");
 /// `Arc`, one.
 #[derive(Debug, Clone)]
 pub struct Results {
-    cache: Arc<ResultCache>,
+    cache: Arc<ResultCache<CachedResult>>,
 }
 
 impl Results {
     /// A service over `cache`.
-    pub fn new(cache: ResultCache) -> Self {
+    pub fn new(cache: ResultCache<CachedResult>) -> Self {
         Self {
             cache: Arc::new(cache),
         }
     }
 
     /// The cache, for its metrics.
-    pub fn cache(&self) -> &ResultCache {
+    pub fn cache(&self) -> &ResultCache<CachedResult> {
         &self.cache
     }
 
@@ -77,15 +77,12 @@ impl Results {
         }
         let lookup = self
             .cache
-            .get_or_compute(key, || computed(&problem))
+            .get_or_compute(key, || compute_entry(&problem))
             .await?;
-        let (result, cached) = match lookup {
-            Lookup::Hit(result) => {
-                self.cache.remember_body(digest, key);
-                (result, true)
-            }
-            Lookup::Miss(result) => (result, false),
-        };
+        let (result, cached) = lookup.into_parts();
+        if cached {
+            self.cache.remember_body(digest, key);
+        }
         represent(&key, &result, cached, representation, etag)
     }
 
@@ -111,9 +108,13 @@ impl Results {
     pub async fn lookup(
         &self,
         problem: &MixingProblem,
-    ) -> Result<(CacheKey, Lookup), (CacheKey, AppError)> {
+    ) -> Result<(CacheKey, Lookup<CachedResult>), (CacheKey, MixingError)> {
         let key = CacheKey::of(problem);
-        match self.cache.get_or_compute(key, || computed(problem)).await {
+        match self
+            .cache
+            .get_or_compute(key, || compute_entry(problem))
+            .await
+        {
             Ok(lookup) => Ok((key, lookup)),
             Err(error) => Err((key, error)),
         }
@@ -125,7 +126,7 @@ impl Results {
         &self,
         problem: &MixingProblem,
     ) -> Result<Json<SaturationResponse>, AppError> {
-        let report = report(problem)?;
+        let report = compute(problem)?;
         Ok(Json(SaturationResponse::new(&report)))
     }
 
@@ -134,9 +135,8 @@ impl Results {
         &self,
         problem: &AllocationProblem,
     ) -> Result<Json<AllocateResponse>, AppError> {
-        let required_rank = problem.problem.dofs.len();
         let report = allocate(problem).map_err(|error| match error {
-            AllocateError::Mixing(error) => mixing_error(error, required_rank),
+            AllocateError::Mixing(error) => AppError::from(error),
             AllocateError::Allocation(error) => AppError::Internal(error.to_string()),
         })?;
         Ok(Json(AllocateResponse::new(
@@ -151,37 +151,15 @@ impl Results {
         problem: &WhatIfProblem,
     ) -> Result<Json<FailureWhatIfResponse>, AppError> {
         let dofs = problem.problem.dofs;
-        let cases = what_if(problem).map_err(|error| mixing_error(error, dofs.len()))?;
+        let cases = what_if(problem)?;
         Ok(Json(FailureWhatIfResponse::new(dofs, &cases)))
     }
 }
 
-/// The refusal for a mixing error of a problem with `required_rank` DOFs.
-fn mixing_error(error: MixingError, required_rank: usize) -> AppError {
-    match error {
-        MixingError::RankDeficient {
-            report,
-            unreachable,
-        } => AppError::RankDeficient(Box::new(RankDeficiencyDocument::new(
-            &report,
-            &unreachable,
-            required_rank,
-        ))),
-        MixingError::NoConvergence => {
-            AppError::Internal("the singular value decomposition did not converge".to_string())
-        }
-    }
-}
-
-/// Computes `problem`. A computation takes microseconds, less than handing it to a blocking
-/// thread would cost, so it runs inline on the async worker without stalling it.
-fn report(problem: &MixingProblem) -> Result<MixingReport, AppError> {
-    compute(problem).map_err(|error| mixing_error(error, problem.dofs.len()))
-}
-
-/// The cache entry of `problem`.
-fn computed(problem: &MixingProblem) -> Result<CachedResult, AppError> {
-    Ok(CachedResult::new(report(problem)?))
+/// The cache entry of `problem`. A computation takes microseconds, less than handing it to a
+/// blocking thread would cost, so it runs inline on the async worker without stalling it.
+fn compute_entry(problem: &MixingProblem) -> Result<CachedResult, MixingError> {
+    compute(problem).map(CachedResult::new)
 }
 
 /// The entity tag of a result's representation: the cache key for JSON, the key and the
@@ -217,7 +195,7 @@ fn represent(
     let (content_type, body) = match representation {
         Representation::Json => {
             let document = result
-                .document()
+                .document(write_result_document)
                 .map_err(|error| AppError::Internal(format!("result document: {error}")))?;
             (
                 "application/json",

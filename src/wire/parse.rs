@@ -8,16 +8,23 @@ use serde::de::DeserializeOwned;
 use serde_json::error::Category;
 
 /// Why a request body was refused.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RequestError {
     /// The body is not JSON at all (or is cut short): no field can be named.
+    #[error("not valid JSON at line {line} column {column}: {message}")]
     Syntax {
         message: String,
         line: usize,
         column: usize,
     },
     /// The body is JSON but breaks the schema or the rules; every fault has its pointer.
+    #[error("invalid request:{}", faults_as_lines(.0))]
     Invalid(InputErrors),
+}
+
+/// One indented line per fault, each `pointer: message`.
+fn faults_as_lines(errors: &InputErrors) -> String {
+    errors.iter().map(|error| format!("\n  {error}")).collect()
 }
 
 /// Parses `bytes` as a document of type `T`, naming the field of the first type or schema

@@ -410,10 +410,12 @@ pub struct RankDeficiencyDocument {
 }
 
 impl RankDeficiencyDocument {
-    pub fn new(report: &RankReport, unreachable: &[Direction], required_rank: usize) -> Self {
+    /// The diagnostics of a rank-deficient A of `report`, whose left null space `unreachable`
+    /// spans: the DOFs required are the rank plus the directions no effector reaches.
+    pub fn new(report: &RankReport, unreachable: &[Direction]) -> Self {
         Self {
             rank: report.rank,
-            required_rank,
+            required_rank: report.rank + unreachable.len(),
             singular_values: report.singular_values.clone(),
             rank_threshold: report.rank_threshold,
             condition_number: report.condition_number,

@@ -10,7 +10,14 @@
 
 use super::result::{MixingDocument, OutputDocument};
 use faer::Mat;
+use mixlogic_core::MixingReport;
 use std::fmt::Write as _;
+
+/// Writes the JSON result document of `report` into `out`: the writer of the cache's
+/// entries.
+pub fn write_result_document(report: &MixingReport, out: &mut Vec<u8>) -> serde_json::Result<()> {
+    write_document(out, &MixingDocument::new(report))
+}
 
 /// Writes `document` into `out` as compact JSON, byte for byte what
 /// `serde_json::to_writer(out, document)` writes.

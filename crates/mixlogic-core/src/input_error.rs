@@ -97,6 +97,8 @@ impl fmt::Display for InputError {
     }
 }
 
+impl std::error::Error for InputError {}
+
 /// Every fault found in one request, in the order they were found (never empty when
 /// returned as an error).
 pub type InputErrors = Vec<InputError>;

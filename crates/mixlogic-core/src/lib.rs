@@ -11,6 +11,7 @@ pub mod canonical;
 pub mod dof;
 pub mod effectiveness;
 pub mod format;
+pub mod heap_size;
 mod householder;
 pub mod input_error;
 pub mod mixing;

@@ -93,10 +93,11 @@ impl Direction {
 }
 
 /// Why no mixing matrix exists for a request.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MixingError {
     /// A does not have full row rank: some demanded direction is reached by no combination of
     /// effectors (fewer effectors than directions, or an axis nothing acts on).
+    #[error("{}", describe_rank_deficiency(report, unreachable))]
     RankDeficient {
         report: RankReport,
         /// An orthonormal basis of the directions no effector reaches (the left null space
@@ -104,7 +105,20 @@ pub enum MixingError {
         unreachable: Vec<Direction>,
     },
     /// The singular value decomposition did not converge.
+    #[error("the singular value decomposition did not converge")]
     NoConvergence,
+}
+
+/// The sentence that says how rank deficient A of `report` is and which directions (a basis
+/// of A's left null space) no effector reaches: `rank 2 of 3 required; unreachable: roll`.
+pub fn describe_rank_deficiency(report: &RankReport, unreachable: &[Direction]) -> String {
+    let described: Vec<String> = unreachable.iter().map(Direction::describe).collect();
+    format!(
+        "rank {} of {} required; unreachable: {}",
+        report.rank,
+        report.rank + unreachable.len(),
+        described.join(", ")
+    )
 }
 
 /// Diagnostics of a full-rank mixing matrix.
