@@ -8,7 +8,7 @@ use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use mixlogic::cache::CachedResult;
 use mixlogic::wire::parse::{Checkable, parse_problem, parse_well_formed};
 use mixlogic::wire::request::MixingRequest;
-use mixlogic::wire::result_writer::write_result_document;
+use mixlogic::wire::response::writer::write_result_document;
 use mixlogic_core::effectiveness::effectiveness;
 use mixlogic_core::mixing::mix;
 use mixlogic_core::{MixingProblem, ProblemSpec, compute};

@@ -2,7 +2,7 @@
 
 use crate::wire::parse::{RequestError, parse_problem};
 use crate::wire::request::MixingRequest;
-use crate::wire::result::MixingDocument;
+use crate::wire::response::mixing::MixingDocument;
 use mixlogic_core::compute;
 use mixlogic_core::format::TextFormat;
 use mixlogic_core::mixing::MixingError;

@@ -7,7 +7,7 @@ use common::fixture_names;
 
 use mixlogic::wire::parse::parse_problem;
 use mixlogic::wire::request::MixingRequest;
-use mixlogic::wire::result::MixingDocument;
+use mixlogic::wire::response::mixing::MixingDocument;
 use mixlogic_core::compute;
 use serde_json::Value;
 use std::path::{Path, PathBuf};

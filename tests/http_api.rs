@@ -7,7 +7,7 @@ use mixlogic::http::app;
 use mixlogic::startup::serve_with;
 use mixlogic::wire::parse::parse_problem;
 use mixlogic::wire::request::MixingRequest;
-use mixlogic::wire::result::MixingDocument;
+use mixlogic::wire::response::mixing::MixingDocument;
 use mixlogic_core::compute;
 use mixlogic_core::format::TextFormat;
 use reqwest::StatusCode;

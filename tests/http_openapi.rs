@@ -73,7 +73,7 @@ fn the_mixing_request_carries_the_shipped_examples() {
     assert!(examples.contains_key("multi_boost_6dof"));
     assert_eq!(
         examples.len(),
-        mixlogic::http::documents::REQUEST_EXAMPLES.len()
+        mixlogic::http::examples::REQUEST_EXAMPLES.len()
     );
     let fixtures = std::fs::read_dir(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures"))
         .expect("fixtures/")

@@ -9,12 +9,13 @@
 //! piling results up. Each chunk also recomputes (from the cache) the point just before it,
 //! so that it can check the continuity of its first point on its own.
 
-use super::documents::{BatchSummaryDocument, ContinuityReport, PointDocument};
 use super::error::AppError;
-use super::results::Results;
+use super::extract::Framing;
+use super::service::MixingService;
 use crate::cache::{CacheKey, CachedResult};
 use crate::wire::batch::Batch;
-use crate::wire::result::{DiagnosticsDocument, Displayed, OutputDocument, Rows};
+use crate::wire::response::batch::{BatchSummaryDocument, ContinuityReport, PointDocument};
+use crate::wire::response::mixing::{DiagnosticsDocument, Displayed, OutputDocument, Rows};
 use axum::body::Bytes;
 use axum::http::{HeaderValue, header};
 use axum::response::{IntoResponse, Response};
@@ -39,24 +40,6 @@ pub fn chunks_in_flight() -> usize {
     2 * std::thread::available_parallelism().map_or(2, usize::from)
 }
 
-/// How a batch answer is framed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Framing {
-    /// One JSON document `{"results": [...], "summary": {...}}`.
-    Json,
-    /// One JSON document per line: the points in order, then `{"summary": {...}}`.
-    NdJson,
-}
-
-impl Framing {
-    fn content_type(self) -> &'static str {
-        match self {
-            Framing::Json => "application/json",
-            Framing::NdJson => "application/x-ndjson",
-        }
-    }
-}
-
 /// What a chunk hands back to the writer: its points, written, and what the summary needs.
 struct ChunkOutcome {
     /// The points' documents, each with the framing's separator (JSON: a comma before
@@ -73,9 +56,9 @@ struct ChunkOutcome {
 const POINT_BYTES: usize = 4608;
 
 /// The answer to a checked batch: a streamed body in `framing`.
-pub fn respond(results: Results, batch: Batch, framing: Framing) -> Response {
+pub fn respond(service: MixingService, batch: Batch, framing: Framing) -> Response {
     let (sender, receiver) = mpsc::channel(chunks_in_flight());
-    tokio::spawn(write_batch(results, Arc::new(batch), framing, sender));
+    tokio::spawn(write_batch(service, Arc::new(batch), framing, sender));
     let mut response = ChannelBody { receiver }.into_response();
     response.headers_mut().insert(
         header::CONTENT_TYPE,
@@ -87,7 +70,7 @@ pub fn respond(results: Results, batch: Batch, framing: Framing) -> Response {
 /// Computes the chunks in order, a bounded number at a time, and sends each as it is done.
 /// Stops early when the client has gone.
 async fn write_batch(
-    results: Results,
+    service: MixingService,
     batch: Arc<Batch>,
     framing: Framing,
     sender: mpsc::Sender<Bytes>,
@@ -109,10 +92,10 @@ async fn write_batch(
         while in_flight.len() < chunks_in_flight() && next < batch.len() {
             let range = next..(next + CHUNK_POINTS).min(batch.len());
             next = range.end;
-            let (results, batch) = (results.clone(), Arc::clone(&batch));
+            let (service, batch) = (service.clone(), Arc::clone(&batch));
             let handle = tokio::runtime::Handle::current();
             in_flight.push_back(tokio::task::spawn_blocking(move || {
-                compute_chunk(&results, &batch, range, framing, &handle)
+                compute_chunk(&service, &batch, range, framing, &handle)
             }));
         }
         let Some(job) = in_flight.pop_front() else {
@@ -154,7 +137,7 @@ struct SummaryLine<'a> {
 
 /// Computes the points of `range` (on a blocking thread) and writes their documents.
 fn compute_chunk(
-    results: &Results,
+    service: &MixingService,
     batch: &Batch,
     range: std::ops::Range<usize>,
     framing: Framing,
@@ -169,9 +152,9 @@ fn compute_chunk(
     let before_chunk = range
         .start
         .checked_sub(1)
-        .map(|before| point(results, batch, before, handle).state);
+        .map(|before| point(service, batch, before, handle).state);
     for index in range {
-        let Point { t, found, state } = point(results, batch, index, handle);
+        let Point { t, found, state } = point(service, batch, index, handle);
         let previous = outcome
             .states
             .last()
@@ -263,7 +246,12 @@ struct Refused {
 }
 
 /// Point `index` of `batch`, through the cache.
-fn point(results: &Results, batch: &Batch, index: usize, handle: &tokio::runtime::Handle) -> Point {
+fn point(
+    service: &MixingService,
+    batch: &Batch,
+    index: usize,
+    handle: &tokio::runtime::Handle,
+) -> Point {
     let t = batch.time(index);
     let problem = match batch.problem(index) {
         Ok(problem) => problem,
@@ -278,7 +266,7 @@ fn point(results: &Results, batch: &Batch, index: usize, handle: &tokio::runtime
             };
         }
     };
-    match handle.block_on(results.lookup(&problem)) {
+    match handle.block_on(service.lookup(&problem)) {
         Ok((key, lookup)) => {
             let (result, cached) = lookup.into_parts();
             let state = PointState::of(&result.report.mixing);
@@ -384,10 +372,11 @@ impl IntoResponse for ChannelBody {
 mod tests {
     use super::{MixedPoint, PointDocument};
     use crate::cache::{CacheKey, CachedResult};
-    use crate::http::documents::{ContinuityReport, REQUEST_EXAMPLES};
+    use crate::http::examples::REQUEST_EXAMPLES;
     use crate::wire::parse::parse_problem;
     use crate::wire::request::MixingRequest;
-    use crate::wire::result::{DiagnosticsDocument, OutputDocument, rows_of};
+    use crate::wire::response::batch::ContinuityReport;
+    use crate::wire::response::mixing::{DiagnosticsDocument, OutputDocument, rows_of};
     use mixlogic_core::compute;
     use mixlogic_core::dof::Dof;
     use mixlogic_core::trajectory::{Continuity, ContinuityFlag};

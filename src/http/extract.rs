@@ -3,11 +3,10 @@
 //! that axum's own rejections never reach a client in their plain-text form.
 
 use super::AppState;
-use super::batch::Framing;
 use super::error::AppError;
 use crate::cache::CacheKey;
 use crate::wire::batch::{Batch, BatchRequest};
-use crate::wire::parse::{Checkable, parse_checked, parse_document, parse_well_formed};
+use crate::wire::parse::{Checkable, parse_checked, parse_document};
 use axum::body::Bytes;
 use axum::extract::{FromRequest, FromRequestParts, Path, Request};
 use axum::http::{HeaderMap, header, request::Parts};
@@ -71,6 +70,24 @@ impl FromRequest<AppState> for CheckedBatch {
     }
 }
 
+/// How a batch answer is framed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Framing {
+    /// One JSON document `{"results": [...], "summary": {...}}`.
+    Json,
+    /// One JSON document per line: the points in order, then `{"summary": {...}}`.
+    NdJson,
+}
+
+impl Framing {
+    pub fn content_type(self) -> &'static str {
+        match self {
+            Framing::Json => "application/json",
+            Framing::NdJson => "application/x-ndjson",
+        }
+    }
+}
+
 /// How the client wants a batch framed, from `Accept`: `application/x-ndjson` streams one
 /// point per line; `application/json`, `*/*` or no `Accept` give one document.
 impl<S: Send + Sync> FromRequestParts<S> for Framing {
@@ -107,20 +124,7 @@ impl<T: Checkable> FromRequest<AppState> for Checked<T> {
 
     async fn from_request(request: Request, state: &AppState) -> Result<Self, AppError> {
         let JsonBody(body) = JsonBody::from_request(request, state).await?;
-        check::<T>(&body).map(Self)
-    }
-}
-
-/// Checks `body` as a `T` document. A well-formed body is parsed by serde_json alone, twice
-/// as fast as with the path tracking that locates a fault; a faulty one is handed to
-/// [`parse_checked`], which parses it again to name the faulty field.
-pub fn check<T: Checkable>(body: &[u8]) -> Result<T::Checked, AppError> {
-    match parse_well_formed::<T>(body) {
-        Some(document) => document.check().map_err(AppError::Invalid),
-        None => Err(parse_checked::<T>(body).err().map_or_else(
-            || AppError::Internal("a body serde_json refused passed the wire parser".to_string()),
-            AppError::from,
-        )),
+        Ok(Self(parse_checked::<T>(&body)?))
     }
 }
 

@@ -2,17 +2,20 @@
 //! what it says. No validation or maths here.
 
 use super::AppState;
-use super::batch::{self, Framing};
-use super::documents::{BatchResponse, MixingResponse, SaturationResponse, StatusDocument};
-use super::error::{AppError, ProblemBody, ProblemDocument};
+use super::batch;
+use super::error::AppError;
 use super::extract::{
-    Checked, CheckedBatch, FormatName, IfNoneMatch, JsonBody, KeyPath, Representation,
+    Checked, CheckedBatch, FormatName, Framing, IfNoneMatch, JsonBody, KeyPath, Representation,
 };
-use crate::wire::allocation::{AllocateResponse, FailureWhatIfResponse};
 use crate::wire::batch::BatchRequest;
 use crate::wire::request::{
     AllocateRequest, FailureWhatIfRequest, MixingRequest, SaturationRequest,
 };
+use crate::wire::response::StatusDocument;
+use crate::wire::response::allocation::{AllocateResponse, FailureWhatIfResponse};
+use crate::wire::response::batch::BatchResponse;
+use crate::wire::response::mixing::{MixingResponse, SaturationResponse};
+use crate::wire::response::problem::{ProblemBody, ProblemDocument};
 use axum::Json;
 use axum::extract::State;
 use axum::http::header;
@@ -65,7 +68,7 @@ pub async fn post_mixing(
     JsonBody(body): JsonBody,
 ) -> Result<Response, AppError> {
     state
-        .results
+        .service
         .mixing(&body, representation, &if_none_match)
         .await
 }
@@ -107,7 +110,7 @@ pub async fn get_mixing(
     if_none_match: IfNoneMatch,
 ) -> Result<Response, AppError> {
     state
-        .results
+        .service
         .cached(key, representation, &if_none_match)
         .await
 }
@@ -120,7 +123,7 @@ pub async fn get_mixing(
     tag = "mixing",
     request_body(content = SaturationRequest, content_type = "application/json",
                  description = "A vehicle, its directions and the demands to check.",
-                 example = json!(super::documents::saturation_example())),
+                 example = json!(super::examples::saturation_example())),
     responses(
         (status = 200, description = "One check per demand.", body = SaturationResponse),
         (status = 400, description = "The body is not JSON.", body = ProblemDocument, content_type = "application/problem+json"),
@@ -135,7 +138,7 @@ pub async fn post_saturation(
     State(state): State<AppState>,
     Checked(problem): Checked<SaturationRequest>,
 ) -> Result<Json<SaturationResponse>, AppError> {
-    state.results.saturation(&problem)
+    state.service.saturation(&problem)
 }
 
 /// Allocates demands inside every effector limit by the chosen method.
@@ -151,7 +154,7 @@ pub async fn post_saturation(
     tag = "allocation",
     request_body(content = AllocateRequest, content_type = "application/json",
                  description = "A vehicle, its directions, the demands and the method.",
-                 example = json!(super::documents::allocate_example())),
+                 example = json!(super::examples::allocate_example())),
     responses(
         (status = 200, description = "One allocation per demand and the attainable accelerations.", body = AllocateResponse),
         (status = 400, description = "The body is not JSON.", body = ProblemDocument, content_type = "application/problem+json"),
@@ -166,7 +169,7 @@ pub async fn post_allocate(
     State(state): State<AppState>,
     Checked(problem): Checked<AllocateRequest>,
 ) -> Result<Json<AllocateResponse>, AppError> {
-    state.results.allocate(&problem)
+    state.service.allocate(&problem)
 }
 
 /// Assesses every single-effector failure (and with `pairs` every pair), worst first.
@@ -195,7 +198,7 @@ pub async fn post_failures(
     State(state): State<AppState>,
     Checked(problem): Checked<FailureWhatIfRequest>,
 ) -> Result<Json<FailureWhatIfResponse>, AppError> {
-    state.results.failures(&problem)
+    state.service.failures(&problem)
 }
 
 /// Computes the mixing logic at every point of a trajectory, in one request.
@@ -234,7 +237,7 @@ pub async fn post_batch(
     framing: Framing,
     CheckedBatch(batch): CheckedBatch,
 ) -> Response {
-    batch::respond(state.results.clone(), batch, framing)
+    batch::respond(state.service.clone(), batch, framing)
 }
 
 /// Liveness: the process answers.
@@ -257,7 +260,7 @@ pub async fn readyz() -> Json<StatusDocument> {
     responses((status = 200, description = "Prometheus text exposition format 0.0.4.",
                body = String, content_type = "text/plain; version=0.0.4")))]
 pub async fn metrics(State(state): State<AppState>) -> Response {
-    let snapshot = state.results.cache().snapshot();
+    let snapshot = state.service.cache().snapshot();
     (
         [(
             header::CONTENT_TYPE,

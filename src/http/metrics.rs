@@ -152,13 +152,13 @@ fn write_cache(text: &mut String, cache: &CacheSnapshot) -> std::fmt::Result {
         (
             "mixlogic_cache_hits_total",
             "counter",
-            "Results served from the cache.",
+            "MixingService served from the cache.",
             hits,
         ),
         (
             "mixlogic_cache_misses_total",
             "counter",
-            "Results computed because they were not cached.",
+            "MixingService computed because they were not cached.",
             misses,
         ),
         (
@@ -176,7 +176,7 @@ fn write_cache(text: &mut String, cache: &CacheSnapshot) -> std::fmt::Result {
         (
             "mixlogic_cache_entries",
             "gauge",
-            "Results held in the cache.",
+            "MixingService held in the cache.",
             entries,
         ),
         (

@@ -3,18 +3,18 @@
 //!
 //! - [`handlers`]: thin route handlers.
 //! - [`extract`]: body, representation, path and precondition extractors.
-//! - [`results`]: the engine behind the cache, and the responses it makes.
+//! - [`service`]: the engine behind the cache, and the responses it makes.
 //! - [`error`]: [`AppError`], the one error type, as RFC 9457 problem documents.
-//! - [`documents`]: response bodies beyond the v1 result document.
+//! - [`examples`]: the request examples of the OpenAPI spec.
 //! - [`metrics`]: request metrics and the Prometheus exposition.
 
 pub mod batch;
-pub mod documents;
 pub mod error;
+pub mod examples;
 pub mod extract;
 pub mod handlers;
 pub mod metrics;
-pub mod results;
+pub mod service;
 
 pub use error::AppError;
 
@@ -25,7 +25,7 @@ use axum::error_handling::HandleErrorLayer;
 use axum::http::{HeaderName, HeaderValue, Method, Request, header};
 use axum::response::IntoResponse;
 use metrics::Metrics;
-use results::{Results, X_CACHE};
+use service::{MixingService, X_CACHE};
 use std::sync::Arc;
 use tower::ServiceBuilder;
 use tower::limit::GlobalConcurrencyLimitLayer;
@@ -48,7 +48,7 @@ use utoipa_swagger_ui::SwaggerUi;
 #[derive(Debug, Clone)]
 pub struct AppState {
     /// The engine behind the cache.
-    pub results: Results,
+    pub service: MixingService,
     /// Request metrics.
     pub metrics: Arc<Metrics>,
     /// Largest accepted request body, bytes.
@@ -104,7 +104,7 @@ fn api() -> (Router<AppState>, utoipa::openapi::OpenApi) {
             utoipa::openapi::RefOr::Ref(_) => None,
         });
     if let Some(content) = body {
-        for (name, text) in documents::REQUEST_EXAMPLES {
+        for (name, text) in examples::REQUEST_EXAMPLES {
             let value: serde_json::Value = serde_json::from_str(text).unwrap_or_default();
             let summary = value["vehicle"]["title"]
                 .as_str()
@@ -139,7 +139,7 @@ pub fn openapi_json() -> Result<String, serde_json::Error> {
 /// problem-document fallbacks for unknown routes and methods, and the middleware.
 pub fn app(config: &Config) -> Router {
     let state = AppState {
-        results: Results::new(ResultCache::new(config.cache)),
+        service: MixingService::new(ResultCache::new(config.cache)),
         metrics: Arc::new(Metrics::default()),
         body_limit_bytes: config.body_limit_bytes,
         batch_body_limit_bytes: config.batch_body_limit_bytes,

@@ -8,7 +8,7 @@ use super::request::{
 };
 use mixlogic_core::dof::{Dof, DofSet};
 use mixlogic_core::input_error::{FieldPath, InputError, InputErrors, PathSegment};
-use mixlogic_core::trajectory::ContinuityOptions;
+use mixlogic_core::trajectory::{ContinuityOptions, ContinuitySpec};
 use mixlogic_core::{MixingProblem, ProblemSpec};
 use serde::{Deserialize, Deserializer};
 use serde_json::Value;
@@ -165,37 +165,20 @@ impl Batch {
                 format!("has {count} points; at most {MAX_BATCH_POINTS} are accepted"),
             ));
         }
-        let mut continuity = ContinuityOptions::default();
-        if let Some(document) = request.continuity {
-            let at = root.clone().key("continuity");
-            if let Some(value) = document.jump_relative_change {
-                if value.is_finite() && value > 0.0 {
-                    continuity.jump_relative_change = value;
-                } else {
-                    faults.push(InputError::new(
-                        at.clone().key("jump_relative_change"),
-                        format!("must be > 0, got {value}"),
-                    ));
-                }
-            }
-            if let Some(value) = document.dominant_gain_fraction {
-                if value > 0.0 && value <= 1.0 {
-                    continuity.dominant_gain_fraction = value;
-                } else {
-                    faults.push(InputError::new(
-                        at.key("dominant_gain_fraction"),
-                        format!("must be in (0, 1], got {value}"),
-                    ));
-                }
-            }
-        }
-        if let Some(level) = request
-            .options
-            .as_ref()
-            .and_then(|options| options.condition_warning)
-        {
-            continuity.condition_warning = level;
-        }
+        let ContinuityDocument {
+            jump_relative_change,
+            dominant_gain_fraction,
+        } = request.continuity.unwrap_or_default();
+        let continuity = ContinuityOptions::new(ContinuitySpec {
+            jump_relative_change,
+            dominant_gain_fraction,
+            condition_warning: request
+                .options
+                .as_ref()
+                .and_then(|options| options.condition_warning),
+        })
+        .map_err(|errors| faults.extend(errors))
+        .unwrap_or_default();
         let listed: Vec<Dof> = request.dofs.iter().copied().map(Dof::from).collect();
         let dofs = DofSet::new(&listed).map_err(|errors| {
             errors

@@ -1,10 +1,8 @@
 //! The v1 JSON contract: request documents, their parsing into the domain with JSON-pointer
 //! faults, and result documents.
 
-pub mod allocation;
 pub mod batch;
 pub mod merge_patch;
 pub mod parse;
 pub mod request;
-pub mod result;
-pub mod result_writer;
+pub mod response;

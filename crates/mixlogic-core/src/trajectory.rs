@@ -9,6 +9,7 @@
 
 use super::dof::{Dof, DofSet};
 use super::effectiveness::{EffectorRef, OutputKind};
+use super::input_error::{Faults, FieldPath, InputErrors};
 use super::mixing::Mixing;
 use super::tolerances::{
     DEFAULT_DOMINANT_GAIN_FRACTION, DEFAULT_JUMP_RELATIVE_CHANGE, SIGNIFICANT_ROW_FRACTION,
@@ -24,6 +25,48 @@ pub struct ContinuityOptions {
     pub dominant_gain_fraction: f64,
     /// The condition-number warning level whose crossing is flagged.
     pub condition_warning: f64,
+}
+
+/// Continuity thresholds as a request states them, `None` meaning the default.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ContinuitySpec {
+    /// See [`ContinuityOptions::jump_relative_change`]; > 0.
+    pub jump_relative_change: Option<f64>,
+    /// See [`ContinuityOptions::dominant_gain_fraction`]; in (0, 1].
+    pub dominant_gain_fraction: Option<f64>,
+    /// The mixing's condition-number warning level (checked with the mixing options).
+    pub condition_warning: Option<f64>,
+}
+
+impl ContinuityOptions {
+    /// Checks `spec` and applies the defaults; faults are located at
+    /// `continuity/jump_relative_change` and `continuity/dominant_gain_fraction`.
+    pub fn new(spec: ContinuitySpec) -> Result<Self, InputErrors> {
+        let mut faults = Faults::default();
+        let at = FieldPath::root().key("continuity");
+        let mut options = Self::default();
+        if let Some(value) = spec.jump_relative_change
+            && faults.positive(|| at.clone().key("jump_relative_change"), value)
+        {
+            options.jump_relative_change = value;
+        }
+        if let Some(value) = spec.dominant_gain_fraction
+            && faults.finite(|| at.clone().key("dominant_gain_fraction"), value)
+        {
+            if value > 0.0 && value <= 1.0 {
+                options.dominant_gain_fraction = value;
+            } else {
+                faults.push(
+                    at.key("dominant_gain_fraction"),
+                    format!("must be in (0, 1], got {value}"),
+                );
+            }
+        }
+        if let Some(level) = spec.condition_warning {
+            options.condition_warning = level;
+        }
+        faults.finish(|| options)
+    }
 }
 
 impl Default for ContinuityOptions {

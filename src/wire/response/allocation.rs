@@ -1,7 +1,7 @@
 //! The result documents of constrained allocation (`POST /v1/allocate`) and of the failure
 //! what-if (`POST /v1/mixing/failures`).
 
-use super::result::{OutputDocument, ReconfigurationDocument};
+use super::mixing::{OutputDocument, ReconfigurationDocument};
 use mixlogic_core::allocation::Allocation;
 use mixlogic_core::allocation::problem::{AllocationReport, Attainable};
 use mixlogic_core::allocation::what_if::{FailureCase, FailureWhatIf};

@@ -8,7 +8,7 @@
 //! written row by row. The small members (diagnostics, warnings, saturation checks,
 //! reconfiguration) are left to serde_json. A test holds the two writers to the same bytes.
 
-use super::result::{MixingDocument, OutputDocument};
+use super::mixing::{MixingDocument, OutputDocument};
 use faer::Mat;
 use mixlogic_core::MixingReport;
 use std::fmt::Write as _;

@@ -428,6 +428,58 @@ impl RankDeficiencyDocument {
     }
 }
 
+/// `POST /v1/mixing` and `GET /v1/mixing/{cache_key}`: the result document with its cache
+/// key.
+///
+/// The service stores the document once and writes `cache_key` and `cached` after it per
+/// response ([`with_cache_fields`]); this type is the schema of that body, and a test holds
+/// the two to the same JSON.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct MixingResponse<'a> {
+    /// The result document.
+    #[serde(flatten)]
+    pub document: MixingDocument<'a>,
+    /// The result's key in the cache: 64 hex digits of a BLAKE3 hash of the validated
+    /// request (defaults applied, DOFs as a set) and the method version. The same request
+    /// gets the same key on every replica; `GET /v1/mixing/{cache_key}` fetches it again.
+    pub cache_key: String,
+    /// Whether the result came from the cache rather than being computed for this request.
+    pub cached: bool,
+}
+
+/// `POST /v1/saturation`: the saturation check of every demand.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct SaturationResponse {
+    /// The controlled directions in canonical order (roll, pitch, yaw, ax, ay, az): the
+    /// order of every `demand` and `achieved`.
+    pub dofs: Vec<&'static str>,
+    /// One per command, in the order of every `commands` and `utilization`.
+    pub outputs: Vec<OutputDocument>,
+    /// One check per demand, in request order.
+    pub saturation: Vec<SaturationDocument>,
+    /// Sentences about the vehicle and the matrix worth a look.
+    pub warnings: Vec<String>,
+}
+
+impl SaturationResponse {
+    /// The saturation part of `report`.
+    pub fn new(report: &MixingReport) -> Self {
+        let MixingDocument {
+            dofs,
+            outputs,
+            saturation,
+            warnings,
+            ..
+        } = MixingDocument::new(report);
+        Self {
+            dofs,
+            outputs,
+            saturation: saturation.unwrap_or_default(),
+            warnings: warnings.to_vec(),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

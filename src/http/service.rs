@@ -1,23 +1,29 @@
 //! Between the handlers and the engine: computes or fetches a result through the cache and
 //! writes it in the negotiated representation with its cache headers.
 
-use super::documents::{SaturationResponse, with_cache_fields};
 use super::error::AppError;
-use super::extract::{IfNoneMatch, Representation, check};
+use super::extract::{IfNoneMatch, Representation};
 use crate::cache::{BodyDigest, CacheKey, CachedResult, Lookup, ResultCache};
-use crate::wire::allocation::{AllocateResponse, FailureWhatIfResponse};
+use crate::wire::parse::parse_checked;
 use crate::wire::request::MixingRequest;
-use crate::wire::result_writer::write_result_document;
+use crate::wire::response::allocation::{AllocateResponse, FailureWhatIfResponse};
+use crate::wire::response::mixing::SaturationResponse;
+use crate::wire::response::writer::write_result_document;
 use axum::Json;
 use axum::body::Body;
 use axum::http::{HeaderName, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
+use bytes::Bytes;
+use http_body::{Frame, SizeHint};
 use mixlogic_core::allocation::problem::{
     AllocateError, AllocationProblem, WhatIfProblem, allocate, what_if,
 };
 use mixlogic_core::mixing::MixingError;
 use mixlogic_core::{MixingProblem, compute};
+use std::convert::Infallible;
+use std::pin::Pin;
 use std::sync::Arc;
+use std::task::{Context, Poll};
 
 /// `X-Cache`: `hit` or `miss`.
 pub const X_CACHE: HeaderName = HeaderName::from_static("x-cache");
@@ -28,11 +34,11 @@ pub const X_CACHE: HeaderName = HeaderName::from_static("x-cache");
 /// a clone of the cache touches fifteen reference counts shared by all workers; behind an
 /// `Arc`, one.
 #[derive(Debug, Clone)]
-pub struct Results {
+pub struct MixingService {
     cache: Arc<ResultCache<CachedResult>>,
 }
 
-impl Results {
+impl MixingService {
     /// A service over `cache`.
     pub fn new(cache: ResultCache<CachedResult>) -> Self {
         Self {
@@ -69,7 +75,7 @@ impl Results {
                 return represent(&key, &result, true, representation, etag);
             }
         }
-        let problem = check::<MixingRequest>(body)?;
+        let problem = parse_checked::<MixingRequest>(body)?;
         let key = CacheKey::of(&problem);
         let etag = entity_tag(&key, representation);
         if if_none_match.matches(&etag) {
@@ -218,4 +224,77 @@ fn represent(
         HeaderValue::from_static(if cached { "hit" } else { "miss" }),
     );
     Ok(response)
+}
+
+/// The response body of a stored result `document` (a JSON object, as `serde_json`
+/// writes it): the document with `cache_key` and `cached` appended as its last members,
+/// sent as two chunks so that the stored document is not copied.
+pub fn with_cache_fields(document: &Bytes, key: &CacheKey, cached: bool) -> DocumentBody {
+    let members = document.slice(..document.len().saturating_sub(1));
+    let tail = format!(",\"cache_key\":\"{key}\",\"cached\":{cached}}}");
+    DocumentBody {
+        parts: [Some(members), Some(Bytes::from(tail))],
+    }
+}
+
+/// A response body in two parts of known length.
+#[derive(Debug)]
+pub struct DocumentBody {
+    parts: [Option<Bytes>; 2],
+}
+
+impl http_body::Body for DocumentBody {
+    type Data = Bytes;
+    type Error = Infallible;
+
+    fn poll_frame(
+        self: Pin<&mut Self>,
+        _context: &mut Context<'_>,
+    ) -> Poll<Option<Result<Frame<Bytes>, Infallible>>> {
+        let next = self.get_mut().parts.iter_mut().find_map(Option::take);
+        Poll::Ready(next.map(|part| Ok(Frame::data(part))))
+    }
+
+    fn is_end_stream(&self) -> bool {
+        self.parts.iter().all(Option::is_none)
+    }
+
+    fn size_hint(&self) -> SizeHint {
+        let length = self.parts.iter().flatten().map(Bytes::len).sum::<usize>();
+        SizeHint::with_exact(length as u64)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::http::examples::REQUEST_EXAMPLES;
+    use crate::wire::parse::parse_problem;
+    use crate::wire::response::mixing::{MixingDocument, MixingResponse};
+    use http_body_util::BodyExt;
+    use serde_json::Value;
+
+    #[tokio::test]
+    async fn the_stored_body_equals_the_response_schema() {
+        for (name, request) in REQUEST_EXAMPLES {
+            let problem = parse_problem::<MixingRequest>(request.as_bytes()).expect(name);
+            let report = compute(&problem).expect(name);
+            let key = CacheKey::of(&problem);
+            let document = Bytes::from(serde_json::to_vec(&MixingDocument::new(&report)).unwrap());
+            for cached in [false, true] {
+                let body = with_cache_fields(&document, &key, cached);
+                let length = http_body::Body::size_hint(&body).exact();
+                let bytes = body.collect().await.unwrap().to_bytes();
+                assert_eq!(length, Some(bytes.len() as u64));
+                let spliced: Value = serde_json::from_slice(&bytes).unwrap();
+                let typed = serde_json::to_value(MixingResponse {
+                    document: MixingDocument::new(&report),
+                    cache_key: key.to_string(),
+                    cached,
+                })
+                .unwrap();
+                assert_eq!(spliced, typed, "{name}");
+            }
+        }
+    }
 }
