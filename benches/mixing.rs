@@ -8,6 +8,7 @@ use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use mixlogic::cache::CachedResult;
 use mixlogic::wire::parse::{Checkable, parse_problem, parse_well_formed};
 use mixlogic::wire::request::MixingRequest;
+use mixlogic::wire::response::mixing::MixingDocument;
 use mixlogic::wire::response::writer::write_result_document;
 use mixlogic_core::effectiveness::effectiveness;
 use mixlogic_core::mixing::mix;
@@ -92,17 +93,32 @@ fn bytes_to_json(c: &mut Criterion) {
     group.finish();
 }
 
-/// Writing the JSON result document of a computed `multi_boost_6dof` report, as the service
-/// does on a cache miss.
+/// Writing the JSON result document of a computed report, as the service does on a cache
+/// miss: by the service's own writer, and by serde_json from the same document into a buffer
+/// of the same size (the writer earns its place only while it is more than 20 % faster).
 fn result_document(c: &mut Criterion) {
     let mut group = c.benchmark_group("document");
     for (name, bytes) in fixtures()
         .into_iter()
-        .filter(|(name, _)| name == "multi_boost_6dof")
+        .filter(|(name, _)| matches!(name.as_str(), "multi_boost_6dof" | "shuttle_ascent_3rot"))
     {
         let problem = parse_problem::<MixingRequest>(&bytes).expect("fixture parses");
         let report = compute(&problem).expect("full rank");
-        group.bench_function(&name, |b| {
+        group.bench_function(format!("{name}/serde_json"), |b| {
+            b.iter_batched(
+                || CachedResult::new(report.clone()),
+                |result| {
+                    result
+                        .document(|report, out| {
+                            serde_json::to_writer(out, &MixingDocument::new(report))
+                        })
+                        .expect("serializes")
+                        .len()
+                },
+                BatchSize::SmallInput,
+            )
+        });
+        group.bench_function(format!("{name}/writer"), |b| {
             b.iter_batched(
                 || CachedResult::new(report.clone()),
                 |result| {
