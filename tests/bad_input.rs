@@ -74,56 +74,295 @@ fn malformed_json_is_a_syntax_error_with_a_position() {
     }
 }
 
-#[test]
-fn a_wrong_type_names_the_field() {
-    let mut request = fixture("shuttle_ascent_3rot");
-    request["vehicle"]["mass"] = json!("heavy");
-    assert_fault(
-        &request,
-        "/vehicle/mass",
-        "invalid type: string \"heavy\", expected f64",
-    );
-    let mut request = fixture("shuttle_ascent_3rot");
-    request["vehicle"]["engines"][1]["position"] = json!([1.0, 2.0]);
-    assert_fault(&request, "/vehicle/engines/1/position", "invalid length 2");
+/// A change to a fixture: the member at a JSON pointer set to a value (created when only
+/// its parent exists), or removed.
+enum Edit {
+    Set(&'static str, Value),
+    Remove(&'static str),
+}
+
+/// One faulty request: a fixture, the edits that break it, and the fault it must be refused
+/// with: its pointer and a part of its message.
+struct Case {
+    fixture: &'static str,
+    edits: Vec<Edit>,
+    pointer: &'static str,
+    message: &'static str,
+}
+
+fn case(
+    fixture: &'static str,
+    edits: Vec<Edit>,
+    pointer: &'static str,
+    message: &'static str,
+) -> Case {
+    Case {
+        fixture,
+        edits,
+        pointer,
+        message,
+    }
+}
+
+/// `pointer` split into its parent's pointer and its last member.
+fn parent_and_member(pointer: &str) -> (&str, &str) {
+    pointer.rsplit_once('/').expect("a pointer below the root")
+}
+
+fn apply(request: &mut Value, edit: &Edit) {
+    let (pointer, value) = match edit {
+        Edit::Set(pointer, value) => (*pointer, Some(value.clone())),
+        Edit::Remove(pointer) => (*pointer, None),
+    };
+    let (parent, member) = parent_and_member(pointer);
+    let parent = request
+        .pointer_mut(parent)
+        .unwrap_or_else(|| panic!("{parent} exists"));
+    match (parent, value) {
+        (Value::Object(members), Some(value)) => {
+            members.insert(member.to_string(), value);
+        }
+        (Value::Object(members), None) => {
+            members
+                .remove(member)
+                .unwrap_or_else(|| panic!("{pointer} exists"));
+        }
+        (Value::Array(items), Some(value)) => {
+            items[member.parse::<usize>().expect("an index")] = value;
+        }
+        (other, _) => panic!("cannot edit {pointer} in {other}"),
+    }
+}
+
+/// The faults that differ only in data: each case's request must be refused with a fault at
+/// its pointer whose message contains its text.
+fn cases() -> Vec<Case> {
+    use Edit::{Remove, Set};
+    let gimbal = |field: &'static str, value: f64| {
+        case(
+            "shuttle_ascent_3rot",
+            vec![Set(field, json!(value))],
+            field,
+            "must be in (0, 90)",
+        )
+    };
+    let throttle = |value: f64| {
+        case(
+            "multi_boost_6dof",
+            vec![Set(
+                "/vehicle/engines/3/throttle/max_fraction",
+                json!(value),
+            )],
+            "/vehicle/engines/3/throttle/max_fraction",
+            "must be in (0, 1]",
+        )
+    };
+    vec![
+        // Types, unknown and missing members.
+        case(
+            "shuttle_ascent_3rot",
+            vec![Set("/vehicle/mass", json!("heavy"))],
+            "/vehicle/mass",
+            "invalid type: string \"heavy\", expected f64",
+        ),
+        case(
+            "shuttle_ascent_3rot",
+            vec![Set("/vehicle/engines/1/position", json!([1.0, 2.0]))],
+            "/vehicle/engines/1/position",
+            "invalid length 2",
+        ),
+        case(
+            "shuttle_ascent_3rot",
+            vec![Set("/vehicle/engines/0/thrust_lbf", json!(1.0))],
+            "/vehicle/engines/0/thrust_lbf",
+            "unknown field `thrust_lbf`",
+        ),
+        case(
+            "shuttle_ascent_3rot",
+            vec![Set("/vehicle/engines/0/gimbal/max_roll_deg", json!(1.0))],
+            "/vehicle/engines/0/gimbal/max_roll_deg",
+            "unknown field",
+        ),
+        case(
+            "shuttle_ascent_3rot",
+            vec![Set("/option", json!({}))],
+            "/option",
+            "unknown field `option`",
+        ),
+        case(
+            "shuttle_ascent_3rot",
+            vec![Remove("/vehicle/mass")],
+            "/vehicle/mass",
+            "missing field `mass`",
+        ),
+        case(
+            "shuttle_ascent_3rot",
+            vec![Remove("/vehicle/engines/2/thrust")],
+            "/vehicle/engines/2/thrust",
+            "missing field `thrust`",
+        ),
+        // Magnitudes and ranges.
+        case(
+            "shuttle_ascent_3rot",
+            vec![Set("/vehicle/inertia/ixy", json!(1e300))],
+            "/vehicle/inertia/ixy",
+            "beyond the accepted",
+        ),
+        case(
+            "shuttle_ascent_3rot",
+            vec![Set("/vehicle/mass", json!(0.0))],
+            "/vehicle/mass",
+            "must be > 0",
+        ),
+        case(
+            "shuttle_ascent_3rot",
+            vec![Set("/vehicle/mass", json!(-5.0))],
+            "/vehicle/mass",
+            "must be > 0",
+        ),
+        case(
+            "shuttle_ascent_3rot",
+            vec![Set("/vehicle/engines/2/thrust", json!(0.0))],
+            "/vehicle/engines/2/thrust",
+            "must be > 0 on an engine that gimbals or throttles",
+        ),
+        case(
+            "shuttle_ascent_3rot",
+            vec![Set("/vehicle/inertia/ixz", json!(2.0e8))],
+            "/vehicle/inertia",
+            "not positive definite",
+        ),
+        case(
+            "shuttle_ascent_3rot",
+            vec![Set("/vehicle/inertia/iyy", json!(-1.0))],
+            "/vehicle/inertia/iyy",
+            "must be > 0",
+        ),
+        gimbal("/vehicle/engines/0/gimbal/max_pitch_deg", 0.0),
+        gimbal("/vehicle/engines/0/gimbal/max_yaw_deg", 90.0),
+        gimbal("/vehicle/engines/0/gimbal/max_pitch_deg", -3.0),
+        case(
+            "lb_rocket_single_gimbal",
+            vec![
+                Set("/vehicle/engines/3/gimbal/max_pitch_deg", json!(-70.0)),
+                Set("/vehicle/engines/3/gimbal/max_yaw_deg", json!(70.0)),
+            ],
+            "/vehicle/engines/3/gimbal",
+            "hypot(max_pitch_deg, max_yaw_deg)",
+        ),
+        case(
+            "lb_rocket_single_gimbal",
+            vec![
+                Set("/vehicle/engines/4/gimbal/max_pitch_deg", json!(0.0)),
+                Set("/vehicle/engines/4/gimbal/max_yaw_deg", json!(0.0)),
+            ],
+            "/vehicle/engines/4/gimbal",
+            "must be in (0, 90) degrees, got 0",
+        ),
+        case(
+            "reentry_6dof",
+            vec![Set("/vehicle/surfaces/4/max_deflection_deg", json!(120.0))],
+            "/vehicle/surfaces/4/max_deflection_deg",
+            "must be in (0, 90)",
+        ),
+        throttle(0.0),
+        throttle(1.5),
+        throttle(-0.2),
+        // Rules across members.
+        case(
+            "reentry_6dof",
+            vec![Remove("/vehicle/aero")],
+            "/vehicle/aero",
+            "is required when the vehicle has surfaces",
+        ),
+        case(
+            "reentry_6dof",
+            vec![Set("/vehicle/surfaces/1/name", json!("Main-1"))],
+            "/vehicle/surfaces/1/name",
+            "duplicate effector name `Main-1`",
+        ),
+        case(
+            "reentry_6dof",
+            vec![Set("/vehicle/engines/1/name", json!("  "))],
+            "/vehicle/engines/1/name",
+            "must not be empty",
+        ),
+        case(
+            "shuttle_ascent_3rot",
+            vec![Set("/dofs", json!([]))],
+            "/dofs",
+            "at least one",
+        ),
+        case(
+            "shuttle_ascent_3rot",
+            vec![Set("/dofs", json!(["roll", "rol"]))],
+            "/dofs/1",
+            "unknown variant `rol`",
+        ),
+        case(
+            "shuttle_ascent_3rot",
+            vec![Set("/dofs", json!(["roll", "pitch", "roll"]))],
+            "/dofs/2",
+            "`roll` is listed twice",
+        ),
+        // Demands and options.
+        case(
+            "shuttle_ascent_3rot",
+            vec![Set("/demands", json!([[1.0, 0.0]]))],
+            "/demands/0",
+            "one per listed DOF (3)",
+        ),
+        case(
+            "shuttle_ascent_3rot",
+            vec![Set("/options", json!({"rank_tolerance": 2.0}))],
+            "/options/rank_tolerance",
+            "must be in (0, 1)",
+        ),
+        case(
+            "shuttle_ascent_3rot",
+            vec![Set("/options", json!({"condition_warning": 0.5}))],
+            "/options/condition_warning",
+            "must be > 1",
+        ),
+    ]
 }
 
 #[test]
-fn an_unknown_field_is_refused_not_ignored() {
-    let mut request = fixture("shuttle_ascent_3rot");
-    request["vehicle"]["engines"][0]["thrust_lbf"] = json!(1.0);
-    assert_fault(
-        &request,
-        "/vehicle/engines/0/thrust_lbf",
-        "unknown field `thrust_lbf`",
-    );
-    let mut request = fixture("shuttle_ascent_3rot");
-    request["vehicle"]["engines"][0]["gimbal"]["max_roll_deg"] = json!(1.0);
-    assert_fault(
-        &request,
-        "/vehicle/engines/0/gimbal/max_roll_deg",
-        "unknown field",
-    );
-    let mut request = fixture("shuttle_ascent_3rot");
-    request["option"] = json!({});
-    assert_fault(&request, "/option", "unknown field `option`");
-}
-
-#[test]
-fn a_missing_required_field_is_named() {
-    let mut request = fixture("shuttle_ascent_3rot");
-    request["vehicle"].as_object_mut().unwrap().remove("mass");
-    assert_fault(&request, "/vehicle/mass", "missing field `mass`");
-    let mut request = fixture("shuttle_ascent_3rot");
-    request["vehicle"]["engines"][2]
-        .as_object_mut()
-        .unwrap()
-        .remove("thrust");
-    assert_fault(
-        &request,
-        "/vehicle/engines/2/thrust",
-        "missing field `thrust`",
-    );
+fn every_faulty_request_names_its_field_and_its_fault() {
+    let mut missed = Vec::new();
+    for Case {
+        fixture: name,
+        edits,
+        pointer,
+        message,
+    } in cases()
+    {
+        let mut request = fixture(name);
+        for edit in &edits {
+            apply(&mut request, edit);
+        }
+        let found: Vec<(String, String)> = match parse(&request) {
+            Err(RequestError::Invalid(errors)) => errors
+                .into_iter()
+                .map(|error| (error.path.to_string(), error.message))
+                .collect(),
+            other => {
+                missed.push(format!(
+                    "{name}: expected `{message}` at {pointer}, got {other:?}"
+                ));
+                continue;
+            }
+        };
+        if !found
+            .iter()
+            .any(|(at, text)| at == pointer && text.contains(message))
+        {
+            missed.push(format!(
+                "{name}: expected `{message}` at {pointer}, got {found:?}"
+            ));
+        }
+    }
+    assert!(missed.is_empty(), "{}", missed.join("\n"));
 }
 
 #[test]
@@ -134,142 +373,6 @@ fn a_number_out_of_range_is_named_by_its_pointer() {
     let found = faults_of(parse_text(&text));
     assert_eq!(found[0].0, "/vehicle/engines/0/thrust", "{found:?}");
     assert!(found[0].1.contains("out of range"), "{found:?}");
-}
-
-#[test]
-fn absurd_magnitudes_are_refused() {
-    let mut request = fixture("shuttle_ascent_3rot");
-    request["vehicle"]["inertia"]["ixy"] = json!(1e300);
-    assert_fault(&request, "/vehicle/inertia/ixy", "beyond the accepted");
-}
-
-#[test]
-fn mass_must_be_positive() {
-    for mass in [0.0, -5.0] {
-        let mut request = fixture("shuttle_ascent_3rot");
-        request["vehicle"]["mass"] = json!(mass);
-        assert_fault(&request, "/vehicle/mass", "must be > 0");
-    }
-}
-
-#[test]
-fn thrust_must_be_positive_on_an_engine_that_moves() {
-    let mut request = fixture("shuttle_ascent_3rot");
-    request["vehicle"]["engines"][2]["thrust"] = json!(0.0);
-    assert_fault(
-        &request,
-        "/vehicle/engines/2/thrust",
-        "must be > 0 on an engine that gimbals or throttles",
-    );
-}
-
-#[test]
-fn inertia_must_be_positive_definite() {
-    let mut request = fixture("shuttle_ascent_3rot");
-    request["vehicle"]["inertia"]["ixz"] = json!(2.0e8);
-    assert_fault(&request, "/vehicle/inertia", "not positive definite");
-    let mut request = fixture("shuttle_ascent_3rot");
-    request["vehicle"]["inertia"]["iyy"] = json!(-1.0);
-    assert_fault(&request, "/vehicle/inertia/iyy", "must be > 0");
-}
-
-#[test]
-fn double_gimbal_maxima_must_be_in_range() {
-    for (field, value) in [
-        ("max_pitch_deg", 0.0),
-        ("max_yaw_deg", 90.0),
-        ("max_pitch_deg", -3.0),
-    ] {
-        let mut request = fixture("shuttle_ascent_3rot");
-        request["vehicle"]["engines"][0]["gimbal"][field] = json!(value);
-        assert_fault(
-            &request,
-            &format!("/vehicle/engines/0/gimbal/{field}"),
-            "must be in (0, 90)",
-        );
-    }
-}
-
-#[test]
-fn single_gimbal_deflection_must_be_in_range() {
-    let mut request = fixture("lb_rocket_single_gimbal");
-    request["vehicle"]["engines"][3]["gimbal"]["max_pitch_deg"] = json!(-70.0);
-    request["vehicle"]["engines"][3]["gimbal"]["max_yaw_deg"] = json!(70.0);
-    assert_fault(
-        &request,
-        "/vehicle/engines/3/gimbal",
-        "hypot(max_pitch_deg, max_yaw_deg)",
-    );
-    let mut request = fixture("lb_rocket_single_gimbal");
-    request["vehicle"]["engines"][4]["gimbal"]["max_pitch_deg"] = json!(0.0);
-    request["vehicle"]["engines"][4]["gimbal"]["max_yaw_deg"] = json!(0.0);
-    assert_fault(
-        &request,
-        "/vehicle/engines/4/gimbal",
-        "must be in (0, 90) degrees, got 0",
-    );
-}
-
-#[test]
-fn surface_deflection_must_be_in_range() {
-    let mut request = fixture("reentry_6dof");
-    request["vehicle"]["surfaces"][4]["max_deflection_deg"] = json!(120.0);
-    assert_fault(
-        &request,
-        "/vehicle/surfaces/4/max_deflection_deg",
-        "must be in (0, 90)",
-    );
-}
-
-#[test]
-fn throttle_fraction_must_be_in_range() {
-    for fraction in [0.0, 1.5, -0.2] {
-        let mut request = fixture("multi_boost_6dof");
-        request["vehicle"]["engines"][3]["throttle"]["max_fraction"] = json!(fraction);
-        assert_fault(
-            &request,
-            "/vehicle/engines/3/throttle/max_fraction",
-            "must be in (0, 1]",
-        );
-    }
-}
-
-#[test]
-fn surfaces_need_aero_data() {
-    let mut request = fixture("reentry_6dof");
-    request["vehicle"].as_object_mut().unwrap().remove("aero");
-    assert_fault(
-        &request,
-        "/vehicle/aero",
-        "is required when the vehicle has surfaces",
-    );
-}
-
-#[test]
-fn effector_names_must_be_unique() {
-    let mut request = fixture("reentry_6dof");
-    request["vehicle"]["surfaces"][1]["name"] = json!("Main-1");
-    assert_fault(
-        &request,
-        "/vehicle/surfaces/1/name",
-        "duplicate effector name `Main-1`",
-    );
-    let mut request = fixture("reentry_6dof");
-    request["vehicle"]["engines"][1]["name"] = json!("  ");
-    assert_fault(&request, "/vehicle/engines/1/name", "must not be empty");
-}
-
-#[test]
-fn dofs_must_be_known_present_and_distinct() {
-    let mut request = fixture("shuttle_ascent_3rot");
-    request["dofs"] = json!([]);
-    assert_fault(&request, "/dofs", "at least one");
-    let mut request = fixture("shuttle_ascent_3rot");
-    request["dofs"] = json!(["roll", "rol"]);
-    assert_fault(&request, "/dofs/1", "unknown variant `rol`");
-    let mut request = fixture("shuttle_ascent_3rot");
-    request["dofs"] = json!(["roll", "pitch", "roll"]);
-    assert_fault(&request, "/dofs/2", "`roll` is listed twice");
 }
 
 #[test]
@@ -285,19 +388,6 @@ fn absurd_sizes_are_refused() {
         .collect();
     request["vehicle"]["engines"] = Value::Array(engines);
     assert_fault(&request, "/vehicle", "at most 256");
-}
-
-#[test]
-fn demands_and_options_are_checked() {
-    let mut request = fixture("shuttle_ascent_3rot");
-    request["demands"] = json!([[1.0, 0.0]]);
-    assert_fault(&request, "/demands/0", "one per listed DOF (3)");
-    let mut request = fixture("shuttle_ascent_3rot");
-    request["options"] = json!({"rank_tolerance": 2.0});
-    assert_fault(&request, "/options/rank_tolerance", "must be in (0, 1)");
-    let mut request = fixture("shuttle_ascent_3rot");
-    request["options"] = json!({"condition_warning": 0.5});
-    assert_fault(&request, "/options/condition_warning", "must be > 1");
 }
 
 #[test]
