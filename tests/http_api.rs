@@ -357,8 +357,10 @@ async fn the_key_follows_the_flight_condition_not_the_spelling() {
     assert_ne!(thrust_key, base);
 }
 
+/// RFC 9110 section 13.1.2: a matching `If-None-Match` is 304 on GET and 412 on POST; a
+/// tag that does not match is answered as if there were none.
 #[tokio::test]
-async fn if_none_match_answers_304() {
+async fn if_none_match_answers_304_on_get_and_412_on_post() {
     let server = Server::default().await;
     let first = server
         .post_json("/v1/mixing", fixture("multi_boost_6dof"))
@@ -368,34 +370,107 @@ async fn if_none_match_answers_304() {
         .as_str()
         .expect("key")
         .to_string();
-    let again = server
-        .client
-        .post(server.url("/v1/mixing"))
-        .header("content-type", "application/json")
-        .header("if-none-match", &etag)
-        .body(fixture("multi_boost_6dof"))
-        .send()
-        .await
-        .expect("sent");
-    assert_eq!(again.status(), StatusCode::NOT_MODIFIED);
-    assert_eq!(header(&again, "etag"), etag);
-    assert!(again.bytes().await.expect("body").is_empty());
-    let fetched = server
-        .client
-        .get(server.url(&format!("/v1/mixing/{key}")))
-        .header("if-none-match", format!("\"other\", {etag}"))
-        .send()
-        .await
-        .expect("sent");
-    assert_eq!(fetched.status(), StatusCode::NOT_MODIFIED);
-    let other = server
-        .client
-        .get(server.url(&format!("/v1/mixing/{key}")))
-        .header("if-none-match", "\"other\"")
-        .send()
-        .await
-        .expect("sent");
-    assert_eq!(other.status(), StatusCode::OK);
+    let csv_etag = format!("\"{key}-csv\"");
+    let cases = [
+        // (method, path, If-None-Match, status)
+        (
+            "POST",
+            "/v1/mixing".to_string(),
+            etag.clone(),
+            StatusCode::PRECONDITION_FAILED,
+        ),
+        (
+            "POST",
+            "/v1/mixing".to_string(),
+            "*".to_string(),
+            StatusCode::PRECONDITION_FAILED,
+        ),
+        (
+            "POST",
+            "/v1/mixing".to_string(),
+            "\"other\"".to_string(),
+            StatusCode::OK,
+        ),
+        (
+            "POST",
+            "/v1/mixing/csv".to_string(),
+            csv_etag.clone(),
+            StatusCode::PRECONDITION_FAILED,
+        ),
+        (
+            "POST",
+            "/v1/mixing/csv".to_string(),
+            etag.clone(),
+            StatusCode::OK,
+        ),
+        (
+            "GET",
+            format!("/v1/mixing/{key}"),
+            format!("\"other\", {etag}"),
+            StatusCode::NOT_MODIFIED,
+        ),
+        (
+            "GET",
+            format!("/v1/mixing/{key}"),
+            format!("W/{etag}"),
+            StatusCode::NOT_MODIFIED,
+        ),
+        (
+            "GET",
+            format!("/v1/mixing/{key}"),
+            "\"other\"".to_string(),
+            StatusCode::OK,
+        ),
+        (
+            "GET",
+            format!("/v1/mixing/{key}/csv"),
+            csv_etag.clone(),
+            StatusCode::NOT_MODIFIED,
+        ),
+        (
+            "GET",
+            format!("/v1/mixing/{key}/csv"),
+            etag.clone(),
+            StatusCode::OK,
+        ),
+        (
+            "GET",
+            format!("/v1/mixing/{key}"),
+            "not a tag".to_string(),
+            StatusCode::OK,
+        ),
+    ];
+    for (method, path, tags, status) in cases {
+        let request = match method {
+            "POST" => server
+                .client
+                .post(server.url(&path))
+                .header("content-type", "application/json")
+                .body(fixture("multi_boost_6dof")),
+            _ => server.client.get(server.url(&path)),
+        };
+        let response = request
+            .header("if-none-match", &tags)
+            .send()
+            .await
+            .expect("sent");
+        assert_eq!(
+            response.status(),
+            status,
+            "{method} {path} If-None-Match: {tags}"
+        );
+        match status {
+            StatusCode::NOT_MODIFIED => {
+                assert!(!header(&response, "etag").is_empty());
+                assert!(response.bytes().await.expect("body").is_empty());
+            }
+            StatusCode::PRECONDITION_FAILED => {
+                let body = problem(response, status).await;
+                assert_eq!(body["type"], "urn:mixlogic:problem:precondition-failed");
+            }
+            _ => {}
+        }
+    }
 }
 
 #[tokio::test]

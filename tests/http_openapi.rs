@@ -47,10 +47,12 @@ fn every_schema_field_is_documented() {
                 for (field, property) in properties {
                     // An optional reference carries its description on the reference.
                     let described = property["description"].is_string()
-                        || property["oneOf"].as_array().is_some_and(|choices| {
-                            choices
-                                .iter()
-                                .any(|choice| choice["description"].is_string())
+                        || ["oneOf", "anyOf", "allOf"].iter().any(|combinator| {
+                            property[*combinator].as_array().is_some_and(|choices| {
+                                choices
+                                    .iter()
+                                    .any(|choice| choice["description"].is_string())
+                            })
                         });
                     if !described {
                         undocumented.push(format!("{name}.{field}"));

@@ -4,7 +4,7 @@
 use crate::wire::parse::RequestError;
 use crate::wire::response::mixing::RankDeficiencyDocument;
 use crate::wire::response::problem::{
-    FieldError, ProblemBody, ProblemDocument, RankDeficientProblem,
+    FieldError, ProblemBody, ProblemDocument, ProblemKind, RankDeficientProblem,
 };
 use axum::Json;
 use axum::http::{HeaderValue, StatusCode, header};
@@ -32,8 +32,11 @@ pub enum AppError {
     /// 400: the query string names an unknown parameter or value.
     #[error("{0}")]
     BadQuery(String),
-    /// 400: the body could not be read (the client stopped sending it).
-    #[error("the connection ended before the whole body arrived")]
+    /// 400: the body could not be read (the client stopped sending it, or its gzip is
+    /// corrupt).
+    #[error(
+        "the body could not be read whole: the connection ended early or its content coding is corrupt"
+    )]
     BodyUnreadable,
     /// 404: no such route, or no such cached result.
     #[error("{0}")]
@@ -50,12 +53,22 @@ pub enum AppError {
     /// 408: the request took longer than the request timeout.
     #[error("the request was not complete within the request timeout")]
     Timeout,
-    /// 413: the body exceeds the limit, in bytes.
-    #[error("the body exceeds the limit of {limit} bytes")]
+    /// 412: `If-None-Match` names the current result of a method other than GET or HEAD
+    /// (RFC 9110 section 13.1.2).
+    #[error(
+        "If-None-Match names the current result; a POST with it is refused (RFC 9110 13.1.2): \
+         send it without If-None-Match, or fetch the result by GET /v1/mixing/{{cache_key}}"
+    )]
+    PreconditionFailed,
+    /// 413: the body, as sent or once decompressed, exceeds the limit, in bytes.
+    #[error("the body exceeds the limit of {limit} bytes (decompressed)")]
     PayloadTooLarge { limit: usize },
     /// 415: the body is not declared as JSON.
     #[error("{}", unsupported_media_type(found.as_deref()))]
     UnsupportedMediaType { found: Option<String> },
+    /// 415: the body has a content coding the service does not decode.
+    #[error("the body's Content-Encoding `{0}` is not supported; send it as gzip or identity")]
+    UnsupportedContentEncoding(String),
     /// 422: the JSON breaks the schema or the rules.
     #[error("{} fault(s) in the request; see `errors`", .0.len())]
     Invalid(InputErrors),
@@ -123,62 +136,33 @@ impl From<RequestError> for AppError {
 impl AppError {
     /// The HTTP status of this error.
     pub fn status(&self) -> StatusCode {
-        match self {
-            AppError::NotJson { .. } | AppError::BadQuery(_) | AppError::BodyUnreadable => {
-                StatusCode::BAD_REQUEST
-            }
-            AppError::NotFound(_) => StatusCode::NOT_FOUND,
-            AppError::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
-            AppError::NotAcceptable => StatusCode::NOT_ACCEPTABLE,
-            AppError::Timeout => StatusCode::REQUEST_TIMEOUT,
-            AppError::PayloadTooLarge { .. } => StatusCode::PAYLOAD_TOO_LARGE,
-            AppError::UnsupportedMediaType { .. } => StatusCode::UNSUPPORTED_MEDIA_TYPE,
-            AppError::Invalid(_) | AppError::RankDeficient(_) => StatusCode::UNPROCESSABLE_ENTITY,
-            AppError::Overloaded => StatusCode::SERVICE_UNAVAILABLE,
-            AppError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
-        }
+        StatusCode::from_u16(self.kind().status()).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR)
     }
 
-    /// The problem type (a stable URI for programs to switch on) and title of this error.
-    fn kind(&self) -> (&'static str, &'static str) {
+    /// The kind of problem this error is.
+    pub fn kind(&self) -> ProblemKind {
         match self {
-            AppError::NotJson { .. } => ("urn:mixlogic:problem:not-json", "The body is not JSON"),
-            AppError::BadQuery(_) => ("urn:mixlogic:problem:bad-query", "Bad query string"),
-            AppError::BodyUnreadable => (
-                "urn:mixlogic:problem:body-unreadable",
-                "The body could not be read",
-            ),
-            AppError::NotFound(_) => ("urn:mixlogic:problem:not-found", "Not found"),
-            AppError::MethodNotAllowed => (
-                "urn:mixlogic:problem:method-not-allowed",
-                "Method not allowed",
-            ),
-            AppError::NotAcceptable => ("urn:mixlogic:problem:not-acceptable", "Not acceptable"),
-            AppError::Timeout => ("urn:mixlogic:problem:timeout", "Request timeout"),
-            AppError::PayloadTooLarge { .. } => (
-                "urn:mixlogic:problem:payload-too-large",
-                "Payload too large",
-            ),
-            AppError::UnsupportedMediaType { .. } => (
-                "urn:mixlogic:problem:unsupported-media-type",
-                "Unsupported media type",
-            ),
-            AppError::Invalid(_) => (
-                "urn:mixlogic:problem:invalid-request",
-                "The request breaks the schema or the rules",
-            ),
-            AppError::RankDeficient(_) => (
-                "urn:mixlogic:problem:rank-deficient",
-                "The effectors cannot reach every demanded direction",
-            ),
-            AppError::Overloaded => ("urn:mixlogic:problem:overloaded", "Service overloaded"),
-            AppError::Internal(_) => ("urn:mixlogic:problem:internal", "Internal server error"),
+            AppError::NotJson { .. } => ProblemKind::NotJson,
+            AppError::BadQuery(_) => ProblemKind::BadQuery,
+            AppError::BodyUnreadable => ProblemKind::BodyUnreadable,
+            AppError::NotFound(_) => ProblemKind::NotFound,
+            AppError::MethodNotAllowed => ProblemKind::MethodNotAllowed,
+            AppError::NotAcceptable => ProblemKind::NotAcceptable,
+            AppError::Timeout => ProblemKind::Timeout,
+            AppError::PreconditionFailed => ProblemKind::PreconditionFailed,
+            AppError::PayloadTooLarge { .. } => ProblemKind::PayloadTooLarge,
+            AppError::UnsupportedMediaType { .. } | AppError::UnsupportedContentEncoding(_) => {
+                ProblemKind::UnsupportedMediaType
+            }
+            AppError::Invalid(_) => ProblemKind::InvalidRequest,
+            AppError::RankDeficient(_) => ProblemKind::RankDeficient,
+            AppError::Overloaded => ProblemKind::Overloaded,
+            AppError::Internal(_) => ProblemKind::Internal,
         }
     }
 
     /// The problem document of this error.
     pub fn document(&self) -> ProblemBody {
-        let (problem_type, title) = self.kind();
         let errors = match self {
             AppError::Invalid(errors) => errors
                 .iter()
@@ -189,13 +173,7 @@ impl AppError {
                 .collect(),
             _ => Vec::new(),
         };
-        let problem = ProblemDocument {
-            problem_type,
-            title,
-            status: self.status().as_u16(),
-            detail: self.to_string(),
-            errors,
-        };
+        let problem = ProblemDocument::new(self.kind(), self.to_string(), errors);
         match self {
             AppError::RankDeficient(deficiency) => {
                 ProblemBody::RankDeficient(RankDeficientProblem {
@@ -225,6 +203,13 @@ impl IntoResponse for AppError {
         );
         if let AppError::Overloaded = self {
             headers.insert(header::RETRY_AFTER, HeaderValue::from(RETRY_AFTER_SECONDS));
+        }
+        if let AppError::UnsupportedContentEncoding(_) = self {
+            // RFC 9110 section 15.5.16: say which codings a request may use.
+            headers.insert(
+                header::ACCEPT_ENCODING,
+                HeaderValue::from_static("gzip, identity"),
+            );
         }
         if let AppError::PayloadTooLarge { .. } = self {
             // The rest of the body is left unread, so the connection cannot carry another
@@ -282,9 +267,19 @@ mod tests {
             AppError::MethodNotAllowed,
             AppError::NotAcceptable,
             AppError::Timeout,
+            AppError::PreconditionFailed,
             AppError::PayloadTooLarge { limit: 1 },
             AppError::UnsupportedMediaType { found: None },
             AppError::Invalid(Vec::new()),
+            AppError::RankDeficient(Box::new(RankDeficiency {
+                report: RankReport {
+                    rank: 0,
+                    singular_values: vec![0.0],
+                    rank_threshold: 1.0,
+                    condition_number: None,
+                },
+                unreachable: Vec::new(),
+            })),
             AppError::Overloaded,
             AppError::Internal(String::new()),
         ];
@@ -295,5 +290,11 @@ mod tests {
         types.sort_unstable();
         types.dedup();
         assert_eq!(types.len(), errors.len());
+        assert_eq!(types.len(), ProblemKind::ALL.len());
+        for error in &errors {
+            let document = error.document();
+            assert_eq!(document.problem().status, error.status().as_u16());
+            assert_eq!(document.problem().title, error.kind().title());
+        }
     }
 }

@@ -306,32 +306,39 @@ impl<S: Send + Sync> FromRequestParts<S> for KeyPath {
     }
 }
 
-/// The request's `If-None-Match` entity tags.
+/// The request's `If-None-Match` precondition, read by the `headers` crate.
 #[derive(Debug, Clone, Default)]
-pub struct IfNoneMatch(Option<String>);
+pub struct IfNoneMatch(Option<headers::IfNoneMatch>);
 
 impl IfNoneMatch {
     /// Whether `etag` (quoted, as sent in `ETag`) is among the tags, weakly compared, or the
     /// header is `*`.
     pub fn matches(&self, etag: &str) -> bool {
-        self.0.as_deref().is_some_and(|tags| {
-            tags.split(',')
-                .map(str::trim)
-                .any(|tag| tag == "*" || tag.strip_prefix("W/").unwrap_or(tag) == etag)
-        })
+        let Ok(etag) = etag.parse::<headers::ETag>() else {
+            return false;
+        };
+        self.0
+            .as_ref()
+            .is_some_and(|tags| !tags.precondition_passes(&etag))
     }
 }
 
+/// A tag that is not a well-formed entity tag matches nothing, so a malformed header is
+/// answered as if it were absent (the result, never a 304 or 412 it does not ask for).
 impl<S: Send + Sync> FromRequestParts<S> for IfNoneMatch {
     type Rejection = AppError;
 
     async fn from_request_parts(parts: &mut Parts, _state: &S) -> Result<Self, AppError> {
+        let mut values = parts
+            .headers
+            .get_all(header::IF_NONE_MATCH)
+            .iter()
+            .peekable();
+        if values.peek().is_none() {
+            return Ok(IfNoneMatch(None));
+        }
         Ok(IfNoneMatch(
-            parts
-                .headers
-                .get(header::IF_NONE_MATCH)
-                .and_then(|value| value.to_str().ok())
-                .map(str::to_string),
+            <headers::IfNoneMatch as headers::Header>::decode(&mut values).ok(),
         ))
     }
 }
@@ -379,13 +386,31 @@ mod tests {
         assert_eq!(negotiate(None, Some("image/png")), None);
     }
 
+    fn if_none_match(value: &str) -> IfNoneMatch {
+        let (mut parts, ()) = axum::http::Request::builder()
+            .header(header::IF_NONE_MATCH, value)
+            .body(())
+            .expect("request")
+            .into_parts();
+        futures_executor(IfNoneMatch::from_request_parts(&mut parts, &())).expect("never refused")
+    }
+
+    /// Runs an extractor's future, which never waits.
+    fn futures_executor<T>(future: impl std::future::Future<Output = T>) -> T {
+        tokio::runtime::Builder::new_current_thread()
+            .build()
+            .expect("runtime")
+            .block_on(future)
+    }
+
     #[test]
     fn if_none_match_compares_weakly() {
-        let tags = IfNoneMatch(Some(r#""a", W/"b""#.to_string()));
+        let tags = if_none_match(r#""a", W/"b""#);
         assert!(tags.matches(r#""a""#));
         assert!(tags.matches(r#""b""#));
         assert!(!tags.matches(r#""c""#));
-        assert!(IfNoneMatch(Some("*".to_string())).matches(r#""c""#));
+        assert!(if_none_match("*").matches(r#""c""#));
         assert!(!IfNoneMatch(None).matches(r#""a""#));
+        assert!(!if_none_match("not a tag").matches(r#""a""#));
     }
 }

@@ -5,7 +5,7 @@ use super::AppState;
 use super::batch;
 use super::error::AppError;
 use super::extract::{
-    Checked, CheckedBatch, FormatName, Framing, IfNoneMatch, JsonBody, KeyPath, Representation,
+    Checked, CheckedBatch, Framing, IfNoneMatch, JsonBody, KeyPath, Representation,
 };
 use crate::wire::batch::BatchRequest;
 use crate::wire::request::{
@@ -15,49 +15,44 @@ use crate::wire::response::StatusDocument;
 use crate::wire::response::allocation::{AllocateResponse, FailureWhatIfResponse};
 use crate::wire::response::batch::BatchResponse;
 use crate::wire::response::mixing::{MixingResponse, SaturationResponse};
-use crate::wire::response::problem::{ProblemBody, ProblemDocument};
+use crate::wire::response::problem::ProblemDocument;
 use axum::Json;
 use axum::extract::State;
 use axum::http::header;
 use axum::response::{IntoResponse, Response};
+use mixlogic_core::format::TextFormat;
 
 /// Computes the mixing logic Kmix of a vehicle for the requested directions.
 ///
 /// The result is cached by flight condition: the same validated request (whatever its key
 /// order, spelling of numbers or omitted defaults) gets the same `cache_key`, and is
-/// computed once however many clients ask at the same time. `?format=` or `Accept`
-/// choose JSON or a text rendering (CSV, MATLAB, Flixan listing).
+/// computed once however many clients ask at the same time.
+///
+/// This operation answers JSON. Each text rendering is an operation of its own
+/// (`/v1/mixing/csv`, `/v1/mixing/matlab`, `/v1/mixing/flixan`): a client generator gives
+/// an operation one decoder, so one representation per operation is what lets every
+/// generated client read every answer into its declared type. For curl, `?format=` and
+/// `Accept` still choose a text rendering here.
 #[utoipa::path(
     post,
     path = "/v1/mixing",
     tag = "mixing",
-    params(
-        ("format" = Option<FormatName>, Query,
-         description = "`json`, `csv`, `matlab` or `flixan`; overrides `Accept`."),
-        ("If-None-Match" = Option<String>, Header,
-         description = "An `ETag` of this result received before: answered with 304 and no body."),
-    ),
+    params(IfNoneMatchParam),
     request_body(content = MixingRequest, content_type = "application/json",
                  description = "The v1 mixing request."),
     responses(
-        (status = 200, description = "The mixing logic.",
-         content(
-             (MixingResponse = "application/json"),
-             (String = "text/csv"),
-             (String = "text/x-matlab"),
-             (String = "text/plain"),
-         ),
+        (status = 200, description = "The mixing logic.", body = MixingResponse,
          headers(
-             ("ETag" = String, description = "The `cache_key`, quoted (with `-csv`, `-matlab` or `-flixan` for a text rendering)."),
+             ("ETag" = String, description = "The `cache_key`, quoted."),
              ("X-Cache" = String, description = "`hit` when the result came from the cache, `miss` when it was computed for this request."),
          )),
-        (status = 304, description = "The result named by `If-None-Match` is unchanged."),
         (status = 400, description = "The body is not JSON, or the query string is faulty.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 406, description = "No acceptable representation.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 413, description = "The body exceeds the body limit.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 415, description = "The body is not declared `application/json`.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 422, description = "The request breaks the schema or the rules (every fault in `errors`), or is rank deficient (diagnostics and `unreachable` directions).", body = ProblemBody, content_type = "application/problem+json"),
+        (status = 412, description = "`If-None-Match` names this result: a POST is not answered 304 (RFC 9110 section 13.1.2).", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 413, description = "The body, as sent or decompressed, exceeds the body limit.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 415, description = "The body is not declared `application/json`, or its content coding is neither gzip nor identity.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 422, description = "The request breaks the schema or the rules (every fault in `errors`), or is rank deficient (diagnostics and `unreachable` directions).", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]
@@ -73,34 +68,128 @@ pub async fn post_mixing(
         .await
 }
 
-/// Fetches a cached result again by its `cache_key`.
+/// The POST operation of one text rendering of the mixing logic, and its GET by key.
+macro_rules! text_operations {
+    ($post:ident, $get:ident, $format:expr, $name:literal, $media:literal, $what:literal, $etag:literal) => {
+        #[doc = concat!("Computes the mixing logic as ", $what, " (`", $media, "`).")]
+        ///
+        /// The same computation and cache as `POST /v1/mixing`, answered in this one
+        /// representation, so that a generated client decodes it as text.
+        #[utoipa::path(
+            post,
+            path = concat!("/v1/mixing/", $name),
+            tag = "mixing",
+            params(IfNoneMatchParam),
+            request_body(content = MixingRequest, content_type = "application/json",
+                         description = "The v1 mixing request."),
+            responses(
+                (status = 200, description = concat!("The mixing logic as ", $what, "."),
+                 body = String, content_type = $media,
+                 headers(
+                     ("ETag" = String, description = $etag),
+                     ("X-Cache" = String, description = "`hit` or `miss`."),
+                 )),
+                (status = 400, description = "The body is not JSON.", body = ProblemDocument, content_type = "application/problem+json"),
+                (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
+                (status = 412, description = "`If-None-Match` names this result (RFC 9110 section 13.1.2).", body = ProblemDocument, content_type = "application/problem+json"),
+                (status = 413, description = "The body, as sent or decompressed, exceeds the body limit.", body = ProblemDocument, content_type = "application/problem+json"),
+                (status = 415, description = "The body is not declared `application/json`, or its content coding is neither gzip nor identity.", body = ProblemDocument, content_type = "application/problem+json"),
+                (status = 422, description = "The request breaks the schema or the rules, or is rank deficient.", body = ProblemDocument, content_type = "application/problem+json"),
+                (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
+            ),
+        )]
+        pub async fn $post(
+            State(state): State<AppState>,
+            if_none_match: IfNoneMatch,
+            JsonBody(body): JsonBody,
+        ) -> Result<Response, AppError> {
+            state
+                .service
+                .mixing(&body, Representation::Text($format), &if_none_match)
+                .await
+        }
+
+        #[doc = concat!("Fetches a cached result again as ", $what, " (`", $media, "`).")]
+        #[utoipa::path(
+            get,
+            path = concat!("/v1/mixing/{cache_key}/", $name),
+            tag = "mixing",
+            params(CacheKeyParam, IfNoneMatchParam),
+            responses(
+                (status = 200, description = concat!("The cached result as ", $what, "."),
+                 body = String, content_type = $media,
+                 headers(
+                     ("ETag" = String, description = $etag),
+                     ("X-Cache" = String, description = "Always `hit`."),
+                 )),
+                (status = 304, description = "The result named by `If-None-Match` is unchanged: no content.",
+                 headers(("ETag" = String, description = "The result's entity tag."))),
+                (status = 404, description = "No result is cached under this key (or no longer).", body = ProblemDocument, content_type = "application/problem+json"),
+                (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
+                (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
+            ),
+        )]
+        pub async fn $get(
+            State(state): State<AppState>,
+            KeyPath(key): KeyPath,
+            if_none_match: IfNoneMatch,
+        ) -> Result<Response, AppError> {
+            state
+                .service
+                .cached(key, Representation::Text($format), &if_none_match)
+                .await
+        }
+    };
+}
+
+text_operations!(
+    post_mixing_csv,
+    get_mixing_csv,
+    TextFormat::Csv,
+    "csv",
+    "text/csv",
+    "a labelled CSV table of Kmix",
+    "The `cache_key` and `-csv`, quoted."
+);
+text_operations!(
+    post_mixing_matlab,
+    get_mixing_matlab,
+    TextFormat::Matlab,
+    "matlab",
+    "text/x-matlab",
+    "a MATLAB assignment",
+    "The `cache_key` and `-matlab`, quoted."
+);
+text_operations!(
+    post_mixing_flixan,
+    get_mixing_flixan,
+    TextFormat::Flixan,
+    "flixan",
+    "text/plain",
+    "the Flixan gain-matrix listing",
+    "The `cache_key` and `-flixan`, quoted."
+);
+
+/// Fetches a cached result again by its `cache_key`, as JSON; the text renderings are at
+/// `/v1/mixing/{cache_key}/csv`, `/matlab` and `/flixan`.
 #[utoipa::path(
     get,
     path = "/v1/mixing/{cache_key}",
     tag = "mixing",
-    params(
-        ("cache_key" = String, Path, description = "The `cache_key` of an earlier result: 64 hex digits."),
-        ("format" = Option<FormatName>, Query,
-         description = "`json`, `csv`, `matlab` or `flixan`; overrides `Accept`."),
-        ("If-None-Match" = Option<String>, Header,
-         description = "An `ETag` of this result received before: answered with 304 and no body."),
-    ),
+    params(CacheKeyParam, IfNoneMatchParam),
     responses(
-        (status = 200, description = "The cached result.",
-         content(
-             (MixingResponse = "application/json"),
-             (String = "text/csv"),
-             (String = "text/x-matlab"),
-             (String = "text/plain"),
-         ),
+        (status = 200, description = "The cached result.", body = MixingResponse,
          headers(
-             ("ETag" = String, description = "The `cache_key`, quoted (with `-csv`, `-matlab` or `-flixan` for a text rendering)."),
+             ("ETag" = String, description = "The `cache_key`, quoted."),
              ("X-Cache" = String, description = "Always `hit`."),
          )),
-        (status = 304, description = "The result named by `If-None-Match` is unchanged."),
+        (status = 304, description = "The result named by `If-None-Match` is unchanged: no content.",
+         headers(("ETag" = String, description = "The result's entity tag."))),
         (status = 400, description = "The query string is faulty.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 404, description = "No result is cached under this key (or no longer).", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 406, description = "No acceptable representation.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]
 pub async fn get_mixing(
@@ -113,6 +202,25 @@ pub async fn get_mixing(
         .service
         .cached(key, representation, &if_none_match)
         .await
+}
+
+/// The `{cache_key}` path parameter.
+#[derive(Debug, utoipa::IntoParams)]
+#[into_params(parameter_in = Path)]
+pub struct CacheKeyParam {
+    /// The `cache_key` of an earlier result: 64 lowercase hex digits.
+    #[param(pattern = "^[0-9a-f]{64}$")]
+    pub cache_key: String,
+}
+
+/// The `If-None-Match` request header.
+#[derive(Debug, utoipa::IntoParams)]
+#[into_params(parameter_in = Header)]
+pub struct IfNoneMatchParam {
+    /// Entity tags of results received before (`"<cache_key>"`, or `*`). On GET, a match is
+    /// answered 304 without content; on POST, 412 (RFC 9110 section 13.1.2).
+    #[param(rename = "If-None-Match")]
+    pub if_none_match: Option<String>,
 }
 
 /// Checks demands against the effectors' limits: per demand the commands, utilization,
@@ -130,7 +238,7 @@ pub async fn get_mixing(
         (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 413, description = "The body exceeds the body limit.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 415, description = "The body is not declared `application/json`.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 422, description = "The request breaks the schema or the rules, or is rank deficient.", body = ProblemBody, content_type = "application/problem+json"),
+        (status = 422, description = "The request breaks the schema or the rules, or is rank deficient.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]
@@ -161,7 +269,7 @@ pub async fn post_saturation(
         (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 413, description = "The body exceeds the body limit.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 415, description = "The body is not declared `application/json`.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 422, description = "The request breaks the schema or the rules (failures at `/failures/INDEX/FIELD`, weights at `/options/effector_weights/NAME`), or the effectors left are rank deficient.", body = ProblemBody, content_type = "application/problem+json"),
+        (status = 422, description = "The request breaks the schema or the rules (failures at `/failures/INDEX/FIELD`, weights at `/options/effector_weights/NAME`), or the effectors left are rank deficient.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]
@@ -190,7 +298,7 @@ pub async fn post_allocate(
         (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 413, description = "The body exceeds the body limit.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 415, description = "The body is not declared `application/json`.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 422, description = "The request breaks the schema or the rules, or the intact vehicle is rank deficient.", body = ProblemBody, content_type = "application/problem+json"),
+        (status = 422, description = "The request breaks the schema or the rules, or the intact vehicle is rank deficient.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]
@@ -205,12 +313,14 @@ pub async fn post_failures(
 ///
 /// The points are RFC 7386 merge patches of a base vehicle (`points`) or full vehicles
 /// (`vehicles`). Each goes through the same flight-condition cache as a single request, in
-/// parallel across cores; the answer comes in request order, streamed: one JSON document by
-/// default, or one line per point with `Accept: application/x-ndjson` (memory stays bounded
-/// whatever the batch size). A refused point carries its problem (pointers inside that
-/// point) and spares the others. Each point after the first carries its continuity with the
-/// one before; the summary gives per DOF the least authority over the trajectory and the
-/// worst conditioning.
+/// parallel across cores; the answer comes in request order, streamed as one JSON document
+/// (`POST /v1/mixing/batch/ndjson` streams one line per point instead). A refused point
+/// carries its problem (pointers inside that point) and spares the others. Each point after
+/// the first carries its continuity with the one before; the summary gives per DOF the
+/// least authority over the trajectory and the worst conditioning.
+///
+/// For curl, `Accept: application/x-ndjson` still selects the lines here; generated clients
+/// use the NDJSON operation, since a generator gives an operation one decoder.
 #[utoipa::path(
     post,
     path = "/v1/mixing/batch",
@@ -218,16 +328,12 @@ pub async fn post_failures(
     request_body(content = BatchRequest, content_type = "application/json",
                  description = "A base request and its trajectory."),
     responses(
-        (status = 200, description = "One result per point, in order, and a summary.",
-         content(
-             (BatchResponse = "application/json"),
-             (String = "application/x-ndjson"),
-         )),
-        (status = 400, description = "The body is not JSON.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 200, description = "One result per point, in order, and a summary.", body = BatchResponse),
+        (status = 400, description = "The body is not JSON, or the query string is faulty.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 406, description = "Neither JSON nor NDJSON is acceptable.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 413, description = "The body exceeds the batch body limit.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 415, description = "The body is not declared `application/json`.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 413, description = "The body, as sent or decompressed, exceeds the batch body limit.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 415, description = "The body is not declared `application/json`, or its content coding is neither gzip nor identity.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 422, description = "The batch breaks the schema or its own rules (a single faulty point does not: it is answered in place).", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
@@ -238,6 +344,36 @@ pub async fn post_batch(
     CheckedBatch(batch): CheckedBatch,
 ) -> Response {
     batch::respond(state.service.clone(), batch, framing)
+}
+
+/// Computes the mixing logic at every point of a trajectory, streamed as NDJSON.
+///
+/// The same batch as `POST /v1/mixing/batch`, one JSON document per line: each point in
+/// order (a `PointDocument`), then one `BatchSummaryLine`.
+/// Memory stays bounded whatever the batch size. The body is declared a string: a client
+/// reads it as text and parses each line into those schemas.
+#[utoipa::path(
+    post,
+    path = "/v1/mixing/batch/ndjson",
+    tag = "mixing",
+    request_body(content = BatchRequest, content_type = "application/json",
+                 description = "A base request and its trajectory."),
+    responses(
+        (status = 200, description = "One `PointDocument` per line, in order, then a `BatchSummaryLine`.",
+         body = String, content_type = "application/x-ndjson"),
+        (status = 400, description = "The body is not JSON.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 413, description = "The body, as sent or decompressed, exceeds the batch body limit.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 415, description = "The body is not declared `application/json`, or its content coding is neither gzip nor identity.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 422, description = "The batch breaks the schema or its own rules (a single faulty point does not: it is answered in place).", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
+    ),
+)]
+pub async fn post_batch_ndjson(
+    State(state): State<AppState>,
+    CheckedBatch(batch): CheckedBatch,
+) -> Response {
+    batch::respond(state.service.clone(), batch, Framing::NdJson)
 }
 
 /// Liveness: the process answers.
@@ -258,7 +394,7 @@ pub async fn readyz() -> Json<StatusDocument> {
 /// cache's hits, misses, evictions, computations, entries and bytes.
 #[utoipa::path(get, path = "/metrics", tag = "operations",
     responses((status = 200, description = "Prometheus text exposition format 0.0.4.",
-               body = String, content_type = "text/plain; version=0.0.4")))]
+               body = String, content_type = "text/plain")))]
 pub async fn metrics(State(state): State<AppState>) -> Response {
     let snapshot = state.service.cache().snapshot();
     (

@@ -7,6 +7,7 @@
 //! - [`error`]: [`AppError`], the one error type, as RFC 9457 problem documents.
 //! - [`examples`]: the request examples of the OpenAPI spec.
 //! - [`metrics`]: request metrics and the Prometheus exposition.
+//! - [`openapi`]: the spec utoipa derives, refined where utoipa cannot say it.
 
 pub mod batch;
 pub mod error;
@@ -14,6 +15,7 @@ pub mod examples;
 pub mod extract;
 pub mod handlers;
 pub mod metrics;
+pub mod openapi;
 pub mod service;
 
 pub use error::AppError;
@@ -76,20 +78,31 @@ pub struct AppState {
 )]
 struct ApiDoc;
 
-/// The API routes and the OpenAPI spec utoipa derives from them, with the shipped examples
-/// as request examples of `POST /v1/mixing`.
-fn api() -> (Router<AppState>, utoipa::openapi::OpenApi) {
+/// The routes and the OpenAPI spec utoipa derives from them, with the shipped examples as
+/// request examples of `POST /v1/mixing`: the API routes, and apart from them the probes
+/// and metrics, which no load limit may refuse.
+fn api() -> (Router<AppState>, Router<AppState>, utoipa::openapi::OpenApi) {
     let (router, mut spec) = OpenApiRouter::with_openapi(ApiDoc::openapi())
         .routes(routes!(handlers::post_mixing))
+        .routes(routes!(handlers::post_mixing_csv))
+        .routes(routes!(handlers::post_mixing_matlab))
+        .routes(routes!(handlers::post_mixing_flixan))
         .routes(routes!(handlers::get_mixing))
+        .routes(routes!(handlers::get_mixing_csv))
+        .routes(routes!(handlers::get_mixing_matlab))
+        .routes(routes!(handlers::get_mixing_flixan))
         .routes(routes!(handlers::post_saturation))
         .routes(routes!(handlers::post_batch))
+        .routes(routes!(handlers::post_batch_ndjson))
         .routes(routes!(handlers::post_failures))
         .routes(routes!(handlers::post_allocate))
+        .split_for_parts();
+    let (probes, probes_spec) = OpenApiRouter::new()
         .routes(routes!(handlers::healthz))
         .routes(routes!(handlers::readyz))
         .routes(routes!(handlers::metrics))
         .split_for_parts();
+    spec.merge(probes_spec);
     let body = spec
         .paths
         .paths
@@ -120,17 +133,22 @@ fn api() -> (Router<AppState>, utoipa::openapi::OpenApi) {
             );
         }
     }
-    (router, spec)
+    (router, probes, spec)
+}
+
+/// The spec as utoipa derives it from the router, before [`openapi::refine`].
+pub fn derived_openapi() -> utoipa::openapi::OpenApi {
+    api().2
 }
 
 /// The OpenAPI spec of the service.
-pub fn openapi() -> utoipa::openapi::OpenApi {
-    api().1
+pub fn openapi() -> serde_json::Value {
+    openapi::refine(derived_openapi())
 }
 
 /// The OpenAPI spec as committed in `openapi/openapi.json`: pretty JSON and a final newline.
 pub fn openapi_json() -> Result<String, serde_json::Error> {
-    let mut text = openapi().to_pretty_json()?;
+    let mut text = serde_json::to_string_pretty(&openapi())?;
     text.push('\n');
     Ok(text)
 }
@@ -144,7 +162,8 @@ pub fn app(config: &Config) -> Router {
         body_limit_bytes: config.body_limit_bytes,
         batch_body_limit_bytes: config.batch_body_limit_bytes,
     };
-    let (router, spec) = api();
+    let (router, probes, spec) = api();
+    let spec = openapi::refine(spec);
     let x_request_id = HeaderName::from_static("x-request-id");
     let middleware = ServiceBuilder::new()
         .layer(SetRequestIdLayer::new(
@@ -180,7 +199,11 @@ pub fn app(config: &Config) -> Router {
         ))
         .layer(CatchPanicLayer::custom(|_| {
             AppError::Internal("a handler panicked".to_string()).into_response()
-        }))
+        }));
+    // Load shedding, the concurrency limit and the request timeout apply to the API and the
+    // docs, never to the probes: a liveness probe refused under load would restart a busy
+    // but healthy replica.
+    let limits = ServiceBuilder::new()
         .layer(HandleErrorLayer::new(|error: tower::BoxError| async move {
             if error.is::<Overloaded>() {
                 AppError::Overloaded
@@ -196,7 +219,9 @@ pub fn app(config: &Config) -> Router {
         ))
         .layer(TimeoutLayer::new(config.request_timeout));
     router
-        .merge(SwaggerUi::new("/docs").url("/openapi.json", spec))
+        .merge(SwaggerUi::new("/docs").external_url_unchecked("/openapi.json", spec))
+        .layer(limits)
+        .merge(probes)
         .fallback(handlers::not_found)
         .method_not_allowed_fallback(handlers::method_not_allowed)
         .layer(middleware)
@@ -223,7 +248,19 @@ fn cors(origins: &[String], x_request_id: &HeaderName) -> Option<CorsLayer> {
         CorsLayer::new()
             .allow_origin(allow)
             .allow_methods([Method::GET, Method::POST])
-            .allow_headers([header::CONTENT_TYPE, header::ACCEPT, header::IF_NONE_MATCH])
-            .expose_headers([header::ETAG, X_CACHE, x_request_id.clone()]),
+            .allow_headers([
+                header::CONTENT_TYPE,
+                header::CONTENT_ENCODING,
+                header::ACCEPT,
+                header::IF_NONE_MATCH,
+                x_request_id.clone(),
+            ])
+            .expose_headers([
+                header::ETAG,
+                X_CACHE,
+                x_request_id.clone(),
+                header::RETRY_AFTER,
+                header::ALLOW,
+            ]),
     )
 }

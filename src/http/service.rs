@@ -51,9 +51,9 @@ impl MixingService {
         &self.cache
     }
 
-    /// The result of the mixing request `body` in `representation`: 304 when
-    /// `if_none_match` names it already (without computing anything), else from the cache
-    /// or computed once.
+    /// The result of the mixing request `body` in `representation`, from the cache or
+    /// computed once; 412 when `if_none_match` names it already (RFC 9110 section 13.1.2:
+    /// a POST is not answered 304).
     ///
     /// A body whose result was served from the cache before (byte for byte the same body) is
     /// not parsed again: its digest names its key. A body is remembered from its second
@@ -69,7 +69,7 @@ impl MixingService {
         if let Some(key) = self.cache.key_of_body(&digest) {
             let etag = entity_tag(&key, representation);
             if if_none_match.matches(&etag) {
-                return Ok(not_modified(&etag));
+                return Err(AppError::PreconditionFailed);
             }
             if let Some(result) = self.cache.hit(&key) {
                 return represent(&key, &result, true, representation, etag);
@@ -79,7 +79,7 @@ impl MixingService {
         let key = CacheKey::of(&problem);
         let etag = entity_tag(&key, representation);
         if if_none_match.matches(&etag) {
-            return Ok(not_modified(&etag));
+            return Err(AppError::PreconditionFailed);
         }
         let lookup = self
             .cache

@@ -6,3 +6,4 @@ pub mod merge_patch;
 pub mod parse;
 pub mod request;
 pub mod response;
+pub mod rules;

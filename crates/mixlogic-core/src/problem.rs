@@ -9,6 +9,7 @@ use crate::dof::{Dof, DofSet};
 use crate::input_error::{Faults, FieldPath, InputErrors};
 use crate::mixing::{Mixing, MixingError, MixingOptions};
 use crate::saturation::SaturationCheck;
+use crate::tolerances::{MAX_RANK_TOLERANCE, MIN_CONDITION_WARNING};
 use crate::vehicle::{Vehicle, VehicleSpec};
 
 /// Numerical settings as requested, `None` meaning the default.
@@ -147,19 +148,24 @@ fn check_options(faults: &mut Faults, spec: OptionsSpec) -> MixingOptions {
     let at = FieldPath::root().key("options");
     let mut options = MixingOptions::default();
     if let Some(tolerance) = spec.rank_tolerance
-        && faults.open_range(|| at.clone().key("rank_tolerance"), tolerance, 0.0, 1.0)
+        && faults.open_range(
+            || at.clone().key("rank_tolerance"),
+            tolerance,
+            0.0,
+            MAX_RANK_TOLERANCE,
+        )
     {
         options.rank_tolerance = Some(tolerance);
     }
     if let Some(level) = spec.condition_warning
         && faults.finite(|| at.clone().key("condition_warning"), level)
     {
-        if level > 1.0 {
+        if level > MIN_CONDITION_WARNING {
             options.condition_warning = level;
         } else {
             faults.push(
                 at.key("condition_warning"),
-                format!("must be > 1, got {level}"),
+                format!("must be > {MIN_CONDITION_WARNING}, got {level}"),
             );
         }
     }

@@ -8,6 +8,24 @@ pub const MAX_ABS_INPUT: f64 = 1e15;
 /// Largest accepted magnitude of an engine's fixed mounting angle ΔE or ΔZ, in degrees.
 pub const MAX_MOUNTING_ANGLE_DEG: f64 = 360.0;
 
+/// Gimbal and surface deflection limits lie in (0, this) degrees, both ends open: a limit of
+/// 90° or more would turn the thrust or the surface past its perpendicular.
+pub const MAX_DEFLECTION_DEG: f64 = 90.0;
+
+/// A throttle's authority, the thrust's variation as a fraction of nominal, lies in
+/// (0, this].
+pub const MAX_THROTTLE_FRACTION: f64 = 1.0;
+
+/// The relative rank tolerance of a request lies in (0, this), both ends open.
+pub const MAX_RANK_TOLERANCE: f64 = 1.0;
+
+/// A requested condition-number warning level must exceed this: no matrix is better
+/// conditioned than 1.
+pub const MIN_CONDITION_WARNING: f64 = 1.0;
+
+/// Trajectory continuity: a requested dominant-gain fraction lies in (0, this].
+pub const MAX_DOMINANT_GAIN_FRACTION: f64 = 1.0;
+
 /// Most effectors (engines plus surfaces) in one vehicle.
 pub const MAX_EFFECTORS: usize = 256;
 

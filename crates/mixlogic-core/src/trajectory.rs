@@ -12,7 +12,8 @@ use super::effectiveness::{EffectorRef, OutputKind};
 use super::input_error::{Faults, FieldPath, InputErrors};
 use super::mixing::Mixing;
 use super::tolerances::{
-    DEFAULT_DOMINANT_GAIN_FRACTION, DEFAULT_JUMP_RELATIVE_CHANGE, SIGNIFICANT_ROW_FRACTION,
+    DEFAULT_DOMINANT_GAIN_FRACTION, DEFAULT_JUMP_RELATIVE_CHANGE, MAX_DOMINANT_GAIN_FRACTION,
+    SIGNIFICANT_ROW_FRACTION,
 };
 
 /// Thresholds of the continuity checks.
@@ -53,12 +54,12 @@ impl ContinuityOptions {
         if let Some(value) = spec.dominant_gain_fraction
             && faults.finite(|| at.clone().key("dominant_gain_fraction"), value)
         {
-            if value > 0.0 && value <= 1.0 {
+            if value > 0.0 && value <= MAX_DOMINANT_GAIN_FRACTION {
                 options.dominant_gain_fraction = value;
             } else {
                 faults.push(
                     at.key("dominant_gain_fraction"),
-                    format!("must be in (0, 1], got {value}"),
+                    format!("must be in (0, {MAX_DOMINANT_GAIN_FRACTION}], got {value}"),
                 );
             }
         }

@@ -6,7 +6,10 @@
 //! Body axes throughout: x forward, y right, z down, all positions from one common origin.
 
 use super::input_error::{Faults, FieldPath, InputErrors};
-use super::tolerances::{INERTIA_PIVOT_RELATIVE, MAX_EFFECTORS, MAX_MOUNTING_ANGLE_DEG};
+use super::tolerances::{
+    INERTIA_PIVOT_RELATIVE, MAX_DEFLECTION_DEG, MAX_EFFECTORS, MAX_MOUNTING_ANGLE_DEG,
+    MAX_THROTTLE_FRACTION,
+};
 use std::sync::Arc;
 
 /// Moments and products of inertia about the CG, in mass·length² (slug·ft² in the seed).
@@ -329,9 +332,14 @@ fn check_engine(faults: &mut Faults, at: FieldPath, engine: &EngineSpec) {
                 || gimbal_at.clone().key("max_pitch_deg"),
                 max_pitch_deg,
                 0.0,
-                90.0,
+                MAX_DEFLECTION_DEG,
             );
-            faults.open_range(|| gimbal_at.key("max_yaw_deg"), max_yaw_deg, 0.0, 90.0);
+            faults.open_range(
+                || gimbal_at.key("max_yaw_deg"),
+                max_yaw_deg,
+                0.0,
+                MAX_DEFLECTION_DEG,
+            );
         }
         Some(GimbalSpec::Single {
             max_pitch_deg,
@@ -340,11 +348,11 @@ fn check_engine(faults: &mut Faults, at: FieldPath, engine: &EngineSpec) {
             let pitch_ok = faults.finite(|| gimbal_at.clone().key("max_pitch_deg"), max_pitch_deg);
             let yaw_ok = faults.finite(|| gimbal_at.clone().key("max_yaw_deg"), max_yaw_deg);
             let magnitude = max_pitch_deg.hypot(max_yaw_deg);
-            if pitch_ok && yaw_ok && !(magnitude > 0.0 && magnitude < 90.0) {
+            if pitch_ok && yaw_ok && !(magnitude > 0.0 && magnitude < MAX_DEFLECTION_DEG) {
                 faults.push(
                     gimbal_at,
                     format!(
-                        "a single gimbal's deflection hypot(max_pitch_deg, max_yaw_deg) must be in (0, 90) degrees, got {magnitude}"
+                        "a single gimbal's deflection hypot(max_pitch_deg, max_yaw_deg) must be in (0, {MAX_DEFLECTION_DEG}) degrees, got {magnitude}"
                     ),
                 );
             }
@@ -353,8 +361,13 @@ fn check_engine(faults: &mut Faults, at: FieldPath, engine: &EngineSpec) {
     }
     if let Some(fraction) = engine.throttle_max_fraction {
         let path = at.key("throttle").key("max_fraction");
-        if faults.finite(|| path.clone(), fraction) && !(fraction > 0.0 && fraction <= 1.0) {
-            faults.push(path, format!("must be in (0, 1], got {fraction}"));
+        if faults.finite(|| path.clone(), fraction)
+            && !(fraction > 0.0 && fraction <= MAX_THROTTLE_FRACTION)
+        {
+            faults.push(
+                path,
+                format!("must be in (0, {MAX_THROTTLE_FRACTION}], got {fraction}"),
+            );
         }
     }
 }
@@ -367,7 +380,7 @@ fn check_surface(faults: &mut Faults, at: FieldPath, surface: &SurfaceSpec) {
         || at.clone().key("max_deflection_deg"),
         surface.max_deflection_deg,
         0.0,
-        90.0,
+        MAX_DEFLECTION_DEG,
     );
     for (name, value) in [
         ("cl", surface.cl),

@@ -1,0 +1,195 @@
+//! The OpenAPI spec: what utoipa derives from the router's handlers and documents, refined
+//! in one pass where utoipa cannot say it (`const`, discriminators, links, the bounds of
+//! the rules) or where a statement holds for every operation (problem documents per status,
+//! `X-Request-Id`, `Retry-After`, 405).
+
+use crate::wire::response::problem::{ProblemBody, ProblemKind, problem_schema};
+use serde_json::{Map, Value, json};
+
+/// The `$ref` of the component schema `name`.
+fn reference(name: &str) -> Value {
+    json!({"$ref": format!("#/components/schemas/{name}")})
+}
+
+/// The refined spec of `derived`.
+pub fn refine(derived: utoipa::openapi::OpenApi) -> Value {
+    let mut spec = serde_json::to_value(derived).unwrap_or_default();
+    problems(&mut spec);
+    batch_lines(&mut spec);
+    for (_, method, operation) in operations(&mut spec) {
+        plain_header_parameters(operation);
+        common_responses(method, operation);
+        links(operation);
+    }
+    crate::wire::rules::state_rules(&mut spec["components"]["schemas"]);
+    spec
+}
+
+/// Every operation of `spec` with its path and method.
+fn operations(spec: &mut Value) -> Vec<(String, String, &mut Value)> {
+    let mut found = Vec::new();
+    if let Some(paths) = spec["paths"].as_object_mut() {
+        for (path, item) in paths.iter_mut() {
+            if let Some(item) = item.as_object_mut() {
+                for (method, operation) in item.iter_mut() {
+                    found.push((path.clone(), method.clone(), operation));
+                }
+            }
+        }
+    }
+    found
+}
+
+/// One schema per problem kind (`type`, `title` and `status` constant), and every problem
+/// response's schema the kinds of its status, told apart by the `type` discriminator.
+fn problems(spec: &mut Value) {
+    let schemas = spec["components"]["schemas"].take();
+    let mut schemas = match schemas {
+        Value::Object(schemas) => schemas,
+        _ => Map::new(),
+    };
+    for kind in ProblemKind::ALL {
+        schemas.insert(kind.schema_name().to_string(), kind.schema(&schemas));
+    }
+    let mut refusal = problem_schema(&ProblemBody::REFUSALS);
+    refusal["description"] = json!(
+        "The problem of a refused request: `invalid-request` (the faults in `errors`) or \
+         `rank-deficient` (the rank diagnostics), told apart by `type`."
+    );
+    schemas.insert("ProblemBody".to_string(), refusal);
+    // Their members are in every kind's schema; no operation refers to them.
+    schemas.remove("ProblemDocument");
+    schemas.remove("RankDeficiencyDocument");
+    spec["components"]["schemas"] = Value::Object(schemas);
+    for (_, _, operation) in operations(spec) {
+        let Some(responses) = operation["responses"].as_object_mut() else {
+            continue;
+        };
+        for (status, response) in responses.iter_mut() {
+            let kinds: Vec<ProblemKind> = status
+                .parse()
+                .map(|status| ProblemKind::of_status(status).collect())
+                .unwrap_or_default();
+            if let Some(content) = response
+                .get_mut("content")
+                .and_then(|content| content.get_mut("application/problem+json"))
+                && !kinds.is_empty()
+            {
+                content["schema"] = problem_schema(&kinds);
+            }
+        }
+    }
+}
+
+/// The schema of the last line of `POST /v1/mixing/batch/ndjson`.
+fn batch_lines(spec: &mut Value) {
+    spec["components"]["schemas"]["BatchSummaryLine"] = json!({
+        "type": "object",
+        "description": "The last line of a batch streamed as NDJSON (every line before it is a \
+                        `PointDocument`).",
+        "properties": {"summary": {
+            "allOf": [reference("BatchSummaryDocument")],
+            "description": "Figures over the whole batch.",
+        }},
+        "required": ["summary"],
+    });
+}
+
+/// A header parameter's schema is its type alone: an absent header is no `null`, and
+/// clients that send `null` for an absent optional header fail.
+fn plain_header_parameters(operation: &mut Value) {
+    let Some(parameters) = operation["parameters"].as_array_mut() else {
+        return;
+    };
+    for parameter in parameters {
+        if let Some(types) = parameter["schema"]["type"].as_array() {
+            let kept: Vec<Value> = types.iter().filter(|t| *t != "null").cloned().collect();
+            if let [single] = kept.as_slice() {
+                parameter["schema"]["type"] = single.clone();
+            }
+        }
+    }
+}
+
+/// What every answer carries (`X-Request-Id`), what every 503 carries (`Retry-After`), and
+/// the 405 every path answers for the methods it has no operation for.
+fn common_responses(method: String, operation: &mut Value) {
+    let Some(responses) = operation["responses"].as_object_mut() else {
+        return;
+    };
+    responses.insert(
+        "405".to_string(),
+        json!({
+            "description": format!(
+                "Not `{}`: the path does not answer that method; `Allow` lists those it does.",
+                method.to_uppercase()
+            ),
+            "headers": {"Allow": {
+                "description": "The methods the path answers.",
+                "schema": {"type": "string"},
+            }},
+            "content": {"application/problem+json": {
+                "schema": problem_schema(&[ProblemKind::MethodNotAllowed]),
+            }},
+        }),
+    );
+    for (status, response) in responses.iter_mut() {
+        let headers = &mut response["headers"];
+        if !headers.is_object() {
+            *headers = json!({});
+        }
+        headers["X-Request-Id"] = json!({
+            "description": "The request's id (the client's own `X-Request-Id`, or a new \
+                            UUID), also in the service's logs.",
+            "schema": {"type": "string"},
+        });
+        if status == "503" {
+            headers["Retry-After"] = json!({
+                "description": "Seconds to wait before trying again.",
+                "schema": {"type": "integer", "minimum": 0},
+            });
+        }
+    }
+}
+
+/// A link from every JSON answer with a `cache_key` to `GET /v1/mixing/{cache_key}`.
+fn links(operation: &mut Value) {
+    let Some(response) = operation["responses"].get_mut("200") else {
+        return;
+    };
+    let schema = response
+        .pointer("/content/application~1json/schema/$ref")
+        .cloned()
+        .unwrap_or_default();
+    let pointer = if schema == "#/components/schemas/MixingResponse" {
+        "/cache_key"
+    } else if schema == "#/components/schemas/BatchResponse" {
+        "/results/0/cache_key"
+    } else {
+        return;
+    };
+    let mut links = Map::new();
+    for (name, operation_id, what) in [
+        ("GetMixing", "get_mixing", "the result document"),
+        ("GetMixingCsv", "get_mixing_csv", "the CSV table"),
+        (
+            "GetMixingMatlab",
+            "get_mixing_matlab",
+            "the MATLAB assignment",
+        ),
+        ("GetMixingFlixan", "get_mixing_flixan", "the Flixan listing"),
+    ] {
+        links.insert(
+            name.to_string(),
+            json!({
+                "operationId": operation_id,
+                "parameters": {"cache_key": format!("$response.body#{pointer}")},
+                "description": format!(
+                    "Fetches {what} of {} again by its `cache_key`.",
+                    if pointer == "/cache_key" { "this result" } else { "the first point" }
+                ),
+            }),
+        );
+    }
+    response["links"] = Value::Object(links);
+}

@@ -1,0 +1,403 @@
+//! The rules of the request documents as JSON Schema, stated in the spec from the same
+//! constants the domain's checks use, so that the two cannot drift apart.
+//!
+//! utoipa derives the shapes of the documents; this adds what it cannot derive: ranges
+//! (`minimum`, `exclusiveMinimum`, ...), list lengths, unique DOFs, non-blank names,
+//! conditional requirements, the typed merge patch of a batch point, and a sentence naming
+//! each rule that spans members and that JSON Schema cannot state.
+
+use crate::wire::batch::MAX_BATCH_POINTS;
+use mixlogic_core::allocation::tolerances::{MAX_WLS_ITERATIONS, WEIGHT_RANGE, WLS_GAMMA_RANGE};
+use mixlogic_core::dof::Dof;
+use mixlogic_core::tolerances::{
+    MAX_ABS_INPUT, MAX_DEFLECTION_DEG, MAX_DOMINANT_GAIN_FRACTION, MAX_EFFECTORS,
+    MAX_MOUNTING_ANGLE_DEG, MAX_RANK_TOLERANCE, MAX_THROTTLE_FRACTION, MIN_CONDITION_WARNING,
+};
+use serde_json::{Value, json};
+
+/// Any input number: finite and within [`MAX_ABS_INPUT`].
+fn magnitude() -> Value {
+    json!({"minimum": -MAX_ABS_INPUT, "maximum": MAX_ABS_INPUT})
+}
+
+/// A number > 0 and within [`MAX_ABS_INPUT`].
+fn positive() -> Value {
+    json!({"exclusiveMinimum": 0.0, "maximum": MAX_ABS_INPUT})
+}
+
+/// A number >= 0 and within [`MAX_ABS_INPUT`].
+fn non_negative() -> Value {
+    json!({"minimum": 0.0, "maximum": MAX_ABS_INPUT})
+}
+
+/// A deflection limit in (0, [`MAX_DEFLECTION_DEG`]).
+fn deflection_limit() -> Value {
+    json!({"exclusiveMinimum": 0.0, "exclusiveMaximum": MAX_DEFLECTION_DEG})
+}
+
+/// An effector's name: at least one character that is not white space.
+fn name() -> Value {
+    json!({"minLength": 1, "pattern": "\\S"})
+}
+
+/// A weight in [`WEIGHT_RANGE`].
+fn weights() -> Value {
+    json!({"additionalProperties": {"minimum": WEIGHT_RANGE.0, "maximum": WEIGHT_RANGE.1}})
+}
+
+/// A list of DOFs: 1 to 6, none twice.
+fn dofs() -> Value {
+    json!({"minItems": 1, "maxItems": Dof::ALL.len(), "uniqueItems": true})
+}
+
+/// A list of demand vectors: each one value per listed DOF, each value an input number.
+fn demands() -> Value {
+    json!({"items": {"minItems": 1, "maxItems": Dof::ALL.len(), "items": magnitude()}})
+}
+
+/// The rules: the component schema, the JSON pointer inside it, and the keywords added
+/// there.
+fn rules() -> Vec<(&'static str, String, Value)> {
+    let mut rules = Vec::new();
+    for request in [
+        "MixingRequest",
+        "SaturationRequest",
+        "AllocateRequest",
+        "FailureWhatIfRequest",
+        "BatchRequest",
+    ] {
+        rules.push((request, "/properties/dofs".to_string(), dofs()));
+    }
+    for request in ["MixingRequest", "SaturationRequest", "AllocateRequest"] {
+        rules.push((request, "/properties/demands".to_string(), demands()));
+    }
+    rules.extend([
+        ("VehicleDocument", "/properties/mass".to_string(), positive()),
+        ("VehicleDocument", "/properties/cg/items".to_string(), magnitude()),
+        (
+            "VehicleDocument",
+            "/properties/engines".to_string(),
+            json!({"maxItems": MAX_EFFECTORS}),
+        ),
+        (
+            "VehicleDocument",
+            "/properties/surfaces".to_string(),
+            json!({"maxItems": MAX_EFFECTORS}),
+        ),
+        // Aero data is required as soon as there is a surface.
+        (
+            "VehicleDocument",
+            "".to_string(),
+            json!({
+                "if": {"required": ["surfaces"], "properties": {"surfaces": {"minItems": 1}}},
+                "then": {"required": ["aero"]},
+            }),
+        ),
+        ("InertiaDocument", "/properties/ixx".to_string(), positive()),
+        ("InertiaDocument", "/properties/iyy".to_string(), positive()),
+        ("InertiaDocument", "/properties/izz".to_string(), positive()),
+        ("InertiaDocument", "/properties/ixy".to_string(), magnitude()),
+        ("InertiaDocument", "/properties/ixz".to_string(), magnitude()),
+        ("InertiaDocument", "/properties/iyz".to_string(), magnitude()),
+        ("AeroDocument", "/properties/dynamic_pressure".to_string(), non_negative()),
+        ("AeroDocument", "/properties/reference_area".to_string(), positive()),
+        ("AeroDocument", "/properties/chord".to_string(), positive()),
+        ("AeroDocument", "/properties/span".to_string(), positive()),
+        ("EngineDocument", "/properties/name".to_string(), name()),
+        ("EngineDocument", "/properties/thrust".to_string(), non_negative()),
+        ("EngineDocument", "/properties/position/items".to_string(), magnitude()),
+        (
+            "EngineDocument",
+            "/properties/elevation_deg".to_string(),
+            json!({"minimum": -MAX_MOUNTING_ANGLE_DEG, "maximum": MAX_MOUNTING_ANGLE_DEG}),
+        ),
+        (
+            "EngineDocument",
+            "/properties/azimuth_deg".to_string(),
+            json!({"minimum": -MAX_MOUNTING_ANGLE_DEG, "maximum": MAX_MOUNTING_ANGLE_DEG}),
+        ),
+        // An engine that gimbals or throttles has thrust.
+        (
+            "EngineDocument",
+            "".to_string(),
+            json!({
+                "if": {"anyOf": [
+                    {"required": ["gimbal"], "properties": {"gimbal": {"type": "object"}}},
+                    {"required": ["throttle"], "properties": {"throttle": {"type": "object"}}},
+                ]},
+                "then": {"properties": {"thrust": {"exclusiveMinimum": 0.0}}},
+            }),
+        ),
+        // A single gimbal's components may be negative (signs give the axis); a double
+        // gimbal's are its limits, each > 0.
+        (
+            "GimbalDocument",
+            "/properties/max_pitch_deg".to_string(),
+            json!({"exclusiveMinimum": -MAX_DEFLECTION_DEG, "exclusiveMaximum": MAX_DEFLECTION_DEG}),
+        ),
+        (
+            "GimbalDocument",
+            "/properties/max_yaw_deg".to_string(),
+            json!({"exclusiveMinimum": -MAX_DEFLECTION_DEG, "exclusiveMaximum": MAX_DEFLECTION_DEG}),
+        ),
+        (
+            "GimbalDocument",
+            "".to_string(),
+            json!({
+                "if": {"properties": {"kind": {"const": "double"}}},
+                "then": {"properties": {
+                    "max_pitch_deg": {"exclusiveMinimum": 0.0},
+                    "max_yaw_deg": {"exclusiveMinimum": 0.0},
+                }},
+            }),
+        ),
+        (
+            "ThrottleDocument",
+            "/properties/max_fraction".to_string(),
+            json!({"exclusiveMinimum": 0.0, "maximum": MAX_THROTTLE_FRACTION}),
+        ),
+        ("SurfaceDocument", "/properties/name".to_string(), name()),
+        (
+            "SurfaceDocument",
+            "/properties/max_deflection_deg".to_string(),
+            deflection_limit(),
+        ),
+    ]);
+    for coefficient in ["cl", "cm", "cn", "ca", "cy", "cz"] {
+        rules.push((
+            "SurfaceDocument",
+            format!("/properties/{coefficient}"),
+            magnitude(),
+        ));
+    }
+    for options in ["OptionsDocument", "AllocationOptionsDocument"] {
+        rules.extend([
+            (
+                options,
+                "/properties/rank_tolerance".to_string(),
+                json!({"exclusiveMinimum": 0.0, "exclusiveMaximum": MAX_RANK_TOLERANCE}),
+            ),
+            (
+                options,
+                "/properties/condition_warning".to_string(),
+                json!({"exclusiveMinimum": MIN_CONDITION_WARNING, "maximum": MAX_ABS_INPUT}),
+            ),
+            (
+                options,
+                "/properties/effector_weights".to_string(),
+                weights(),
+            ),
+            (options, "/properties/dof_weights".to_string(), weights()),
+        ]);
+    }
+    rules.extend([
+        (
+            "AllocationOptionsDocument",
+            "/properties/wls_gamma".to_string(),
+            json!({"minimum": WLS_GAMMA_RANGE.0, "maximum": WLS_GAMMA_RANGE.1}),
+        ),
+        (
+            "AllocationOptionsDocument",
+            "/properties/wls_max_iterations".to_string(),
+            json!({"minimum": 1, "maximum": MAX_WLS_ITERATIONS}),
+        ),
+        (
+            "ContinuityDocument",
+            "/properties/jump_relative_change".to_string(),
+            positive(),
+        ),
+        (
+            "ContinuityDocument",
+            "/properties/dominant_gain_fraction".to_string(),
+            json!({"exclusiveMinimum": 0.0, "maximum": MAX_DOMINANT_GAIN_FRACTION}),
+        ),
+        (
+            "BatchRequest",
+            "/properties/points".to_string(),
+            json!({"maxItems": MAX_BATCH_POINTS}),
+        ),
+        (
+            "BatchRequest",
+            "/properties/vehicles".to_string(),
+            json!({"maxItems": MAX_BATCH_POINTS}),
+        ),
+        (
+            "BatchRequest",
+            "/properties/times".to_string(),
+            json!({"maxItems": MAX_BATCH_POINTS}),
+        ),
+        // Patches need the vehicle they patch; `points` and `vehicles` exclude each other,
+        // and one of them is given.
+        (
+            "BatchRequest",
+            "".to_string(),
+            json!({
+                "dependentRequired": {"points": ["vehicle"]},
+                "not": {"required": ["points", "vehicles"]},
+                "if": {"not": {"required": ["points"]}},
+                "then": {"required": ["vehicles"]},
+            }),
+        ),
+        (
+            "BatchPoint",
+            "/properties/patch".to_string(),
+            json!({"$ref": "#/components/schemas/VehiclePatch"}),
+        ),
+    ]);
+    for variant in ["/oneOf/0", "/oneOf/1"] {
+        rules.push((
+            "FailureDocument",
+            variant.to_string(),
+            json!({"additionalProperties": false}),
+        ));
+    }
+    for position in ["pitch_deg", "yaw_deg", "deflection_deg", "fraction"] {
+        rules.push((
+            "FailureDocument",
+            format!("/oneOf/1/properties/{position}"),
+            magnitude(),
+        ));
+    }
+    rules
+}
+
+/// The rules that span members, which JSON Schema cannot state: named in the schema's
+/// description.
+fn unstated() -> Vec<(&'static str, String)> {
+    let demands = "Each `demands` vector has one value per listed DOF.";
+    let weights = "`effector_weights` names effectors with commands; `dof_weights` names \
+                   requested DOFs.";
+    vec![
+        ("MixingRequest", demands.to_string()),
+        ("SaturationRequest", demands.to_string()),
+        (
+            "AllocateRequest",
+            format!("{demands} The effectors left after `failures` reach every listed DOF."),
+        ),
+        (
+            "VehicleDocument",
+            format!(
+                "Effector names are unique across `engines` and `surfaces`, which hold at most \
+                 {MAX_EFFECTORS} effectors together; the effectors reach every requested DOF \
+                 (else 422 rank-deficient)."
+            ),
+        ),
+        (
+            "InertiaDocument",
+            "The inertia matrix [[Ixx,-Ixy,-Ixz],[-Ixy,Iyy,-Iyz],[-Ixz,-Iyz,Izz]] is positive \
+             definite."
+                .to_string(),
+        ),
+        (
+            "GimbalDocument",
+            format!("`single`: hypot(max_pitch_deg, max_yaw_deg) is in (0, {MAX_DEFLECTION_DEG})."),
+        ),
+        (
+            "FailureDocument",
+            "`effector` names an effector with commands (a gimbal, throttle or surface), each \
+             at most once; a stuck position applies to that effector's kind and lies within \
+             its limit."
+                .to_string(),
+        ),
+        ("OptionsDocument", weights.to_string()),
+        ("AllocationOptionsDocument", weights.to_string()),
+        (
+            "BatchRequest",
+            "`times`, when given, has one entry per vehicle of `vehicles`.".to_string(),
+        ),
+    ]
+}
+
+/// Adds every rule to the component `schemas` of the spec; returns the rules whose place
+/// is missing (none, as a test holds).
+pub fn state_rules(schemas: &mut Value) -> Vec<String> {
+    let mut missing = Vec::new();
+    for (schema, pointer, keywords) in rules() {
+        let Some(Value::Object(target)) = schemas
+            .get_mut(schema)
+            .and_then(|schema| schema.pointer_mut(&pointer))
+        else {
+            missing.push(format!("{schema}{pointer}"));
+            continue;
+        };
+        if let Value::Object(keywords) = keywords {
+            target.extend(keywords);
+        }
+    }
+    for (schema, rule) in unstated() {
+        let Some(description) = schemas.pointer_mut(&format!("/{schema}/description")) else {
+            missing.push(format!("{schema}/description"));
+            continue;
+        };
+        let text = description.as_str().unwrap_or_default();
+        *description = json!(format!("{text}\n\nRules across members: {rule}"));
+    }
+    if let Some(vehicle) = schemas.get("VehicleDocument").cloned() {
+        let patch = vehicle_patch(&vehicle, schemas);
+        schemas["VehiclePatch"] = patch;
+    }
+    missing
+}
+
+/// The schema of an RFC 7386 merge patch of `vehicle`: every member optional and nullable
+/// (`null` removes it), `inertia` and `aero` patches of their own (objects merge), lists
+/// replaced whole. Made from the vehicle's schema, so that it follows every field and rule.
+fn vehicle_patch(vehicle: &Value, schemas: &Value) -> Value {
+    let nullable = |schema: &Value| json!({"anyOf": [schema, {"type": "null"}]});
+    let partial = |name: &str| {
+        let mut schema = schemas.get(name).cloned().unwrap_or_default();
+        if let Some(properties) = schema["properties"].as_object_mut() {
+            for property in properties.values_mut() {
+                *property = nullable(property);
+            }
+        }
+        if let Some(schema) = schema.as_object_mut() {
+            schema.remove("required");
+            schema.insert(
+                "description".to_string(),
+                json!(format!(
+                    "A merge patch of a `{name}`: objects merge, `null` removes."
+                )),
+            );
+        }
+        schema
+    };
+    let mut patch = vehicle.clone();
+    if let Some(properties) = patch["properties"].as_object_mut() {
+        for (member, property) in properties.iter_mut() {
+            *property = match member.as_str() {
+                "inertia" => nullable(&partial("InertiaDocument")),
+                "aero" => nullable(&partial("AeroDocument")),
+                _ => nullable(property),
+            };
+        }
+    }
+    if let Some(patch) = patch.as_object_mut() {
+        // What a whole vehicle needs may come from the base.
+        for keyword in ["required", "if", "then"] {
+            patch.remove(keyword);
+        }
+        patch.insert(
+            "description".to_string(),
+            json!(
+                "An RFC 7386 merge patch of the base `VehicleDocument`: each member given \
+                 replaces the base's (`inertia` and `aero` merge member by member, lists are \
+                 replaced whole), `null` removes it; `{}` is the base vehicle itself."
+            ),
+        );
+    }
+    patch
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn every_rule_has_its_place() {
+        let mut spec = serde_json::to_value(crate::http::derived_openapi()).expect("JSON");
+        let missing = super::state_rules(&mut spec["components"]["schemas"]);
+        assert!(
+            missing.is_empty(),
+            "rules without their schema: {missing:?}"
+        );
+    }
+}
