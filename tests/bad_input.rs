@@ -150,6 +150,17 @@ fn mass_must_be_positive() {
         request["vehicle"]["mass"] = json!(mass);
         assert_fault(&request, "/vehicle/mass", "must be > 0");
     }
+    // Found by schemathesis once the spec stated the bounds: a subnormal mass made the
+    // accelerations infinite and the decomposition fail (a 500).
+    for (pointer, tiny) in [("/vehicle/mass", 5e-324), ("/vehicle/inertia/ixx", 1e-20)] {
+        let mut request = fixture("shuttle_ascent_3rot");
+        *request.pointer_mut(pointer).expect("a member") = json!(tiny);
+        assert_fault(
+            &request,
+            pointer,
+            "below the smallest accepted positive value",
+        );
+    }
 }
 
 #[test]

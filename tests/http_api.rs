@@ -841,6 +841,10 @@ async fn overload_is_shed_with_503_and_retry_after() {
     assert_eq!(header(&shed, "retry-after"), "1");
     let shed = problem(shed, StatusCode::SERVICE_UNAVAILABLE).await;
     assert_eq!(shed["type"], "urn:mixlogic:problem:overloaded");
+    // The probes and the metrics are never shed: a busy replica is not a dead one.
+    for path in ["/healthz", "/readyz", "/metrics"] {
+        assert_eq!(server.get(path).await.status(), StatusCode::OK, "{path}");
+    }
     holder.write_all(&body).await.expect("write");
     let response = read_until(&mut holder, "\"cached\":false}").await;
     assert!(response.starts_with("HTTP/1.1 200 OK"), "{response}");
@@ -903,7 +907,10 @@ async fn gzip_and_cors_when_asked() {
         header(&response, "access-control-allow-origin"),
         "https://tools.test"
     );
-    assert!(header(&response, "access-control-expose-headers").contains("etag"));
+    let exposed = header(&response, "access-control-expose-headers");
+    for name in ["etag", "x-cache", "x-request-id", "retry-after"] {
+        assert!(exposed.contains(name), "{name} not in {exposed}");
+    }
     let body = response.bytes().await.expect("body");
     assert_eq!(&body[..2], &[0x1f, 0x8b]);
     let preflight = server
@@ -972,4 +979,134 @@ async fn a_client_dribbling_its_head_is_cut_off_and_others_are_served() {
     task.await
         .expect("server task")
         .expect("the server ended cleanly");
+}
+
+fn gzip(bytes: &[u8]) -> Vec<u8> {
+    use std::io::Write;
+    let mut encoder = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+    encoder.write_all(bytes).expect("gzip");
+    encoder.finish().expect("gzip")
+}
+
+/// A request body may be gzip; the body limit holds for it decompressed, so a small body
+/// that inflates past the limit is a 413; any other coding is a 415.
+#[tokio::test]
+async fn gzip_request_bodies_are_read_within_the_limit() {
+    let server = Server::start(Config {
+        body_limit_bytes: 64 * 1024,
+        ..Config::default()
+    })
+    .await;
+    let plain = fixture("multi_boost_6dof");
+    let mut bomb = b"{\"dofs\": [\"roll\"], \"name\": \"".to_vec();
+    bomb.extend(std::iter::repeat_n(b'x', 8 * 1024 * 1024));
+    bomb.extend(b"\"}");
+    let mut corrupt = gzip(&plain);
+    corrupt.truncate(corrupt.len() / 2);
+    let cases: [(&str, Vec<u8>, StatusCode, &str); 5] = [
+        ("gzip", gzip(&plain), StatusCode::OK, ""),
+        ("identity", plain.clone(), StatusCode::OK, ""),
+        (
+            "gzip",
+            gzip(&bomb),
+            StatusCode::PAYLOAD_TOO_LARGE,
+            "payload-too-large",
+        ),
+        ("gzip", corrupt, StatusCode::BAD_REQUEST, "body-unreadable"),
+        (
+            "br",
+            plain.clone(),
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            "unsupported-media-type",
+        ),
+    ];
+    let (expected, _) = engine_document(&plain);
+    for (coding, body, status, kind) in cases {
+        let response = server
+            .client
+            .post(server.url("/v1/mixing"))
+            .header("content-type", "application/json")
+            .header("content-encoding", coding)
+            .body(body)
+            .send()
+            .await
+            .expect("sent");
+        assert_eq!(response.status(), status, "{coding} {kind}");
+        if status == StatusCode::OK {
+            let mut document = json_of(response).await;
+            let object = document.as_object_mut().expect("object");
+            object.remove("cache_key");
+            object.remove("cached");
+            assert_eq!(document, expected, "{coding}");
+        } else {
+            if status == StatusCode::UNSUPPORTED_MEDIA_TYPE {
+                assert!(header(&response, "accept-encoding").contains("gzip"));
+            }
+            let body = problem(response, status).await;
+            assert_eq!(
+                body["type"],
+                format!("urn:mixlogic:problem:{kind}"),
+                "{body}"
+            );
+        }
+    }
+}
+
+/// A gzip answer and an identity answer are different representations with different
+/// strong entity tags, and a precondition compares against the representation the request
+/// would get.
+#[tokio::test]
+async fn gzip_and_identity_answers_have_their_own_entity_tags() {
+    let server = Server::default().await;
+    let first = server
+        .post_json("/v1/mixing", fixture("multi_boost_6dof"))
+        .await;
+    let identity = header(&first, "etag");
+    let key = json_of(first).await["cache_key"]
+        .as_str()
+        .expect("key")
+        .to_string();
+    let get = |accept_encoding: &'static str, if_none_match: Option<String>| {
+        let mut request = server.client.get(server.url(&format!("/v1/mixing/{key}")));
+        if !accept_encoding.is_empty() {
+            request = request.header("accept-encoding", accept_encoding);
+        }
+        if let Some(tags) = if_none_match {
+            request = request.header("if-none-match", tags);
+        }
+        request.send()
+    };
+    let gzipped = get("gzip", None).await.expect("sent");
+    assert_eq!(header(&gzipped, "content-encoding"), "gzip");
+    let gzip_tag = header(&gzipped, "etag");
+    assert_eq!(gzip_tag, format!("\"{key}-gzip\""));
+    assert_ne!(gzip_tag, identity);
+    let cases = [
+        // (Accept-Encoding, If-None-Match, status, ETag)
+        (
+            "gzip",
+            gzip_tag.clone(),
+            StatusCode::NOT_MODIFIED,
+            gzip_tag.clone(),
+        ),
+        ("gzip", identity.clone(), StatusCode::OK, gzip_tag.clone()),
+        (
+            "",
+            identity.clone(),
+            StatusCode::NOT_MODIFIED,
+            identity.clone(),
+        ),
+        ("", gzip_tag.clone(), StatusCode::OK, identity.clone()),
+    ];
+    for (accept_encoding, tags, status, etag) in cases {
+        let response = get(accept_encoding, Some(tags.clone()))
+            .await
+            .expect("sent");
+        assert_eq!(response.status(), status, "{accept_encoding:?} {tags}");
+        assert_eq!(
+            header(&response, "etag"),
+            etag,
+            "{accept_encoding:?} {tags}"
+        );
+    }
 }

@@ -28,6 +28,14 @@ impl FromRequest<AppState> for JsonBody {
 /// Reads the body of a request declared JSON, refusing more than `limit` bytes.
 async fn read_json(request: Request, limit: usize) -> Result<Bytes, AppError> {
     require_json(request.headers())?;
+    // A gzip body arrives decompressed, its Content-Encoding removed.
+    if let Some(coding) = request.headers().get(header::CONTENT_ENCODING)
+        && !coding.as_bytes().eq_ignore_ascii_case(b"identity")
+    {
+        return Err(AppError::UnsupportedContentEncoding(
+            String::from_utf8_lossy(coding.as_bytes()).into_owned(),
+        ));
+    }
     let declared = request
         .headers()
         .get(header::CONTENT_LENGTH)

@@ -3,6 +3,7 @@
 
 use super::AppState;
 use super::batch;
+use super::coding::Coding;
 use super::error::AppError;
 use super::extract::{
     Checked, CheckedBatch, Framing, IfNoneMatch, JsonBody, KeyPath, Representation,
@@ -43,7 +44,7 @@ use mixlogic_core::format::TextFormat;
     responses(
         (status = 200, description = "The mixing logic.", body = MixingResponse,
          headers(
-             ("ETag" = String, description = "The `cache_key`, quoted."),
+             ("ETag" = String, description = "The `cache_key`, quoted (`-gzip` appended inside the quotes for a gzip body)."),
              ("X-Cache" = String, description = "`hit` when the result came from the cache, `miss` when it was computed for this request."),
          )),
         (status = 400, description = "The body is not JSON, or the query string is faulty.", body = ProblemDocument, content_type = "application/problem+json"),
@@ -59,12 +60,13 @@ use mixlogic_core::format::TextFormat;
 pub async fn post_mixing(
     State(state): State<AppState>,
     representation: Representation,
+    coding: Coding,
     if_none_match: IfNoneMatch,
     JsonBody(body): JsonBody,
 ) -> Result<Response, AppError> {
     state
         .service
-        .mixing(&body, representation, &if_none_match)
+        .mixing(&body, representation, coding, &if_none_match)
         .await
 }
 
@@ -100,12 +102,13 @@ macro_rules! text_operations {
         )]
         pub async fn $post(
             State(state): State<AppState>,
+            coding: Coding,
             if_none_match: IfNoneMatch,
             JsonBody(body): JsonBody,
         ) -> Result<Response, AppError> {
             state
                 .service
-                .mixing(&body, Representation::Text($format), &if_none_match)
+                .mixing(&body, Representation::Text($format), coding, &if_none_match)
                 .await
         }
 
@@ -132,11 +135,12 @@ macro_rules! text_operations {
         pub async fn $get(
             State(state): State<AppState>,
             KeyPath(key): KeyPath,
+            coding: Coding,
             if_none_match: IfNoneMatch,
         ) -> Result<Response, AppError> {
             state
                 .service
-                .cached(key, Representation::Text($format), &if_none_match)
+                .cached(key, Representation::Text($format), coding, &if_none_match)
                 .await
         }
     };
@@ -149,7 +153,7 @@ text_operations!(
     "csv",
     "text/csv",
     "a labelled CSV table of Kmix",
-    "The `cache_key` and `-csv`, quoted."
+    "The `cache_key` and `-csv`, quoted (and `-gzip` for a gzip body)."
 );
 text_operations!(
     post_mixing_matlab,
@@ -158,7 +162,7 @@ text_operations!(
     "matlab",
     "text/x-matlab",
     "a MATLAB assignment",
-    "The `cache_key` and `-matlab`, quoted."
+    "The `cache_key` and `-matlab`, quoted (and `-gzip` for a gzip body)."
 );
 text_operations!(
     post_mixing_flixan,
@@ -167,7 +171,7 @@ text_operations!(
     "flixan",
     "text/plain",
     "the Flixan gain-matrix listing",
-    "The `cache_key` and `-flixan`, quoted."
+    "The `cache_key` and `-flixan`, quoted (and `-gzip` for a gzip body)."
 );
 
 /// Fetches a cached result again by its `cache_key`, as JSON; the text renderings are at
@@ -180,7 +184,7 @@ text_operations!(
     responses(
         (status = 200, description = "The cached result.", body = MixingResponse,
          headers(
-             ("ETag" = String, description = "The `cache_key`, quoted."),
+             ("ETag" = String, description = "The `cache_key`, quoted (`-gzip` appended inside the quotes for a gzip body)."),
              ("X-Cache" = String, description = "Always `hit`."),
          )),
         (status = 304, description = "The result named by `If-None-Match` is unchanged: no content.",
@@ -196,11 +200,12 @@ pub async fn get_mixing(
     State(state): State<AppState>,
     KeyPath(key): KeyPath,
     representation: Representation,
+    coding: Coding,
     if_none_match: IfNoneMatch,
 ) -> Result<Response, AppError> {
     state
         .service
-        .cached(key, representation, &if_none_match)
+        .cached(key, representation, coding, &if_none_match)
         .await
 }
 

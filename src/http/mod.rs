@@ -10,6 +10,7 @@
 //! - [`openapi`]: the spec utoipa derives, refined where utoipa cannot say it.
 
 pub mod batch;
+pub mod coding;
 pub mod error;
 pub mod examples;
 pub mod extract;
@@ -38,6 +39,7 @@ use tower::timeout::error::Elapsed;
 use tower_http::catch_panic::CatchPanicLayer;
 use tower_http::compression::CompressionLayer;
 use tower_http::cors::{AllowOrigin, CorsLayer};
+use tower_http::decompression::RequestDecompressionLayer;
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
 use tower_http::trace::{DefaultOnFailure, DefaultOnResponse, TraceLayer};
 use utoipa::OpenApi;
@@ -192,7 +194,12 @@ pub fn app(config: &Config) -> Router {
         )
         .layer(PropagateRequestIdLayer::new(x_request_id.clone()))
         .option_layer(cors(&config.cors_allow_origins, &x_request_id))
+        .layer(axum::middleware::from_fn(coding::tag_by_coding))
         .layer(CompressionLayer::new())
+        // A gzip body is read decompressed, so the body limit holds after decompression; any
+        // other coding reaches the body extractor, which refuses it.
+        .layer(RequestDecompressionLayer::new().pass_through_unaccepted(true))
+        .map_request(|request: Request<_>| request.map(axum::body::Body::new))
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
             metrics::track,

@@ -98,7 +98,10 @@ fn batch_lines(spec: &mut Value) {
 /// A header parameter's schema is its type alone: an absent header is no `null`, and
 /// clients that send `null` for an absent optional header fail.
 fn plain_header_parameters(operation: &mut Value) {
-    let Some(parameters) = operation["parameters"].as_array_mut() else {
+    let Some(parameters) = operation
+        .get_mut("parameters")
+        .and_then(Value::as_array_mut)
+    else {
         return;
     };
     for parameter in parameters {

@@ -1,6 +1,7 @@
 //! Between the handlers and the engine: computes or fetches a result through the cache and
 //! writes it in the negotiated representation with its cache headers.
 
+use super::coding::Coding;
 use super::error::AppError;
 use super::extract::{IfNoneMatch, Representation};
 use crate::cache::{BodyDigest, CacheKey, CachedResult, Lookup, ResultCache};
@@ -63,11 +64,12 @@ impl MixingService {
         &self,
         body: &[u8],
         representation: Representation,
+        coding: Coding,
         if_none_match: &IfNoneMatch,
     ) -> Result<Response, AppError> {
         let digest = BodyDigest::of(body);
         if let Some(key) = self.cache.key_of_body(&digest) {
-            let etag = entity_tag(&key, representation);
+            let etag = entity_tag(&key, representation, coding);
             if if_none_match.matches(&etag) {
                 return Err(AppError::PreconditionFailed);
             }
@@ -77,7 +79,7 @@ impl MixingService {
         }
         let problem = parse_checked::<MixingRequest>(body)?;
         let key = CacheKey::of(&problem);
-        let etag = entity_tag(&key, representation);
+        let etag = entity_tag(&key, representation, coding);
         if if_none_match.matches(&etag) {
             return Err(AppError::PreconditionFailed);
         }
@@ -97,12 +99,13 @@ impl MixingService {
         &self,
         key: CacheKey,
         representation: Representation,
+        coding: Coding,
         if_none_match: &IfNoneMatch,
     ) -> Result<Response, AppError> {
         let result = self.cache.get(&key).ok_or_else(|| {
             AppError::NotFound(format!("no result is cached under {key} (or no longer)"))
         })?;
-        let etag = entity_tag(&key, representation);
+        let etag = entity_tag(&key, representation, coding);
         if if_none_match.matches(&etag) {
             return Ok(not_modified(&etag));
         }
@@ -169,12 +172,12 @@ fn compute_entry(problem: &MixingProblem) -> Result<CachedResult, MixingError> {
 }
 
 /// The entity tag of a result's representation: the cache key for JSON, the key and the
-/// format's name for a text rendering.
-fn entity_tag(key: &CacheKey, representation: Representation) -> String {
-    match representation {
+/// format's name for a text rendering, and `-gzip` for a gzip body.
+fn entity_tag(key: &CacheKey, representation: Representation, coding: Coding) -> String {
+    coding.tag(&match representation {
         Representation::Json => format!("\"{key}\""),
         Representation::Text(_) => format!("\"{key}-{}\"", representation.name()),
-    }
+    })
 }
 
 fn not_modified(etag: &str) -> Response {
@@ -188,7 +191,10 @@ fn set_entity_headers(response: &mut Response, etag: &str) {
     if let Ok(value) = HeaderValue::from_str(etag) {
         headers.insert(header::ETAG, value);
     }
-    headers.insert(header::VARY, HeaderValue::from_static("accept"));
+    headers.insert(
+        header::VARY,
+        HeaderValue::from_static("accept, accept-encoding"),
+    );
 }
 
 fn represent(

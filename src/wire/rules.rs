@@ -12,6 +12,7 @@ use mixlogic_core::dof::Dof;
 use mixlogic_core::tolerances::{
     MAX_ABS_INPUT, MAX_DEFLECTION_DEG, MAX_DOMINANT_GAIN_FRACTION, MAX_EFFECTORS,
     MAX_MOUNTING_ANGLE_DEG, MAX_RANK_TOLERANCE, MAX_THROTTLE_FRACTION, MIN_CONDITION_WARNING,
+    MIN_POSITIVE_INPUT,
 };
 use serde_json::{Value, json};
 
@@ -20,9 +21,9 @@ fn magnitude() -> Value {
     json!({"minimum": -MAX_ABS_INPUT, "maximum": MAX_ABS_INPUT})
 }
 
-/// A number > 0 and within [`MAX_ABS_INPUT`].
+/// A positive number: at least [`MIN_POSITIVE_INPUT`] and within [`MAX_ABS_INPUT`].
 fn positive() -> Value {
-    json!({"exclusiveMinimum": 0.0, "maximum": MAX_ABS_INPUT})
+    json!({"minimum": MIN_POSITIVE_INPUT, "maximum": MAX_ABS_INPUT})
 }
 
 /// A number >= 0 and within [`MAX_ABS_INPUT`].
@@ -320,9 +321,7 @@ pub fn state_rules(schemas: &mut Value) -> Vec<String> {
             missing.push(format!("{schema}{pointer}"));
             continue;
         };
-        if let Value::Object(keywords) = keywords {
-            target.extend(keywords);
-        }
+        merge(target, keywords);
     }
     for (schema, rule) in unstated() {
         let Some(description) = schemas.pointer_mut(&format!("/{schema}/description")) else {
@@ -337,6 +336,24 @@ pub fn state_rules(schemas: &mut Value) -> Vec<String> {
         schemas["VehiclePatch"] = patch;
     }
     missing
+}
+
+/// Adds `keywords` to `target`, merging objects member by member (so that `{"items": ...}`
+/// adds to the items' schema rather than replacing it).
+fn merge(target: &mut serde_json::Map<String, Value>, keywords: Value) {
+    let Value::Object(keywords) = keywords else {
+        return;
+    };
+    for (keyword, value) in keywords {
+        match (target.get_mut(&keyword), value) {
+            (Some(Value::Object(inner)), Value::Object(value)) => {
+                merge(inner, Value::Object(value));
+            }
+            (_, value) => {
+                target.insert(keyword, value);
+            }
+        }
+    }
 }
 
 /// The schema of an RFC 7386 merge patch of `vehicle`: every member optional and nullable

@@ -169,10 +169,21 @@ impl Faults {
         self.record(path, problem)
     }
 
-    /// Checks `value > 0` after [`Faults::finite`].
+    /// Checks `value > 0`, and at least [`MIN_POSITIVE_INPUT`](super::tolerances::MIN_POSITIVE_INPUT),
+    /// after [`Faults::finite`].
     pub(crate) fn positive(&mut self, path: impl FnOnce() -> FieldPath, value: f64) -> bool {
-        let problem = finite_problem(value)
-            .or_else(|| (value <= 0.0).then(|| format!("must be > 0, got {value}")));
+        let smallest = super::tolerances::MIN_POSITIVE_INPUT;
+        let problem = finite_problem(value).or_else(|| {
+            if value <= 0.0 {
+                Some(format!("must be > 0, got {value}"))
+            } else if value < smallest {
+                Some(format!(
+                    "{value:e} is below the smallest accepted positive value {smallest:e}"
+                ))
+            } else {
+                None
+            }
+        });
         self.record(path, problem)
     }
 

@@ -1,0 +1,137 @@
+//! Content codings: a gzip response is another representation than its identity body, so
+//! it has its own strong entity tag (`"<key>-gzip"`, RFC 9110 section 8.8.3).
+//!
+//! The compression layer decides the coding after the handler has answered. The handler
+//! tags its answer by the coding it expects ([`Coding`], read from `Accept-Encoding`), so that
+//! a 304 carries the tag a 200 would; [`tag_by_coding`], outside the compression layer, then
+//! sets every tag to the coding the body was really sent in.
+
+use axum::extract::{FromRequestParts, Request};
+use axum::http::{HeaderMap, HeaderValue, StatusCode, header, request::Parts};
+use axum::middleware::Next;
+use axum::response::Response;
+use std::convert::Infallible;
+
+/// The suffix of a gzip representation's entity tag, inside its quotes.
+const GZIP_SUFFIX: &str = "-gzip";
+
+/// The content coding a response to this request is expected to have.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Coding {
+    /// The body as it is.
+    Identity,
+    /// gzip, which the client accepts and the compression layer applies.
+    Gzip,
+}
+
+impl Coding {
+    /// The coding `Accept-Encoding` leads to: gzip when it names gzip (or `x-gzip`, or `*`
+    /// without naming gzip) with a quality above 0.
+    pub fn of(headers: &HeaderMap) -> Self {
+        let mut gzip = None;
+        let mut any = None;
+        for value in headers.get_all(header::ACCEPT_ENCODING) {
+            let Ok(text) = value.to_str() else { continue };
+            for item in text.split(',') {
+                let mut parts = item.split(';');
+                let name = parts.next().unwrap_or("").trim().to_ascii_lowercase();
+                let quality = parts
+                    .filter_map(|parameter| parameter.trim().strip_prefix("q="))
+                    .find_map(|q| q.trim().parse::<f64>().ok())
+                    .unwrap_or(1.0);
+                match name.as_str() {
+                    "gzip" | "x-gzip" => gzip = Some(quality > 0.0),
+                    "*" => any = Some(quality > 0.0),
+                    _ => {}
+                }
+            }
+        }
+        if gzip.or(any).unwrap_or(false) {
+            Coding::Gzip
+        } else {
+            Coding::Identity
+        }
+    }
+
+    /// `tag` (quoted, the identity body's) for this coding.
+    pub fn tag(self, tag: &str) -> String {
+        match (self, tag.strip_suffix('"')) {
+            (Coding::Gzip, Some(open)) => format!("{open}{GZIP_SUFFIX}\""),
+            _ => tag.to_string(),
+        }
+    }
+}
+
+impl<S: Send + Sync> FromRequestParts<S> for Coding {
+    type Rejection = Infallible;
+
+    async fn from_request_parts(parts: &mut Parts, _state: &S) -> Result<Self, Infallible> {
+        Ok(Coding::of(&parts.headers))
+    }
+}
+
+/// Middleware outside the compression layer: the `ETag` of every answer with a body names
+/// the coding the body is sent in.
+pub async fn tag_by_coding(request: Request, next: Next) -> Response {
+    let mut response = next.run(request).await;
+    if response.status() == StatusCode::NOT_MODIFIED {
+        return response;
+    }
+    let gzip = response
+        .headers()
+        .get(header::CONTENT_ENCODING)
+        .is_some_and(|coding| coding.as_bytes().eq_ignore_ascii_case(b"gzip"));
+    let Some(tag) = response
+        .headers()
+        .get(header::ETAG)
+        .and_then(|tag| tag.to_str().ok())
+    else {
+        return response;
+    };
+    let identity = tag
+        .strip_suffix(&format!("{GZIP_SUFFIX}\""))
+        .map_or_else(|| tag.to_string(), |open| format!("{open}\""));
+    let coding = if gzip { Coding::Gzip } else { Coding::Identity };
+    if let Ok(value) = HeaderValue::from_str(&coding.tag(&identity)) {
+        response.headers_mut().insert(header::ETAG, value);
+    }
+    response
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn coding(accept: &str) -> Coding {
+        let mut headers = HeaderMap::new();
+        headers.insert(
+            header::ACCEPT_ENCODING,
+            HeaderValue::from_str(accept).unwrap(),
+        );
+        Coding::of(&headers)
+    }
+
+    #[test]
+    fn gzip_is_expected_when_accepted() {
+        let cases = [
+            ("gzip", Coding::Gzip),
+            ("br, gzip;q=0.5", Coding::Gzip),
+            ("GZIP", Coding::Gzip),
+            ("*", Coding::Gzip),
+            ("gzip;q=0", Coding::Identity),
+            ("*, gzip;q=0", Coding::Identity),
+            ("br", Coding::Identity),
+            ("identity", Coding::Identity),
+        ];
+        for (accept, expected) in cases {
+            assert_eq!(coding(accept), expected, "{accept}");
+        }
+        assert_eq!(Coding::of(&HeaderMap::new()), Coding::Identity);
+    }
+
+    #[test]
+    fn a_gzip_tag_is_its_own() {
+        assert_eq!(Coding::Gzip.tag("\"k\""), "\"k-gzip\"");
+        assert_eq!(Coding::Identity.tag("\"k\""), "\"k\"");
+    }
+}
