@@ -450,19 +450,13 @@ async fn an_effector_weight_moves_effort_away() {
     assert!(rest_after > rest_before);
     let a = matrix(&result["effectiveness"]);
     assert!(identity_residual(&a, &matrix(&result["normalized_matrix"])) < 1e-9);
-    let weights = numbers(&result["reconfiguration"]["effector_weights"]);
-    for (output, weight) in result["outputs"]
-        .as_array()
-        .expect("outputs")
-        .iter()
-        .zip(weights)
-    {
-        let expected = if output["effector"] == "SRB-L" {
-            100.0
-        } else {
-            1.0
-        };
-        assert!((weight - expected).abs() < 1e-12);
+    // Weights answer in the shape they are asked in: by effector name.
+    let weights = &result["reconfiguration"]["effector_weights"];
+    for output in result["outputs"].as_array().expect("outputs") {
+        let name = output["effector"].as_str().expect("name");
+        let expected = if name == "SRB-L" { 100.0 } else { 1.0 };
+        let weight = weights[name].as_f64().expect("a weight per effector");
+        assert!((weight - expected).abs() < 1e-12, "{name}: {weight}");
     }
     assert_ne!(result["cache_key"], plain["cache_key"]);
 }

@@ -91,3 +91,159 @@ fn the_mixing_request_carries_the_shipped_examples() {
         "every shipped example is a request example"
     );
 }
+
+/// Members the allocation branch reshapes to the conventions of `docs/api.md` (per-DOF
+/// scalars keyed by DOF, one name per concept); until then they are the known exceptions.
+const PENDING_ALLOCATION_SHAPES: [&str; 8] = [
+    "AllocateResponse.attainable",
+    "AxisAuthorityDocument.attainable",
+    "FailureWhatIfResponse.intact_max_demand",
+    "FailureCaseDocument.max_demand",
+    "FailureCaseDocument.max_demand_ratio",
+    "AllocationDocument.attainable",
+    "AllocationOptionsDocument.attainable",
+    "AttainableVolumeDocument.attainable",
+];
+
+/// The shape of a property's schema, `null` alternatives left out: `object`, `array`,
+/// `number`, ... or the name of the schema it refers to.
+fn shape(property: &Value) -> String {
+    if let Some(reference) = property["$ref"].as_str() {
+        return reference.rsplit('/').next().unwrap_or("").to_string();
+    }
+    for combinator in ["oneOf", "anyOf", "allOf"] {
+        if let Some(choices) = property[combinator].as_array() {
+            let shapes: Vec<String> = choices
+                .iter()
+                .filter(|choice| choice["type"] != "null")
+                .map(shape)
+                .collect();
+            return shapes.join("|");
+        }
+    }
+    match &property["type"] {
+        Value::Array(types) => types
+            .iter()
+            .filter(|kind| *kind != "null")
+            .map(|kind| kind.as_str().unwrap_or("").to_string())
+            .collect::<Vec<_>>()
+            .join("|"),
+        kind => kind.as_str().unwrap_or("").to_string(),
+    }
+}
+
+/// The conventions of `docs/api.md`, walked over the spec: per-DOF scalars are objects keyed
+/// by DOF name, weights are maps in requests and answers, a member name has one shape
+/// everywhere, and every request schema refuses unknown members.
+#[test]
+fn the_spec_follows_the_conventions() {
+    let spec = mixlogic::http::openapi();
+    let schemas = spec["components"]["schemas"].as_object().expect("schemas");
+    let dofs = ["roll", "pitch", "yaw", "ax", "ay", "az"];
+    let mut faults = Vec::new();
+    let mut shapes: std::collections::BTreeMap<&str, Vec<(String, String)>> = Default::default();
+    for (name, schema) in schemas {
+        let Some(properties) = schema["properties"].as_object() else {
+            continue;
+        };
+        for (member, property) in properties {
+            let at = format!("{name}.{member}");
+            if PENDING_ALLOCATION_SHAPES.contains(&at.as_str()) {
+                continue;
+            }
+            let described = property["description"].as_str().unwrap_or("");
+            let per_dof = described.starts_with("Per DOF")
+                || [
+                    "max_demand",
+                    "dof_weights",
+                    "least_authority",
+                    "limiting_effector",
+                ]
+                .contains(&member.as_str());
+            let keyed_by_dof = property["type"] == "object"
+                && property["properties"]
+                    .as_object()
+                    .is_some_and(|keys| keys.keys().all(|key| dofs.contains(&key.as_str())))
+                || property["propertyNames"]["enum"]
+                    .as_array()
+                    .is_some_and(|keys| {
+                        keys.iter()
+                            .all(|key| dofs.contains(&key.as_str().unwrap_or("")))
+                    });
+            let scalar = shape(property) == "number" || shape(property) == "integer";
+            if per_dof && !scalar && !keyed_by_dof && !described.contains("in the order of `dofs`")
+            {
+                faults.push(format!(
+                    "{at}: a per-DOF value is an object keyed by DOF name"
+                ));
+            }
+            if member == "effector_weights" && property["type"] != "object" {
+                faults.push(format!("{at}: effector weights are a map by effector name"));
+            }
+            shapes
+                .entry(member.as_str())
+                .or_default()
+                .push((at.clone(), shape(property)));
+        }
+    }
+    // The concepts the API names in several documents: each name one shape.
+    let concepts = [
+        "attainable",
+        "max_demand",
+        "max_demand_ratio",
+        "effector_weights",
+        "dof_weights",
+        "least_authority",
+        "limiting_effector",
+        "limiting_output",
+        "unreachable",
+        "cache_key",
+        "dofs",
+    ];
+    for (member, seen) in shapes
+        .iter()
+        .filter(|(member, _)| concepts.contains(member))
+    {
+        let mut kinds: Vec<&str> = seen.iter().map(|(_, shape)| shape.as_str()).collect();
+        kinds.sort_unstable();
+        kinds.dedup();
+        // A per-DOF object of a scalar and that scalar inside one DOF's document are one
+        // concept at two levels (`max_demand` of the diagnostics and of a least authority).
+        let levels = kinds.len() == 2 && kinds.iter().any(|k| k.is_empty() || *k == "object");
+        if kinds.len() > 1 && !levels {
+            faults.push(format!("`{member}` has several shapes: {seen:?}"));
+        }
+    }
+    let mut requests: Vec<String> = Vec::new();
+    for item in spec["paths"].as_object().expect("paths").values() {
+        for operation in item.as_object().expect("path item").values() {
+            if let Some(reference) =
+                operation["requestBody"]["content"]["application/json"]["schema"]["$ref"].as_str()
+            {
+                requests.push(reference.rsplit('/').next().unwrap_or("").to_string());
+            }
+        }
+    }
+    // Every object schema reachable from a request body refuses unknown members.
+    let mut seen = std::collections::BTreeSet::new();
+    while let Some(name) = requests.pop() {
+        if !seen.insert(name.clone()) {
+            continue;
+        }
+        let schema = &schemas[&name];
+        let text = schema.to_string();
+        for reference in text.split("#/components/schemas/").skip(1) {
+            requests.push(reference.split('"').next().unwrap_or("").to_string());
+        }
+        let variants = schema["oneOf"]
+            .as_array()
+            .cloned()
+            .unwrap_or_else(|| vec![schema.clone()]);
+        for variant in variants {
+            if variant["type"] == "object" && variant["additionalProperties"] != false {
+                faults.push(format!("{name}: a request object refuses unknown members"));
+            }
+        }
+    }
+    assert!(faults.is_empty(), "{faults:#?}");
+}

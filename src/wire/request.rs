@@ -228,6 +228,25 @@ fn at_least_one<'de, D: Deserializer<'de>>(deserializer: D) -> Result<Vec<Vec<f6
     }
 }
 
+/// An optional integer as JSON Schema reads one: `5` and `5.0` alike (a number whose
+/// fraction is zero), never `5.5`.
+fn optional_integer<'de, D: Deserializer<'de>>(deserializer: D) -> Result<Option<u64>, D::Error> {
+    let Some(number) = Option::<serde_json::Number>::deserialize(deserializer)? else {
+        return Ok(None);
+    };
+    if let Some(integer) = number.as_u64() {
+        return Ok(Some(integer));
+    }
+    match number.as_f64() {
+        Some(value) if value.fract() == 0.0 && (0.0..=u64::MAX as f64).contains(&value) => {
+            Ok(Some(value as u64))
+        }
+        _ => Err(serde::de::Error::custom(format!(
+            "must be a non-negative integer, got {number}"
+        ))),
+    }
+}
+
 /// A document that must be a JSON object. serde's derived structs also take an array of
 /// their fields in order (`"options": [null, null]`); a request must name its fields.
 #[derive(Debug, Clone, Copy)]
@@ -308,6 +327,7 @@ pub struct AllocationOptionsDocument {
     /// demand error outweighs the effort.
     pub wls_gamma: Option<f64>,
     /// Most active-set iterations of weighted least squares, in [1, 10000] (default 100).
+    #[serde(default, deserialize_with = "optional_integer")]
     pub wls_max_iterations: Option<u64>,
     /// Whether the attainable accelerations are computed and a missed demand is checked for
     /// attainability by a linear program (default true; false for speed).
@@ -670,6 +690,32 @@ impl From<AllocateRequest> for AllocationSpec {
             wls_gamma,
             wls_max_iterations,
             attainable,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::AllocationOptionsDocument;
+
+    #[test]
+    fn an_integer_may_be_spelt_with_a_zero_fraction() {
+        let cases = [
+            ("5", Some(Some(5))),
+            ("5.0", Some(Some(5))),
+            ("1e2", Some(Some(100))),
+            ("null", Some(None)),
+            ("5.5", None),
+            ("-1", None),
+        ];
+        for (text, expected) in cases {
+            let parsed: Result<AllocationOptionsDocument, _> =
+                serde_json::from_str(&format!("{{\"wls_max_iterations\": {text}}}"));
+            assert_eq!(
+                parsed.ok().map(|options| options.wls_max_iterations),
+                expected,
+                "{text}"
+            );
         }
     }
 }

@@ -46,6 +46,11 @@ fn weights() -> Value {
     json!({"additionalProperties": {"minimum": WEIGHT_RANGE.0, "maximum": WEIGHT_RANGE.1}})
 }
 
+/// The member `name` is given, and is no `null` but of `kind`.
+fn present(name: &str, kind: &str) -> Value {
+    json!({"required": [name], "properties": {name: {"type": kind}}})
+}
+
 /// A list of DOFs: 1 to 6, none twice.
 fn dofs() -> Value {
     json!({"minItems": 1, "maxItems": Dof::ALL.len(), "uniqueItems": true})
@@ -91,7 +96,7 @@ fn rules() -> Vec<(&'static str, String, Value)> {
             "".to_string(),
             json!({
                 "if": {"required": ["surfaces"], "properties": {"surfaces": {"minItems": 1}}},
-                "then": {"required": ["aero"]},
+                "then": present("aero", "object"),
             }),
         ),
         ("InertiaDocument", "/properties/ixx".to_string(), positive()),
@@ -227,16 +232,19 @@ fn rules() -> Vec<(&'static str, String, Value)> {
             "/properties/times".to_string(),
             json!({"maxItems": MAX_BATCH_POINTS}),
         ),
-        // Patches need the vehicle they patch; `points` and `vehicles` exclude each other,
-        // and one of them is given.
+        // Exactly one of `points` and `vehicles` (a `null` one is absent), and patches need
+        // the vehicle they patch.
         (
             "BatchRequest",
             "".to_string(),
             json!({
-                "dependentRequired": {"points": ["vehicle"]},
-                "not": {"required": ["points", "vehicles"]},
-                "if": {"not": {"required": ["points"]}},
-                "then": {"required": ["vehicles"]},
+                "if": present("points", "array"),
+                "then": {
+                    "required": ["vehicle"],
+                    "properties": {"vehicle": {"type": "object"}},
+                    "not": present("vehicles", "array"),
+                },
+                "else": present("vehicles", "array"),
             }),
         ),
         (

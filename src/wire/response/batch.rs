@@ -221,7 +221,7 @@ pub struct BatchSummaryDocument {
     pub cache_misses: usize,
     /// Per DOF, the least authority over the batch: where the vehicle is closest to
     /// saturating.
-    #[schema(value_type = Object)]
+    #[schema(schema_with = super::mixing::per_dof_documents::<AuthorityDocument>)]
     pub least_authority: PerDof<AuthorityDocument>,
     /// The worst condition number over the batch, and where; null with no matrix.
     pub worst_condition: Option<ConditionDocument>,

@@ -45,8 +45,14 @@ fn per_dof_schema(value: RefOr<Schema>, meaning: &str) -> Schema {
         .into()
 }
 
+/// The schema of a [`PerDof`] of `T` documents: an object with one optional `T` member per
+/// DOF.
+pub fn per_dof_documents<T: ToSchema>() -> Schema {
+    per_dof_schema(T::schema(), "Documents")
+}
+
 /// The schema of a `PerDof<f64>`.
-fn per_dof_numbers() -> Schema {
+pub fn per_dof_numbers() -> Schema {
     per_dof_schema(f64::schema(), "Numbers")
 }
 
@@ -107,10 +113,29 @@ pub struct ReconfigurationDocument {
     /// Whether the offset stays within every limit, so that the disturbance is cancelled
     /// with the free effectors' linear authority.
     pub offset_within_limits: bool,
-    /// Per output, its effort weight (1 unless weighted).
-    pub effector_weights: Vec<f64>,
-    /// Per DOF, in the order of `dofs`, its demand-error weight (1 unless weighted).
-    pub dof_weights: Vec<f64>,
+    /// Per effector with commands, by name as in `options.effector_weights`, its effort
+    /// weight (1 unless weighted), in output order.
+    #[schema(value_type = std::collections::BTreeMap<String, f64>)]
+    pub effector_weights: ByEffector<f64>,
+    /// Per DOF, by name as in `options.dof_weights`, its demand-error weight (1 unless
+    /// weighted).
+    #[schema(schema_with = per_dof_numbers)]
+    pub dof_weights: PerDof<f64>,
+}
+
+/// One value per effector, serialized as a JSON object keyed by the effector's name, in
+/// output order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ByEffector<T>(pub Vec<(Arc<str>, T)>);
+
+impl<T: Serialize> Serialize for ByEffector<T> {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let mut map = serializer.serialize_map(Some(self.0.len()))?;
+        for (name, value) in &self.0 {
+            map.serialize_entry(&**name, value)?;
+        }
+        map.end()
+    }
 }
 
 impl ReconfigurationDocument {
@@ -137,8 +162,19 @@ impl ReconfigurationDocument {
             disturbance: reconfiguration.disturbance.clone(),
             offset_commands: reconfiguration.offset_commands.clone(),
             offset_within_limits: reconfiguration.offset_within_limits,
-            effector_weights: weights.effector_weights(),
-            dof_weights: weights.dof_weights().to_vec(),
+            effector_weights: {
+                let mut by_effector: Vec<(Arc<str>, f64)> = Vec::new();
+                for (output, weight) in outputs.iter().zip(weights.effector_weights()) {
+                    if !by_effector
+                        .iter()
+                        .any(|(name, _)| **name == *output.effector_name)
+                    {
+                        by_effector.push((Arc::clone(&output.effector_name), weight));
+                    }
+                }
+                ByEffector(by_effector)
+            },
+            dof_weights: per_dof(mixing.dofs(), weights.dof_weights().iter().copied()),
         }
     }
 }
