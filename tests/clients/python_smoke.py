@@ -1,0 +1,150 @@
+"""Smoke test of the Python client generated from openapi/openapi.json by
+openapi-python-client, against a running server: every operation and every representation,
+each answer read through the generated code into its declared type (no cast, no
+`additional_properties`).
+
+    python3 tests/clients/python_smoke.py http://127.0.0.1:PORT
+"""
+import json
+import pathlib
+import sys
+from http import HTTPStatus
+
+from mixlogic_client import Client
+from mixlogic_client.api.allocation import post_allocate, post_failures
+from mixlogic_client.api.mixing import (
+    get_mixing,
+    get_mixing_csv,
+    get_mixing_flixan,
+    get_mixing_matlab,
+    post_batch,
+    post_batch_ndjson,
+    post_mixing,
+    post_mixing_csv,
+    post_mixing_flixan,
+    post_mixing_matlab,
+    post_saturation,
+)
+from mixlogic_client.api.operations import healthz, metrics, readyz
+from mixlogic_client.models import (
+    AllocateRequest,
+    AllocateResponse,
+    BatchPoint,
+    BatchRequest,
+    BatchResponse,
+    BatchSummaryLine,
+    FailureWhatIfRequest,
+    FailureWhatIfResponse,
+    InvalidRequestProblem,
+    MixingRequest,
+    MixingResponse,
+    PointDocument,
+    PreconditionFailedProblem,
+    RankDeficientProblem,
+    SaturationRequest,
+    SaturationResponse,
+    StatusDocument,
+    VehiclePatch,
+)
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+parsed = 0
+
+
+def typed(answer, kind, status=HTTPStatus.OK):
+    """The parsed answer, after checking its status and that it is a `kind`."""
+    global parsed
+    assert answer.status_code == status, (answer.status_code, answer.content[:300])
+    assert isinstance(answer.parsed, kind), (type(answer.parsed), kind, answer.content[:300])
+    parsed += 1
+    return answer.parsed
+
+
+def fixture(name):
+    return json.loads((ROOT / "fixtures" / f"{name}.request.json").read_text())
+
+
+def main(url):
+    client = Client(base_url=url, raise_on_unexpected_status=True)
+    assert typed(healthz.sync_detailed(client=client), StatusDocument).status == "ok"
+    assert typed(readyz.sync_detailed(client=client), StatusDocument).status == "ready"
+    assert "mixlogic_cache_hits_total" in typed(metrics.sync_detailed(client=client), str)
+
+    request = MixingRequest.from_dict(fixture("multi_boost_6dof"))
+    result = typed(post_mixing.sync_detailed(client=client, body=request), MixingResponse)
+    key = result.cache_key
+    assert len(result.matrix) == len(result.outputs)
+    assert result.diagnostics.max_demand.roll > 0
+    for operation, needle in [
+        (post_mixing_csv, ","),
+        (post_mixing_matlab, "= ["),
+        (post_mixing_flixan, "Matrix"),
+    ]:
+        assert needle in typed(operation.sync_detailed(client=client, body=request), str)
+    fetched = get_mixing.sync_detailed(key, client=client)
+    assert typed(fetched, MixingResponse).cache_key == key
+    for operation in [get_mixing_csv, get_mixing_matlab, get_mixing_flixan]:
+        assert typed(operation.sync_detailed(key, client=client), str)
+    # Preconditions: 304 without content on GET, 412 on POST.
+    etag = fetched.headers["etag"]
+    not_modified = get_mixing.sync_detailed(key, client=client, if_none_match=etag)
+    assert not_modified.status_code == HTTPStatus.NOT_MODIFIED and not_modified.content == b""
+    assert not_modified.parsed is None
+    parsed_conditional = post_mixing.sync_detailed(client=client, body=request, if_none_match=etag)
+    typed(parsed_conditional, PreconditionFailedProblem, HTTPStatus.PRECONDITION_FAILED)
+
+    # A rank-deficient refusal, read through its own model.
+    deficient = fixture("multi_boost_6dof")
+    deficient["vehicle"]["engines"] = deficient["vehicle"]["engines"][:1]
+    deficient["dofs"] = ["roll", "pitch", "yaw"]
+    refusal = typed(
+        post_mixing.sync_detailed(client=client, body=MixingRequest.from_dict(deficient)),
+        RankDeficientProblem,
+        HTTPStatus.UNPROCESSABLE_ENTITY,
+    )
+    assert refusal.type_ == "urn:mixlogic:problem:rank-deficient"
+    assert refusal.rank < refusal.required_rank and refusal.unreachable and refusal.singular_values
+    invalid = fixture("multi_boost_6dof")
+    invalid["vehicle"]["mass"] = -1.0
+    problem = typed(
+        post_mixing.sync_detailed(client=client, body=MixingRequest.from_dict(invalid)),
+        InvalidRequestProblem,
+        HTTPStatus.UNPROCESSABLE_ENTITY,
+    )
+    assert problem.errors[0].pointer == "/vehicle/mass"
+
+    base = fixture("shuttle_ascent_3rot")
+    demands = [[0.1] + [0.0] * (len(base["dofs"]) - 1)]
+    saturation = SaturationRequest.from_dict(
+        {"dofs": base["dofs"], "vehicle": base["vehicle"], "demands": demands}
+    )
+    typed(post_saturation.sync_detailed(client=client, body=saturation), SaturationResponse)
+    allocation = AllocateRequest.from_dict(
+        {"dofs": base["dofs"], "vehicle": base["vehicle"], "demands": demands, "method": "wls"}
+    )
+    typed(post_allocate.sync_detailed(client=client, body=allocation), AllocateResponse)
+    what_if = FailureWhatIfRequest.from_dict({"dofs": base["dofs"], "vehicle": base["vehicle"]})
+    typed(post_failures.sync_detailed(client=client, body=what_if), FailureWhatIfResponse)
+
+    # A trajectory with typed patches, the last point refused in place.
+    batch = BatchRequest.from_dict({"dofs": base["dofs"], "vehicle": base["vehicle"]})
+    batch.points = [
+        BatchPoint(t=55.0),
+        BatchPoint(t=56.0, patch=VehiclePatch(mass=98000.0)),
+        BatchPoint(t=57.0, patch=VehiclePatch(mass=-1.0)),
+    ]
+    document = typed(post_batch.sync_detailed(client=client, body=batch), BatchResponse)
+    assert [point.t for point in document.results] == [55.0, 56.0, 57.0]
+    assert isinstance(document.results[2].error, InvalidRequestProblem)
+    assert document.results[2].error.errors[0].pointer == "/points/2/patch/mass"
+    assert document.summary.least_authority.roll.max_demand > 0
+    lines = typed(post_batch_ndjson.sync_detailed(client=client, body=batch), str).splitlines()
+    points = [PointDocument.from_dict(json.loads(line)) for line in lines[:-1]]
+    summary = BatchSummaryLine.from_dict(json.loads(lines[-1]))
+    assert [point.t for point in points] == [55.0, 56.0, 57.0]
+    assert summary.summary.points == 3 and summary.summary.invalid == 1
+    print(f"python client: {parsed} calls parsed into their declared types")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])
