@@ -1,8 +1,9 @@
-# syntax=docker/dockerfile:1
-#
 # mixlogic as a small, non-root container.
-#   docker build -t mixlogic .
-#   docker run --rm -p 8080:8080 mixlogic
+#   docker build -t mixlogic:0.1.0 .
+#   docker run --rm -p 8080:8080 mixlogic:0.1.0
+#
+# No `syntax` directive: the builder's own frontend reads this file, so a plain `docker
+# build` needs only the base images and the crates (an air-gapped mirror of both will do).
 #
 # Stage 1-3 build with cargo-chef so that the dependency layer is cached separately from the
 # source: changing src/ rebuilds only the crate itself. The build commands here are checked by

@@ -114,3 +114,81 @@ fn the_kubernetes_deployment_matches_the_image() {
         assert!(!read(&format!("deploy/kubernetes/{manifest}")).is_empty());
     }
 }
+
+/// The `name:tag` after `marker` in `text`.
+fn image_after(text: &str, marker: &str) -> String {
+    let at = text
+        .find(marker)
+        .unwrap_or_else(|| panic!("{marker} is in the file"));
+    text[at + marker.len()..]
+        .split_whitespace()
+        .next()
+        .unwrap_or("")
+        .to_string()
+}
+
+/// The image the README builds is the one the Deployment runs and the Dockerfile names, and
+/// its tag is the crate's version.
+#[test]
+fn the_readme_builds_the_image_the_deployment_runs() {
+    let built = image_after(&read("README.md"), "docker build -t ");
+    let run = image_after(&read("README.md"), "docker run --rm -p 8080:8080 ");
+    let deployed = image_after(&read("deploy/kubernetes/deployment.yaml"), "image: ");
+    let documented = image_after(&dockerfile(), "docker build -t ");
+    assert_eq!(
+        built, deployed,
+        "README builds {built}, the Deployment runs {deployed}"
+    );
+    assert_eq!(run, deployed);
+    assert_eq!(documented, deployed);
+    assert_eq!(
+        deployed,
+        format!("mixlogic:{}", env!("CARGO_PKG_VERSION")),
+        "the image's tag is the crate's version"
+    );
+}
+
+/// A plain `docker build` in an air-gapped network that mirrors only the base images and
+/// the crates: no `syntax` directive (BuildKit would fetch that frontend image from a
+/// registry), nothing that needs a newer frontend or the network beyond those.
+///
+/// What this cannot check without a Docker engine: that the build itself succeeds.
+#[test]
+fn the_dockerfile_builds_without_a_registry_beyond_its_base_images() {
+    let text = read("Dockerfile");
+    for line in text.lines().take_while(|line| line.starts_with('#')) {
+        let directive = line.trim_start_matches('#').trim().to_ascii_lowercase();
+        assert!(
+            !directive.starts_with("syntax") && !directive.starts_with("check"),
+            "a parser directive that makes BuildKit fetch a frontend: {line}"
+        );
+    }
+    let instructions = dockerfile();
+    let stages: Vec<&str> = instructions
+        .lines()
+        .filter_map(|line| line.trim().strip_prefix("FROM "))
+        .filter_map(|from| from.split(" AS ").nth(1))
+        .map(str::trim)
+        .collect();
+    for from in instructions
+        .lines()
+        .filter_map(|line| line.trim().strip_prefix("FROM "))
+    {
+        let image = from.split_whitespace().next().unwrap_or("");
+        let base =
+            image.starts_with("rust:") || image.starts_with("gcr.io/distroless/cc-debian12:");
+        assert!(
+            base || stages.contains(&image),
+            "FROM {image}: neither a base image nor an earlier stage"
+        );
+    }
+    for line in instructions.lines().map(str::trim) {
+        assert!(
+            !line.starts_with("ADD http")
+                && !line.contains("--mount=")
+                && !line.contains("curl ")
+                && !line.contains("wget "),
+            "needs the network or a newer frontend: {line}"
+        );
+    }
+}
