@@ -5,63 +5,44 @@
 //! the fixtures.
 
 use mixlogic::config::Config;
-use mixlogic::http::app;
-use mixlogic::startup::serve;
 use proptest::prelude::*;
 use proptest::test_runner::Config as ProptestConfig;
 use serde_json::{Value, json};
-use std::net::SocketAddr;
-use std::path::Path;
 use std::sync::OnceLock;
-use tokio::net::TcpListener;
 use tokio::runtime::Runtime;
 
-/// The server every case talks to, on a runtime of its own, started once.
-struct Server {
+mod common;
+use common::Server;
+
+/// The server every case talks to, on a runtime of its own (proptest cases are not async),
+/// started once.
+struct Fuzzed {
     runtime: Runtime,
-    addr: SocketAddr,
-    client: reqwest::Client,
+    server: Server,
 }
 
-fn server() -> &'static Server {
-    static SERVER: OnceLock<Server> = OnceLock::new();
-    SERVER.get_or_init(|| {
+fn fuzzed() -> &'static Fuzzed {
+    static FUZZED: OnceLock<Fuzzed> = OnceLock::new();
+    FUZZED.get_or_init(|| {
         let runtime = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(2)
             .enable_all()
             .build()
             .expect("runtime");
-        let config = Config {
+        let server = runtime.block_on(Server::start(Config {
             body_limit_bytes: 64 * 1024,
             ..Config::default()
-        };
-        let addr = runtime.block_on(async {
-            let listener = TcpListener::bind("127.0.0.1:0").await.expect("bind");
-            let addr = listener.local_addr().expect("address");
-            tokio::spawn(serve(listener, app(&config), std::future::pending()));
-            addr
-        });
-        Server {
-            runtime,
-            addr,
-            client: reqwest::Client::new(),
-        }
+        }));
+        Fuzzed { runtime, server }
     })
 }
 
 fn fixtures() -> &'static [Value] {
     static FIXTURES: OnceLock<Vec<Value>> = OnceLock::new();
     FIXTURES.get_or_init(|| {
-        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures");
-        let mut paths: Vec<_> = std::fs::read_dir(dir)
-            .expect("fixtures/")
-            .filter_map(|entry| Some(entry.ok()?.path()))
-            .filter(|path| path.to_string_lossy().ends_with(".request.json"))
-            .collect();
-        paths.sort();
-        paths
+        common::fixture_names()
             .iter()
-            .map(|path| serde_json::from_slice(&std::fs::read(path).expect("read")).expect("JSON"))
+            .map(|name| common::fixture(name))
             .collect()
     })
 }
@@ -76,11 +57,25 @@ fn saturation_of(fixture: &Value) -> Value {
     })
 }
 
+/// What a case may be answered with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Expect {
+    /// A result or a problem document.
+    ResultOrProblem,
+    /// A problem document: the body is refused.
+    Refusal,
+}
+
 /// Posts `body` to `path` and checks the answer; the error says what broke.
 fn check(path: &str, content_type: &str, body: Vec<u8>) -> Result<(), String> {
-    let server = server();
-    let url = format!("http://{}{path}", server.addr);
-    let (status, content_type_back, bytes) = server.runtime.block_on(async {
+    check_as(path, content_type, body, Expect::ResultOrProblem)
+}
+
+/// Posts `body` to `path` and checks the answer against `expect`.
+fn check_as(path: &str, content_type: &str, body: Vec<u8>, expect: Expect) -> Result<(), String> {
+    let Fuzzed { runtime, server } = fuzzed();
+    let url = server.url(path);
+    let (status, content_type_back, bytes) = runtime.block_on(async {
         let response = server
             .client
             .post(url)
@@ -111,6 +106,9 @@ fn check(path: &str, content_type: &str, body: Vec<u8>) -> Result<(), String> {
     };
     if status.is_server_error() {
         return Err(format!("a server error: {}", shown()));
+    }
+    if expect == Expect::Refusal && !status.is_client_error() {
+        return Err(format!("not refused: {}", shown()));
     }
     let document: Value = serde_json::from_slice(&bytes)
         .map_err(|error| format!("the answer is not JSON ({error}): {}", shown()))?;
@@ -153,10 +151,10 @@ fn check(path: &str, content_type: &str, body: Vec<u8>) -> Result<(), String> {
     Ok(())
 }
 
-/// Both endpoints get `body`.
-fn check_both(body: &[u8]) -> Result<(), TestCaseError> {
+/// Both endpoints get `body`, to be answered as `expect` says.
+fn check_both(body: &[u8], expect: Expect) -> Result<(), TestCaseError> {
     for path in ["/v1/mixing", "/v1/saturation"] {
-        check(path, "application/json", body.to_vec()).map_err(TestCaseError::fail)?;
+        check_as(path, "application/json", body.to_vec(), expect).map_err(TestCaseError::fail)?;
     }
     Ok(())
 }
@@ -361,17 +359,19 @@ proptest! {
 
     #[test]
     fn arbitrary_json_gets_problems(document in arbitrary_json()) {
-        check_both(&serde_json::to_vec(&document).expect("JSON"))?;
+        check_both(&serde_json::to_vec(&document).expect("JSON"), Expect::Refusal)?;
     }
 
+    /// Bytes that are no request are refused with a 4xx problem document, never answered
+    /// with a result or a 5xx.
     #[test]
-    fn arbitrary_bytes_get_problems(bytes in prop::collection::vec(any::<u8>(), 0..512)) {
-        check_both(&bytes)?;
+    fn arbitrary_bytes_are_refused(bytes in prop::collection::vec(any::<u8>(), 0..512)) {
+        check_both(&bytes, Expect::Refusal)?;
     }
 
     #[test]
     fn mutated_fixture_bytes_get_results_or_problems(bytes in mutated_bytes()) {
-        check_both(&bytes)?;
+        check_both(&bytes, Expect::ResultOrProblem)?;
     }
 
     #[test]
@@ -408,11 +408,11 @@ fn an_array_is_no_object() {
             .expect("object")
             .entry(pointer.rsplit('/').next().expect("name"))
             .or_insert(Value::Null) = value;
-        let server = server();
-        let (status, body) = server.runtime.block_on(async {
+        let Fuzzed { runtime, server } = fuzzed();
+        let (status, body) = runtime.block_on(async {
             let response = server
                 .client
-                .post(format!("http://{}/v1/mixing", server.addr))
+                .post(server.url("/v1/mixing"))
                 .header("content-type", "application/json")
                 .body(serde_json::to_vec(&document).expect("JSON"))
                 .send()
