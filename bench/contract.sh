@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Contract test: schemathesis (from PyPI, in a venv under target/) against the spec the
-# running service serves at /openapi.json, every check, a bounded number of examples per
-# operation. Passes with no failure: no 5xx, no response that breaks the spec. Settings of
+# running service serves at /openapi.json, every check (schemathesis 4's default: no
+# `--checks all`, which would override the per-operation settings of
+# bench/schemathesis.toml), a bounded number of examples per operation. Passes with no failure: no 5xx, no response that breaks the spec. Settings of
 # the checks: bench/schemathesis.toml.
 #
 # Settings (environment): MAX_EXAMPLES (50), SEED (1), SCHEMATHESIS_VERSION (empty: the
@@ -40,7 +41,6 @@ echo "== schemathesis run: all checks, ${MAX_EXAMPLES} examples per operation, s
 STATUS=0
 "${VENV}/bin/schemathesis" --config-file bench/schemathesis.toml \
     run "http://127.0.0.1:${PORT}/openapi.json" \
-    --checks all \
     --max-examples "${MAX_EXAMPLES}" \
     --seed "${SEED}" \
     --workers 2 \
