@@ -134,7 +134,7 @@ async fn metrics_count_requests_by_route_and_status() {
     server.get("/nowhere").await;
     let response = server.get("/metrics").await;
     assert_eq!(response.status(), StatusCode::OK);
-    assert!(header(&response, "content-type").starts_with("text/plain; version=0.0.4"));
+    assert!(header(&response, "content-type").starts_with("application/openmetrics-text"));
     let text = response.text().await.expect("text");
     for line in [
         r#"mixlogic_http_requests_total{route="/v1/mixing",status="200"} 2"#,

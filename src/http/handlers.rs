@@ -398,18 +398,14 @@ pub async fn readyz() -> Json<StatusDocument> {
 /// Prometheus metrics: request counts and latency histograms by route and status, and the
 /// cache's hits, misses, evictions, computations, entries and bytes.
 #[utoipa::path(get, path = "/metrics", tag = "operations",
-    responses((status = 200, description = "Prometheus text exposition format 0.0.4.",
-               body = String, content_type = "text/plain")))]
-pub async fn metrics(State(state): State<AppState>) -> Response {
-    let snapshot = state.service.cache().snapshot();
-    (
-        [(
-            header::CONTENT_TYPE,
-            "text/plain; version=0.0.4; charset=utf-8",
-        )],
-        state.metrics.render(&snapshot),
-    )
-        .into_response()
+    responses((status = 200, description = "The OpenMetrics text exposition (Prometheus scrapes it).",
+               body = String, content_type = "application/openmetrics-text")))]
+pub async fn metrics(State(state): State<AppState>) -> Result<Response, AppError> {
+    let text = state
+        .metrics
+        .render()
+        .map_err(|error| AppError::Internal(format!("metrics exposition: {error}")))?;
+    Ok(([(header::CONTENT_TYPE, super::metrics::CONTENT_TYPE)], text).into_response())
 }
 
 /// Every path that is no route.

@@ -1,14 +1,23 @@
-//! Request metrics and their Prometheus text exposition (format 0.0.4).
+//! Request metrics and their exposition, by the `prometheus-client` crate (OpenMetrics text,
+//! which Prometheus scrapes): request counts and latency histograms by route and status, and
+//! the cache's counters and gauges read at each scrape.
 
 use super::AppState;
 use crate::cache::CacheSnapshot;
 use axum::extract::{MatchedPath, Request, State};
 use axum::middleware::Next;
 use axum::response::Response;
-use std::collections::BTreeMap;
-use std::fmt::Write;
-use std::sync::Mutex;
+use prometheus_client::collector::Collector;
+use prometheus_client::encoding::{DescriptorEncoder, EncodeLabelSet, EncodeMetric};
+use prometheus_client::metrics::counter::{ConstCounter, Counter};
+use prometheus_client::metrics::family::Family;
+use prometheus_client::metrics::gauge::ConstGauge;
+use prometheus_client::metrics::histogram::Histogram;
+use prometheus_client::registry::Registry;
 use std::time::Instant;
+
+/// The media type of the exposition.
+pub const CONTENT_TYPE: &str = "application/openmetrics-text; version=1.0.0; charset=utf-8";
 
 /// Upper bounds of the latency histogram's buckets, seconds.
 const BUCKETS: [f64; 14] = [
@@ -18,180 +27,132 @@ const BUCKETS: [f64; 14] = [
 /// The route label of a request that matched no route.
 const UNMATCHED: &str = "unmatched";
 
-/// Counts and latencies of one route and status.
-#[derive(Debug, Clone, Default)]
-struct Series {
-    /// Requests per bucket (not cumulative); the last counts those beyond every bound.
-    buckets: [u64; BUCKETS.len() + 1],
-    /// Sum of latencies, seconds.
-    sum: f64,
-    /// Requests.
-    count: u64,
+/// The labels of a request's series. `route` is a route template of the router (or
+/// [`UNMATCHED`]), never a path a client sent, so the label values are a small fixed set.
+#[derive(Debug, Clone, Hash, PartialEq, Eq, EncodeLabelSet)]
+struct RequestLabels {
+    route: String,
+    status: u16,
 }
 
-/// Request counts and latency histograms by route and status.
-#[derive(Debug, Default)]
+fn latency_histogram() -> Histogram {
+    Histogram::new(BUCKETS)
+}
+
+/// Request counts and latency histograms by route and status, and the cache's figures.
+#[derive(Debug)]
 pub struct Metrics {
-    series: Mutex<BTreeMap<String, BTreeMap<u16, Series>>>,
+    registry: Registry,
+    requests: Family<RequestLabels, Counter>,
+    durations: Family<RequestLabels, Histogram, fn() -> Histogram>,
 }
 
 impl Metrics {
+    /// Metrics whose cache figures are `cache()` at each scrape.
+    pub fn new(cache: impl Fn() -> CacheSnapshot + Send + Sync + 'static) -> Self {
+        let mut registry = Registry::default();
+        let requests = Family::<RequestLabels, Counter>::default();
+        let durations = Family::<RequestLabels, Histogram, fn() -> Histogram>::new_with_constructor(
+            latency_histogram,
+        );
+        registry.register(
+            "mixlogic_http_requests",
+            "HTTP requests answered, by route and status",
+            requests.clone(),
+        );
+        registry.register(
+            "mixlogic_http_request_duration_seconds",
+            "Time from receiving a request to its response, by route and status, seconds",
+            durations.clone(),
+        );
+        registry.register_collector(Box::new(CacheCollector(Box::new(cache))));
+        Self {
+            registry,
+            requests,
+            durations,
+        }
+    }
+
     /// Records one answered request of `route` with `status` that took `seconds`.
     pub fn record(&self, route: &str, status: u16, seconds: f64) {
-        let bucket = BUCKETS
-            .iter()
-            .position(|bound| seconds <= *bound)
-            .unwrap_or(BUCKETS.len());
-        let mut series = self
-            .series
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner);
-        if !series.contains_key(route) {
-            series.insert(route.to_string(), BTreeMap::new());
-        }
-        if let Some(statuses) = series.get_mut(route) {
-            let entry = statuses.entry(status).or_default();
-            entry.buckets[bucket] += 1;
-            entry.sum += seconds;
-            entry.count += 1;
-        }
+        let labels = RequestLabels {
+            route: route.to_string(),
+            status,
+        };
+        self.requests.get_or_create(&labels).inc();
+        self.durations.get_or_create(&labels).observe(seconds);
     }
 
-    /// The exposition text of the request metrics and of `cache`.
-    pub fn render(&self, cache: &CacheSnapshot) -> String {
-        let series = self
-            .series
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner)
-            .clone();
+    /// The exposition text.
+    pub fn render(&self) -> Result<String, std::fmt::Error> {
         let mut text = String::new();
-        // Writing to a String cannot fail.
-        let _ = write_requests(&mut text, &series);
-        let _ = write_cache(&mut text, cache);
-        text
+        prometheus_client::encoding::text::encode(&mut text, &self.registry)?;
+        Ok(text)
     }
 }
 
-fn escape(label: &str) -> String {
-    label
-        .replace('\\', "\\\\")
-        .replace('"', "\\\"")
-        .replace('\n', "\\n")
+/// The cache's figures, read when scraped.
+struct CacheCollector(Box<dyn Fn() -> CacheSnapshot + Send + Sync>);
+
+impl std::fmt::Debug for CacheCollector {
+    fn fmt(&self, formatter: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        formatter.write_str("CacheCollector")
+    }
 }
 
-fn write_requests(
-    text: &mut String,
-    series: &BTreeMap<String, BTreeMap<u16, Series>>,
-) -> std::fmt::Result {
-    writeln!(
-        text,
-        "# HELP mixlogic_http_requests_total HTTP requests answered, by route and status."
-    )?;
-    writeln!(text, "# TYPE mixlogic_http_requests_total counter")?;
-    for (route, statuses) in series {
-        for (status, entry) in statuses {
-            writeln!(
-                text,
-                "mixlogic_http_requests_total{{route=\"{}\",status=\"{status}\"}} {}",
-                escape(route),
-                entry.count
-            )?;
-        }
-    }
-    writeln!(
-        text,
-        "# HELP mixlogic_http_request_duration_seconds Time from receiving a request to its \
-         response, by route and status, seconds."
-    )?;
-    writeln!(
-        text,
-        "# TYPE mixlogic_http_request_duration_seconds histogram"
-    )?;
-    for (route, statuses) in series {
-        let route = escape(route);
-        for (status, entry) in statuses {
-            let labels = format!("route=\"{route}\",status=\"{status}\"");
-            let mut cumulative = 0;
-            for (bound, count) in BUCKETS.iter().zip(entry.buckets) {
-                cumulative += count;
-                writeln!(
-                    text,
-                    "mixlogic_http_request_duration_seconds_bucket{{{labels},le=\"{bound}\"}} {cumulative}"
-                )?;
-            }
-            writeln!(
-                text,
-                "mixlogic_http_request_duration_seconds_bucket{{{labels},le=\"+Inf\"}} {}",
-                entry.count
-            )?;
-            writeln!(
-                text,
-                "mixlogic_http_request_duration_seconds_sum{{{labels}}} {}",
-                entry.sum
-            )?;
-            writeln!(
-                text,
-                "mixlogic_http_request_duration_seconds_count{{{labels}}} {}",
-                entry.count
-            )?;
-        }
-    }
-    Ok(())
-}
-
-fn write_cache(text: &mut String, cache: &CacheSnapshot) -> std::fmt::Result {
-    let CacheSnapshot {
-        hits,
-        misses,
-        evictions,
-        computations,
-        entries,
-        bytes,
-    } = cache;
-    let metrics = [
-        (
-            "mixlogic_cache_hits_total",
-            "counter",
-            "MixingService served from the cache.",
+impl Collector for CacheCollector {
+    fn encode(&self, mut encoder: DescriptorEncoder) -> Result<(), std::fmt::Error> {
+        let CacheSnapshot {
             hits,
-        ),
-        (
-            "mixlogic_cache_misses_total",
-            "counter",
-            "MixingService computed because they were not cached.",
             misses,
-        ),
-        (
-            "mixlogic_cache_evictions_total",
-            "counter",
-            "Cached results removed for room or at the end of their time to live.",
             evictions,
-        ),
-        (
-            "mixlogic_computations_total",
-            "counter",
-            "Mixing computations run, successful or not.",
             computations,
-        ),
-        (
-            "mixlogic_cache_entries",
-            "gauge",
-            "MixingService held in the cache.",
             entries,
-        ),
-        (
-            "mixlogic_cache_bytes",
-            "gauge",
-            "Bytes held in the cache (documents and reports, estimated).",
             bytes,
-        ),
-    ];
-    for (name, kind, help, value) in metrics {
-        writeln!(text, "# HELP {name} {help}")?;
-        writeln!(text, "# TYPE {name} {kind}")?;
-        writeln!(text, "{name} {value}")?;
+        } = (self.0)();
+        for (name, help, value) in [
+            ("mixlogic_cache_hits", "Results served from the cache", hits),
+            (
+                "mixlogic_cache_misses",
+                "Results computed because they were not cached",
+                misses,
+            ),
+            (
+                "mixlogic_cache_evictions",
+                "Cached results removed for room or at the end of their time to live",
+                evictions,
+            ),
+            (
+                "mixlogic_computations",
+                "Mixing computations run, successful or not",
+                computations,
+            ),
+        ] {
+            let counter = ConstCounter::new(value);
+            counter.encode(encoder.encode_descriptor(
+                name,
+                help,
+                None,
+                counter.metric_type(),
+            )?)?;
+        }
+        for (name, help, value) in [
+            (
+                "mixlogic_cache_entries",
+                "Results held in the cache",
+                entries,
+            ),
+            (
+                "mixlogic_cache_bytes",
+                "Bytes held in the cache (documents and reports, estimated)",
+                bytes,
+            ),
+        ] {
+            let gauge = ConstGauge::new(value);
+            gauge.encode(encoder.encode_descriptor(name, help, None, gauge.metric_type())?)?;
+        }
+        Ok(())
     }
-    Ok(())
 }
 
 /// Middleware: records every request's route, status and latency.
@@ -213,12 +174,7 @@ mod tests {
 
     #[test]
     fn histograms_are_cumulative_and_labelled() {
-        let metrics = Metrics::default();
-        metrics.record("/v1/mixing", 200, 0.0002);
-        metrics.record("/v1/mixing", 200, 0.003);
-        metrics.record("/v1/mixing", 200, 100.0);
-        metrics.record("/v1/mixing", 422, 0.0001);
-        let text = metrics.render(&CacheSnapshot {
+        let metrics = Metrics::new(|| CacheSnapshot {
             hits: 1,
             misses: 2,
             evictions: 3,
@@ -226,26 +182,29 @@ mod tests {
             entries: 5,
             bytes: 6,
         });
+        metrics.record("/v1/mixing", 200, 0.0002);
+        metrics.record("/v1/mixing", 200, 0.003);
+        metrics.record("/v1/mixing", 200, 100.0);
+        metrics.record("/v1/mixing", 422, 0.0001);
+        let text = metrics.render().expect("exposition");
         let lines: Vec<&str> = text.lines().collect();
         for expected in [
             r#"mixlogic_http_requests_total{route="/v1/mixing",status="200"} 3"#,
             r#"mixlogic_http_requests_total{route="/v1/mixing",status="422"} 1"#,
-            r#"mixlogic_http_request_duration_seconds_bucket{route="/v1/mixing",status="200",le="0.0001"} 0"#,
-            r#"mixlogic_http_request_duration_seconds_bucket{route="/v1/mixing",status="200",le="0.00025"} 1"#,
-            r#"mixlogic_http_request_duration_seconds_bucket{route="/v1/mixing",status="200",le="0.005"} 2"#,
-            r#"mixlogic_http_request_duration_seconds_bucket{route="/v1/mixing",status="200",le="5"} 2"#,
-            r#"mixlogic_http_request_duration_seconds_bucket{route="/v1/mixing",status="200",le="+Inf"} 3"#,
+            r#"mixlogic_http_request_duration_seconds_bucket{le="0.0001",route="/v1/mixing",status="200"} 0"#,
+            r#"mixlogic_http_request_duration_seconds_bucket{le="0.00025",route="/v1/mixing",status="200"} 1"#,
+            r#"mixlogic_http_request_duration_seconds_bucket{le="0.005",route="/v1/mixing",status="200"} 2"#,
+            r#"mixlogic_http_request_duration_seconds_bucket{le="5.0",route="/v1/mixing",status="200"} 2"#,
+            r#"mixlogic_http_request_duration_seconds_bucket{le="+Inf",route="/v1/mixing",status="200"} 3"#,
             r#"mixlogic_http_request_duration_seconds_count{route="/v1/mixing",status="200"} 3"#,
+            "# TYPE mixlogic_http_requests counter",
+            "# TYPE mixlogic_http_request_duration_seconds histogram",
             "mixlogic_cache_hits_total 1",
             "mixlogic_cache_evictions_total 3",
             "mixlogic_cache_bytes 6",
+            "# EOF",
         ] {
             assert!(lines.contains(&expected), "missing {expected}\n{text}");
         }
-    }
-
-    #[test]
-    fn labels_are_escaped() {
-        assert_eq!(escape("a\"b\\c\nd"), "a\\\"b\\\\c\\nd");
     }
 }

@@ -158,9 +158,11 @@ pub fn openapi_json() -> Result<String, serde_json::Error> {
 /// The service's router: the API, `/openapi.json`, `/docs` (Swagger UI, assets built in),
 /// problem-document fallbacks for unknown routes and methods, and the middleware.
 pub fn app(config: &Config) -> Router {
+    let service = MixingService::new(ResultCache::new(config.cache));
+    let scraped = service.clone();
     let state = AppState {
-        service: MixingService::new(ResultCache::new(config.cache)),
-        metrics: Arc::new(Metrics::default()),
+        metrics: Arc::new(Metrics::new(move || scraped.cache().snapshot())),
+        service,
         body_limit_bytes: config.body_limit_bytes,
         batch_body_limit_bytes: config.batch_body_limit_bytes,
     };
