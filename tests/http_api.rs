@@ -640,34 +640,65 @@ async fn faulty_requests_get_problem_documents() {
     assert!(deficient["singular_values"].is_array());
     assert!(deficient["unreachable_directions"].is_array());
 
-    let not_found = problem(server.get("/v2/anything").await, StatusCode::NOT_FOUND).await;
-    assert_eq!(not_found["type"], "urn:mixlogic:problem:not-found");
-    problem(
-        server.get(&format!("/v1/mixing/{}", "0".repeat(64))).await,
-        StatusCode::NOT_FOUND,
-    )
-    .await;
-    problem(
-        server.get("/v1/mixing/not-a-key").await,
-        StatusCode::NOT_FOUND,
-    )
-    .await;
-
-    let method = server
-        .client
-        .delete(server.url("/v1/mixing"))
-        .send()
-        .await
-        .expect("sent");
-    assert_eq!(header(&method, "allow"), "POST");
-    problem(method, StatusCode::METHOD_NOT_ALLOWED).await;
-    let method = server
-        .client
-        .put(server.url("/healthz"))
-        .send()
-        .await
-        .expect("sent");
-    problem(method, StatusCode::METHOD_NOT_ALLOWED).await;
+    // Requests that differ only in method and path.
+    let cases = [
+        (
+            reqwest::Method::GET,
+            "/v2/anything".to_string(),
+            StatusCode::NOT_FOUND,
+            "",
+        ),
+        (
+            reqwest::Method::GET,
+            format!("/v1/mixing/{}", "0".repeat(64)),
+            StatusCode::NOT_FOUND,
+            "",
+        ),
+        (
+            reqwest::Method::GET,
+            "/v1/mixing/not-a-key".to_string(),
+            StatusCode::NOT_FOUND,
+            "",
+        ),
+        (
+            reqwest::Method::DELETE,
+            "/v1/mixing".to_string(),
+            StatusCode::METHOD_NOT_ALLOWED,
+            "POST",
+        ),
+        (
+            reqwest::Method::PUT,
+            "/healthz".to_string(),
+            StatusCode::METHOD_NOT_ALLOWED,
+            "GET,HEAD",
+        ),
+        (
+            reqwest::Method::GET,
+            "/v1/mixing/csv".to_string(),
+            StatusCode::METHOD_NOT_ALLOWED,
+            "POST",
+        ),
+    ];
+    for (method, path, status, allow) in cases {
+        let response = server
+            .client
+            .request(method.clone(), server.url(&path))
+            .send()
+            .await
+            .expect("sent");
+        assert_eq!(header(&response, "allow"), allow, "{method} {path}");
+        let body = problem(response, status).await;
+        let kind = if status == StatusCode::NOT_FOUND {
+            "not-found"
+        } else {
+            "method-not-allowed"
+        };
+        assert_eq!(
+            body["type"],
+            format!("urn:mixlogic:problem:{kind}"),
+            "{method} {path}"
+        );
+    }
 
     let not_acceptable = server
         .client
@@ -1108,5 +1139,67 @@ async fn gzip_and_identity_answers_have_their_own_entity_tags() {
             etag,
             "{accept_encoding:?} {tags}"
         );
+    }
+}
+
+/// Faults below the routes: what hyper's parser refuses it answers itself, with a bare 400 or
+/// 431 and no content (hyper has no hook to shape them); a fault it lets through, in the body,
+/// is a problem document.
+#[tokio::test]
+async fn protocol_faults_are_answered_as_far_as_the_stack_lets_the_service() {
+    let server = Server::default().await;
+    let head = "POST /v1/mixing HTTP/1.1\r\nhost: test\r\ncontent-type: application/json\r\n";
+    let cases: [(&str, String, &str, Option<&str>); 4] = [
+        (
+            "a chunk size that is no number",
+            format!(
+                "{head}transfer-encoding: chunked\r\nconnection: close\r\n\r\nzz\r\n{{}}\r\n0\r\n\r\n"
+            ),
+            "HTTP/1.1 400",
+            Some("urn:mixlogic:problem:body-unreadable"),
+        ),
+        (
+            "a Content-Length that is no number",
+            format!("{head}content-length: abc\r\nconnection: close\r\n\r\n{{}}"),
+            "HTTP/1.1 400",
+            None,
+        ),
+        (
+            "a header line without a colon",
+            format!("{head}bogus\r\nconnection: close\r\n\r\n"),
+            "HTTP/1.1 400",
+            None,
+        ),
+        (
+            "a header larger than hyper reads",
+            format!(
+                "{head}x-big: {}\r\nconnection: close\r\n\r\n",
+                "a".repeat(512 * 1024)
+            ),
+            "HTTP/1.1 431",
+            None,
+        ),
+    ];
+    for (what, request, status_line, problem) in cases {
+        let mut stream = TcpStream::connect(server.addr).await.expect("connect");
+        // hyper may answer and close before it has read all of a large head.
+        let _ = stream.write_all(request.as_bytes()).await;
+        let mut answer = Vec::new();
+        let _ = stream.read_to_end(&mut answer).await;
+        let answer = String::from_utf8_lossy(&answer);
+        assert!(answer.starts_with(status_line), "{what}: {answer}");
+        match problem {
+            Some(kind) => {
+                assert!(
+                    answer.contains("application/problem+json"),
+                    "{what}: {answer}"
+                );
+                assert!(answer.contains(kind), "{what}: {answer}");
+            }
+            None => assert!(
+                answer.ends_with("\r\n\r\n") && !answer.contains("content-type"),
+                "{what}: hyper's own answer has no content: {answer}"
+            ),
+        }
     }
 }

@@ -69,7 +69,14 @@ pub struct AppState {
                        effector combination logic. Units are the caller's but consistent; \
                        angles in degrees in requests, commands in radians or fractions of \
                        nominal thrust in results. Every error is an RFC 9457 \
-                       `application/problem+json` document."
+                       `application/problem+json` document, with one exception: a request \
+                       the HTTP parser cannot read (a malformed request line or header, a bad \
+                       Content-Length) is answered by the server's HTTP layer itself with a \
+                       400 (or 431 for headers too large) and no content, before any route. \
+                       Request bodies may be gzip (`Content-Encoding: gzip`); every body \
+                       limit holds after decompression. Each representation of a result is \
+                       an operation of its own, so that every generated client decodes every \
+                       answer into its declared type."
     ),
     components(schemas(extract::FormatName)),
     tags(

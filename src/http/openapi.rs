@@ -146,11 +146,34 @@ fn common_responses(method: String, operation: &mut Value) {
                             UUID), also in the service's logs.",
             "schema": {"type": "string"},
         });
-        if status == "503" {
-            headers["Retry-After"] = json!({
-                "description": "Seconds to wait before trying again.",
-                "schema": {"type": "integer", "minimum": 0},
-            });
+        let tagged = headers.get("ETag").is_some();
+        let mut header = |name: &str, description: &str, schema: Value| {
+            headers[name] = json!({"description": description, "schema": schema});
+        };
+        match status.as_str() {
+            "503" => header(
+                "Retry-After",
+                "Seconds to wait before trying again.",
+                json!({"type": "integer", "minimum": 0}),
+            ),
+            "413" => header(
+                "Connection",
+                "`close`: the rest of the body is not read, so the connection ends.",
+                json!({"type": "string", "const": "close"}),
+            ),
+            "415" => header(
+                "Accept-Encoding",
+                "The content codings a request body may have.",
+                json!({"type": "string"}),
+            ),
+            _ => {}
+        }
+        if tagged {
+            header(
+                "Vary",
+                "`accept, accept-encoding`: the representation follows both.",
+                json!({"type": "string"}),
+            );
         }
     }
 }
