@@ -134,9 +134,23 @@ fn shape(property: &Value) -> String {
 
 /// The conventions of `docs/api.md`, walked over the spec: per-DOF scalars are objects keyed
 /// by DOF name, weights are maps in requests and answers, a member name has one shape
-/// everywhere, and every request schema refuses unknown members.
+/// everywhere, and every request schema refuses unknown members. The pending exceptions
+/// still break them (so that the list shrinks as they are reshaped).
 #[test]
 fn the_spec_follows_the_conventions() {
+    let faults = convention_faults(&PENDING_ALLOCATION_SHAPES);
+    assert!(faults.is_empty(), "{faults:#?}");
+    let unexempted = convention_faults(&[]);
+    for pending in PENDING_ALLOCATION_SHAPES {
+        assert!(
+            unexempted.iter().any(|fault| fault.contains(pending)),
+            "{pending} follows the conventions now: take it off PENDING_ALLOCATION_SHAPES"
+        );
+    }
+}
+
+/// What breaks the conventions, members in `exempt` left out.
+fn convention_faults(exempt: &[&str]) -> Vec<String> {
     let spec = mixlogic::http::openapi();
     let schemas = spec["components"]["schemas"].as_object().expect("schemas");
     let dofs = ["roll", "pitch", "yaw", "ax", "ay", "az"];
@@ -148,7 +162,7 @@ fn the_spec_follows_the_conventions() {
         };
         for (member, property) in properties {
             let at = format!("{name}.{member}");
-            if PENDING_ALLOCATION_SHAPES.contains(&at.as_str()) {
+            if exempt.contains(&at.as_str()) {
                 continue;
             }
             let described = property["description"].as_str().unwrap_or("");
@@ -245,5 +259,5 @@ fn the_spec_follows_the_conventions() {
             }
         }
     }
-    assert!(faults.is_empty(), "{faults:#?}");
+    faults
 }
