@@ -2,15 +2,20 @@
 # Contract test: schemathesis (from PyPI, in a venv under target/) against the spec the
 # running service serves at /openapi.json, every check (schemathesis 4's default: no
 # `--checks all`, which would override the per-operation settings of
-# bench/schemathesis.toml), a bounded number of examples per operation. Passes with no failure: no 5xx, no response that breaks the spec. Settings of
-# the checks: bench/schemathesis.toml.
+# bench/schemathesis.toml), a bounded number of examples per operation. Passes with no
+# failure: no 5xx, no response that breaks the spec. Settings of the checks:
+# bench/schemathesis.toml.
 #
-# Settings (environment): MAX_EXAMPLES (50), SEED (1), SCHEMATHESIS_VERSION (empty: the
-# newest 4.x). Loopback only.
+# Settings (environment): MAX_EXAMPLES (50), SEED (1), WORKERS (1), SCHEMATHESIS_VERSION
+# (empty: the newest 4.x). Loopback only.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 MAX_EXAMPLES="${MAX_EXAMPLES:-50}"
+# One worker: with two, schemathesis 4.32.5 on CPython 3.11.7 compiles its generators in two
+# threads at once and stops some operations with "AST constructor recursion depth mismatch"
+# (a CPython fault in concurrent compile(), no finding about the service).
+WORKERS="${WORKERS:-1}"
 SEED="${SEED:-1}"
 VENV=target/contract-venv
 REPORT=target/contract
@@ -43,7 +48,7 @@ STATUS=0
     run "http://127.0.0.1:${PORT}/openapi.json" \
     --max-examples "${MAX_EXAMPLES}" \
     --seed "${SEED}" \
-    --workers 2 \
+    --workers "${WORKERS}" \
     --request-timeout 10 \
     --generation-database none \
     --no-color \
