@@ -220,6 +220,19 @@ fn cases() -> Vec<Case> {
             "/vehicle/mass",
             "must be > 0",
         ),
+        // A subnormal mass made the accelerations infinite and the decomposition fail (a 500).
+        case(
+            "shuttle_ascent_3rot",
+            vec![Set("/vehicle/mass", json!(5e-324))],
+            "/vehicle/mass",
+            "below the smallest accepted positive value",
+        ),
+        case(
+            "shuttle_ascent_3rot",
+            vec![Set("/vehicle/inertia/ixx", json!(1e-20))],
+            "/vehicle/inertia/ixx",
+            "below the smallest accepted positive value",
+        ),
         case(
             "shuttle_ascent_3rot",
             vec![Set("/vehicle/engines/2/thrust", json!(0.0))],

@@ -134,7 +134,7 @@ async fn metrics_count_requests_by_route_and_status() {
     server.get("/nowhere").await;
     let response = server.get("/metrics").await;
     assert_eq!(response.status(), StatusCode::OK);
-    assert!(header(&response, "content-type").starts_with("text/plain; version=0.0.4"));
+    assert!(header(&response, "content-type").starts_with("application/openmetrics-text"));
     let text = response.text().await.expect("text");
     for line in [
         r#"mixlogic_http_requests_total{route="/v1/mixing",status="200"} 2"#,
@@ -357,8 +357,10 @@ async fn the_key_follows_the_flight_condition_not_the_spelling() {
     assert_ne!(thrust_key, base);
 }
 
+/// RFC 9110 section 13.1.2: a matching `If-None-Match` is 304 on GET and 412 on POST; a
+/// tag that does not match is answered as if there were none.
 #[tokio::test]
-async fn if_none_match_answers_304() {
+async fn if_none_match_answers_304_on_get_and_412_on_post() {
     let server = Server::default().await;
     let first = server
         .post_json("/v1/mixing", fixture("multi_boost_6dof"))
@@ -368,34 +370,107 @@ async fn if_none_match_answers_304() {
         .as_str()
         .expect("key")
         .to_string();
-    let again = server
-        .client
-        .post(server.url("/v1/mixing"))
-        .header("content-type", "application/json")
-        .header("if-none-match", &etag)
-        .body(fixture("multi_boost_6dof"))
-        .send()
-        .await
-        .expect("sent");
-    assert_eq!(again.status(), StatusCode::NOT_MODIFIED);
-    assert_eq!(header(&again, "etag"), etag);
-    assert!(again.bytes().await.expect("body").is_empty());
-    let fetched = server
-        .client
-        .get(server.url(&format!("/v1/mixing/{key}")))
-        .header("if-none-match", format!("\"other\", {etag}"))
-        .send()
-        .await
-        .expect("sent");
-    assert_eq!(fetched.status(), StatusCode::NOT_MODIFIED);
-    let other = server
-        .client
-        .get(server.url(&format!("/v1/mixing/{key}")))
-        .header("if-none-match", "\"other\"")
-        .send()
-        .await
-        .expect("sent");
-    assert_eq!(other.status(), StatusCode::OK);
+    let csv_etag = format!("\"{key}-csv\"");
+    let cases = [
+        // (method, path, If-None-Match, status)
+        (
+            "POST",
+            "/v1/mixing".to_string(),
+            etag.clone(),
+            StatusCode::PRECONDITION_FAILED,
+        ),
+        (
+            "POST",
+            "/v1/mixing".to_string(),
+            "*".to_string(),
+            StatusCode::PRECONDITION_FAILED,
+        ),
+        (
+            "POST",
+            "/v1/mixing".to_string(),
+            "\"other\"".to_string(),
+            StatusCode::OK,
+        ),
+        (
+            "POST",
+            "/v1/mixing/csv".to_string(),
+            csv_etag.clone(),
+            StatusCode::PRECONDITION_FAILED,
+        ),
+        (
+            "POST",
+            "/v1/mixing/csv".to_string(),
+            etag.clone(),
+            StatusCode::OK,
+        ),
+        (
+            "GET",
+            format!("/v1/mixing/{key}"),
+            format!("\"other\", {etag}"),
+            StatusCode::NOT_MODIFIED,
+        ),
+        (
+            "GET",
+            format!("/v1/mixing/{key}"),
+            format!("W/{etag}"),
+            StatusCode::NOT_MODIFIED,
+        ),
+        (
+            "GET",
+            format!("/v1/mixing/{key}"),
+            "\"other\"".to_string(),
+            StatusCode::OK,
+        ),
+        (
+            "GET",
+            format!("/v1/mixing/{key}/csv"),
+            csv_etag.clone(),
+            StatusCode::NOT_MODIFIED,
+        ),
+        (
+            "GET",
+            format!("/v1/mixing/{key}/csv"),
+            etag.clone(),
+            StatusCode::OK,
+        ),
+        (
+            "GET",
+            format!("/v1/mixing/{key}"),
+            "not a tag".to_string(),
+            StatusCode::OK,
+        ),
+    ];
+    for (method, path, tags, status) in cases {
+        let request = match method {
+            "POST" => server
+                .client
+                .post(server.url(&path))
+                .header("content-type", "application/json")
+                .body(fixture("multi_boost_6dof")),
+            _ => server.client.get(server.url(&path)),
+        };
+        let response = request
+            .header("if-none-match", &tags)
+            .send()
+            .await
+            .expect("sent");
+        assert_eq!(
+            response.status(),
+            status,
+            "{method} {path} If-None-Match: {tags}"
+        );
+        match status {
+            StatusCode::NOT_MODIFIED => {
+                assert!(!header(&response, "etag").is_empty());
+                assert!(response.bytes().await.expect("body").is_empty());
+            }
+            StatusCode::PRECONDITION_FAILED => {
+                let body = problem(response, status).await;
+                assert_eq!(body["type"], "urn:mixlogic:problem:precondition-failed");
+            }
+            _ => {}
+        }
+    }
 }
 
 #[tokio::test]
@@ -565,34 +640,65 @@ async fn faulty_requests_get_problem_documents() {
     assert!(deficient["singular_values"].is_array());
     assert!(deficient["unreachable_directions"].is_array());
 
-    let not_found = problem(server.get("/v2/anything").await, StatusCode::NOT_FOUND).await;
-    assert_eq!(not_found["type"], "urn:mixlogic:problem:not-found");
-    problem(
-        server.get(&format!("/v1/mixing/{}", "0".repeat(64))).await,
-        StatusCode::NOT_FOUND,
-    )
-    .await;
-    problem(
-        server.get("/v1/mixing/not-a-key").await,
-        StatusCode::NOT_FOUND,
-    )
-    .await;
-
-    let method = server
-        .client
-        .delete(server.url("/v1/mixing"))
-        .send()
-        .await
-        .expect("sent");
-    assert_eq!(header(&method, "allow"), "POST");
-    problem(method, StatusCode::METHOD_NOT_ALLOWED).await;
-    let method = server
-        .client
-        .put(server.url("/healthz"))
-        .send()
-        .await
-        .expect("sent");
-    problem(method, StatusCode::METHOD_NOT_ALLOWED).await;
+    // Requests that differ only in method and path.
+    let cases = [
+        (
+            reqwest::Method::GET,
+            "/v2/anything".to_string(),
+            StatusCode::NOT_FOUND,
+            "",
+        ),
+        (
+            reqwest::Method::GET,
+            format!("/v1/mixing/{}", "0".repeat(64)),
+            StatusCode::NOT_FOUND,
+            "",
+        ),
+        (
+            reqwest::Method::GET,
+            "/v1/mixing/not-a-key".to_string(),
+            StatusCode::NOT_FOUND,
+            "",
+        ),
+        (
+            reqwest::Method::DELETE,
+            "/v1/mixing".to_string(),
+            StatusCode::METHOD_NOT_ALLOWED,
+            "POST",
+        ),
+        (
+            reqwest::Method::PUT,
+            "/healthz".to_string(),
+            StatusCode::METHOD_NOT_ALLOWED,
+            "GET,HEAD",
+        ),
+        (
+            reqwest::Method::GET,
+            "/v1/mixing/csv".to_string(),
+            StatusCode::METHOD_NOT_ALLOWED,
+            "POST",
+        ),
+    ];
+    for (method, path, status, allow) in cases {
+        let response = server
+            .client
+            .request(method.clone(), server.url(&path))
+            .send()
+            .await
+            .expect("sent");
+        assert_eq!(header(&response, "allow"), allow, "{method} {path}");
+        let body = problem(response, status).await;
+        let kind = if status == StatusCode::NOT_FOUND {
+            "not-found"
+        } else {
+            "method-not-allowed"
+        };
+        assert_eq!(
+            body["type"],
+            format!("urn:mixlogic:problem:{kind}"),
+            "{method} {path}"
+        );
+    }
 
     let not_acceptable = server
         .client
@@ -766,6 +872,10 @@ async fn overload_is_shed_with_503_and_retry_after() {
     assert_eq!(header(&shed, "retry-after"), "1");
     let shed = problem(shed, StatusCode::SERVICE_UNAVAILABLE).await;
     assert_eq!(shed["type"], "urn:mixlogic:problem:overloaded");
+    // The probes and the metrics are never shed: a busy replica is not a dead one.
+    for path in ["/healthz", "/readyz", "/metrics"] {
+        assert_eq!(server.get(path).await.status(), StatusCode::OK, "{path}");
+    }
     holder.write_all(&body).await.expect("write");
     let response = read_until(&mut holder, "\"cached\":false}").await;
     assert!(response.starts_with("HTTP/1.1 200 OK"), "{response}");
@@ -828,7 +938,10 @@ async fn gzip_and_cors_when_asked() {
         header(&response, "access-control-allow-origin"),
         "https://tools.test"
     );
-    assert!(header(&response, "access-control-expose-headers").contains("etag"));
+    let exposed = header(&response, "access-control-expose-headers");
+    for name in ["etag", "x-cache", "x-request-id", "retry-after"] {
+        assert!(exposed.contains(name), "{name} not in {exposed}");
+    }
     let body = response.bytes().await.expect("body");
     assert_eq!(&body[..2], &[0x1f, 0x8b]);
     let preflight = server
@@ -897,4 +1010,196 @@ async fn a_client_dribbling_its_head_is_cut_off_and_others_are_served() {
     task.await
         .expect("server task")
         .expect("the server ended cleanly");
+}
+
+fn gzip(bytes: &[u8]) -> Vec<u8> {
+    use std::io::Write;
+    let mut encoder = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+    encoder.write_all(bytes).expect("gzip");
+    encoder.finish().expect("gzip")
+}
+
+/// A request body may be gzip; the body limit holds for it decompressed, so a small body
+/// that inflates past the limit is a 413; any other coding is a 415.
+#[tokio::test]
+async fn gzip_request_bodies_are_read_within_the_limit() {
+    let server = Server::start(Config {
+        body_limit_bytes: 64 * 1024,
+        ..Config::default()
+    })
+    .await;
+    let plain = fixture("multi_boost_6dof");
+    let mut bomb = b"{\"dofs\": [\"roll\"], \"name\": \"".to_vec();
+    bomb.extend(std::iter::repeat_n(b'x', 8 * 1024 * 1024));
+    bomb.extend(b"\"}");
+    let mut corrupt = gzip(&plain);
+    corrupt.truncate(corrupt.len() / 2);
+    let cases: [(&str, Vec<u8>, StatusCode, &str); 5] = [
+        ("gzip", gzip(&plain), StatusCode::OK, ""),
+        ("identity", plain.clone(), StatusCode::OK, ""),
+        (
+            "gzip",
+            gzip(&bomb),
+            StatusCode::PAYLOAD_TOO_LARGE,
+            "payload-too-large",
+        ),
+        ("gzip", corrupt, StatusCode::BAD_REQUEST, "body-unreadable"),
+        (
+            "br",
+            plain.clone(),
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            "unsupported-media-type",
+        ),
+    ];
+    let (expected, _) = engine_document(&plain);
+    for (coding, body, status, kind) in cases {
+        let response = server
+            .client
+            .post(server.url("/v1/mixing"))
+            .header("content-type", "application/json")
+            .header("content-encoding", coding)
+            .body(body)
+            .send()
+            .await
+            .expect("sent");
+        assert_eq!(response.status(), status, "{coding} {kind}");
+        if status == StatusCode::OK {
+            let mut document = json_of(response).await;
+            let object = document.as_object_mut().expect("object");
+            object.remove("cache_key");
+            object.remove("cached");
+            assert_eq!(document, expected, "{coding}");
+        } else {
+            if status == StatusCode::UNSUPPORTED_MEDIA_TYPE {
+                assert!(header(&response, "accept-encoding").contains("gzip"));
+            }
+            let body = problem(response, status).await;
+            assert_eq!(
+                body["type"],
+                format!("urn:mixlogic:problem:{kind}"),
+                "{body}"
+            );
+        }
+    }
+}
+
+/// A gzip answer and an identity answer are different representations with different
+/// strong entity tags, and a precondition compares against the representation the request
+/// would get.
+#[tokio::test]
+async fn gzip_and_identity_answers_have_their_own_entity_tags() {
+    let server = Server::default().await;
+    let first = server
+        .post_json("/v1/mixing", fixture("multi_boost_6dof"))
+        .await;
+    let identity = header(&first, "etag");
+    let key = json_of(first).await["cache_key"]
+        .as_str()
+        .expect("key")
+        .to_string();
+    let get = |accept_encoding: &'static str, if_none_match: Option<String>| {
+        let mut request = server.client.get(server.url(&format!("/v1/mixing/{key}")));
+        if !accept_encoding.is_empty() {
+            request = request.header("accept-encoding", accept_encoding);
+        }
+        if let Some(tags) = if_none_match {
+            request = request.header("if-none-match", tags);
+        }
+        request.send()
+    };
+    let gzipped = get("gzip", None).await.expect("sent");
+    assert_eq!(header(&gzipped, "content-encoding"), "gzip");
+    let gzip_tag = header(&gzipped, "etag");
+    assert_eq!(gzip_tag, format!("\"{key}-gzip\""));
+    assert_ne!(gzip_tag, identity);
+    let cases = [
+        // (Accept-Encoding, If-None-Match, status, ETag)
+        (
+            "gzip",
+            gzip_tag.clone(),
+            StatusCode::NOT_MODIFIED,
+            gzip_tag.clone(),
+        ),
+        ("gzip", identity.clone(), StatusCode::OK, gzip_tag.clone()),
+        (
+            "",
+            identity.clone(),
+            StatusCode::NOT_MODIFIED,
+            identity.clone(),
+        ),
+        ("", gzip_tag.clone(), StatusCode::OK, identity.clone()),
+    ];
+    for (accept_encoding, tags, status, etag) in cases {
+        let response = get(accept_encoding, Some(tags.clone()))
+            .await
+            .expect("sent");
+        assert_eq!(response.status(), status, "{accept_encoding:?} {tags}");
+        assert_eq!(
+            header(&response, "etag"),
+            etag,
+            "{accept_encoding:?} {tags}"
+        );
+    }
+}
+
+/// Faults below the routes: what hyper's parser refuses it answers itself, with a bare 400 or
+/// 431 and no content (hyper has no hook to shape them); a fault it lets through, in the body,
+/// is a problem document.
+#[tokio::test]
+async fn protocol_faults_are_answered_as_far_as_the_stack_lets_the_service() {
+    let server = Server::default().await;
+    let head = "POST /v1/mixing HTTP/1.1\r\nhost: test\r\ncontent-type: application/json\r\n";
+    let cases: [(&str, String, &str, Option<&str>); 4] = [
+        (
+            "a chunk size that is no number",
+            format!(
+                "{head}transfer-encoding: chunked\r\nconnection: close\r\n\r\nzz\r\n{{}}\r\n0\r\n\r\n"
+            ),
+            "HTTP/1.1 400",
+            Some("urn:mixlogic:problem:body-unreadable"),
+        ),
+        (
+            "a Content-Length that is no number",
+            format!("{head}content-length: abc\r\nconnection: close\r\n\r\n{{}}"),
+            "HTTP/1.1 400",
+            None,
+        ),
+        (
+            "a header line without a colon",
+            format!("{head}bogus\r\nconnection: close\r\n\r\n"),
+            "HTTP/1.1 400",
+            None,
+        ),
+        (
+            "a header larger than hyper reads",
+            format!(
+                "{head}x-big: {}\r\nconnection: close\r\n\r\n",
+                "a".repeat(512 * 1024)
+            ),
+            "HTTP/1.1 431",
+            None,
+        ),
+    ];
+    for (what, request, status_line, problem) in cases {
+        let mut stream = TcpStream::connect(server.addr).await.expect("connect");
+        // hyper may answer and close before it has read all of a large head.
+        let _ = stream.write_all(request.as_bytes()).await;
+        let mut answer = Vec::new();
+        let _ = stream.read_to_end(&mut answer).await;
+        let answer = String::from_utf8_lossy(&answer);
+        assert!(answer.starts_with(status_line), "{what}: {answer}");
+        match problem {
+            Some(kind) => {
+                assert!(
+                    answer.contains("application/problem+json"),
+                    "{what}: {answer}"
+                );
+                assert!(answer.contains(kind), "{what}: {answer}");
+            }
+            None => assert!(
+                answer.ends_with("\r\n\r\n") && !answer.contains("content-type"),
+                "{what}: hyper's own answer has no content: {answer}"
+            ),
+        }
+    }
 }

@@ -7,13 +7,16 @@
 //! - [`error`]: [`AppError`], the one error type, as RFC 9457 problem documents.
 //! - [`examples`]: the request examples of the OpenAPI spec.
 //! - [`metrics`]: request metrics and the Prometheus exposition.
+//! - [`openapi`]: the spec utoipa derives, refined where utoipa cannot say it.
 
 pub mod batch;
+pub mod coding;
 pub mod error;
 pub mod examples;
 pub mod extract;
 pub mod handlers;
 pub mod metrics;
+pub mod openapi;
 pub mod service;
 
 pub use error::AppError;
@@ -36,6 +39,7 @@ use tower::timeout::error::Elapsed;
 use tower_http::catch_panic::CatchPanicLayer;
 use tower_http::compression::CompressionLayer;
 use tower_http::cors::{AllowOrigin, CorsLayer};
+use tower_http::decompression::RequestDecompressionLayer;
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
 use tower_http::trace::{DefaultOnFailure, DefaultOnResponse, TraceLayer};
 use utoipa::OpenApi;
@@ -65,7 +69,14 @@ pub struct AppState {
                        effector combination logic. Units are the caller's but consistent; \
                        angles in degrees in requests, commands in radians or fractions of \
                        nominal thrust in results. Every error is an RFC 9457 \
-                       `application/problem+json` document."
+                       `application/problem+json` document, with one exception: a request \
+                       the HTTP parser cannot read (a malformed request line or header, a bad \
+                       Content-Length) is answered by the server's HTTP layer itself with a \
+                       400 (or 431 for headers too large) and no content, before any route. \
+                       Request bodies may be gzip (`Content-Encoding: gzip`); every body \
+                       limit holds after decompression. Each representation of a result is \
+                       an operation of its own, so that every generated client decodes every \
+                       answer into its declared type."
     ),
     components(schemas(extract::FormatName)),
     tags(
@@ -76,20 +87,31 @@ pub struct AppState {
 )]
 struct ApiDoc;
 
-/// The API routes and the OpenAPI spec utoipa derives from them, with the shipped examples
-/// as request examples of `POST /v1/mixing`.
-fn api() -> (Router<AppState>, utoipa::openapi::OpenApi) {
+/// The routes and the OpenAPI spec utoipa derives from them, with the shipped examples as
+/// request examples of `POST /v1/mixing`: the API routes, and apart from them the probes
+/// and metrics, which no load limit may refuse.
+fn api() -> (Router<AppState>, Router<AppState>, utoipa::openapi::OpenApi) {
     let (router, mut spec) = OpenApiRouter::with_openapi(ApiDoc::openapi())
         .routes(routes!(handlers::post_mixing))
+        .routes(routes!(handlers::post_mixing_csv))
+        .routes(routes!(handlers::post_mixing_matlab))
+        .routes(routes!(handlers::post_mixing_flixan))
         .routes(routes!(handlers::get_mixing))
+        .routes(routes!(handlers::get_mixing_csv))
+        .routes(routes!(handlers::get_mixing_matlab))
+        .routes(routes!(handlers::get_mixing_flixan))
         .routes(routes!(handlers::post_saturation))
         .routes(routes!(handlers::post_batch))
+        .routes(routes!(handlers::post_batch_ndjson))
         .routes(routes!(handlers::post_failures))
         .routes(routes!(handlers::post_allocate))
+        .split_for_parts();
+    let (probes, probes_spec) = OpenApiRouter::new()
         .routes(routes!(handlers::healthz))
         .routes(routes!(handlers::readyz))
         .routes(routes!(handlers::metrics))
         .split_for_parts();
+    spec.merge(probes_spec);
     let body = spec
         .paths
         .paths
@@ -120,17 +142,22 @@ fn api() -> (Router<AppState>, utoipa::openapi::OpenApi) {
             );
         }
     }
-    (router, spec)
+    (router, probes, spec)
+}
+
+/// The spec as utoipa derives it from the router, before [`openapi::refine`].
+pub fn derived_openapi() -> utoipa::openapi::OpenApi {
+    api().2
 }
 
 /// The OpenAPI spec of the service.
-pub fn openapi() -> utoipa::openapi::OpenApi {
-    api().1
+pub fn openapi() -> serde_json::Value {
+    openapi::refine(derived_openapi())
 }
 
 /// The OpenAPI spec as committed in `openapi/openapi.json`: pretty JSON and a final newline.
 pub fn openapi_json() -> Result<String, serde_json::Error> {
-    let mut text = openapi().to_pretty_json()?;
+    let mut text = serde_json::to_string_pretty(&openapi())?;
     text.push('\n');
     Ok(text)
 }
@@ -138,13 +165,16 @@ pub fn openapi_json() -> Result<String, serde_json::Error> {
 /// The service's router: the API, `/openapi.json`, `/docs` (Swagger UI, assets built in),
 /// problem-document fallbacks for unknown routes and methods, and the middleware.
 pub fn app(config: &Config) -> Router {
+    let service = MixingService::new(ResultCache::new(config.cache));
+    let scraped = service.clone();
     let state = AppState {
-        service: MixingService::new(ResultCache::new(config.cache)),
-        metrics: Arc::new(Metrics::default()),
+        metrics: Arc::new(Metrics::new(move || scraped.cache().snapshot())),
+        service,
         body_limit_bytes: config.body_limit_bytes,
         batch_body_limit_bytes: config.batch_body_limit_bytes,
     };
-    let (router, spec) = api();
+    let (router, probes, spec) = api();
+    let spec = openapi::refine(spec);
     let x_request_id = HeaderName::from_static("x-request-id");
     let middleware = ServiceBuilder::new()
         .layer(SetRequestIdLayer::new(
@@ -173,14 +203,23 @@ pub fn app(config: &Config) -> Router {
         )
         .layer(PropagateRequestIdLayer::new(x_request_id.clone()))
         .option_layer(cors(&config.cors_allow_origins, &x_request_id))
+        .layer(axum::middleware::from_fn(coding::tag_by_coding))
         .layer(CompressionLayer::new())
+        // A gzip body is read decompressed, so the body limit holds after decompression; any
+        // other coding reaches the body extractor, which refuses it.
+        .layer(RequestDecompressionLayer::new().pass_through_unaccepted(true))
+        .map_request(|request: Request<_>| request.map(axum::body::Body::new))
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
             metrics::track,
         ))
         .layer(CatchPanicLayer::custom(|_| {
             AppError::Internal("a handler panicked".to_string()).into_response()
-        }))
+        }));
+    // Load shedding, the concurrency limit and the request timeout apply to the API and the
+    // docs, never to the probes: a liveness probe refused under load would restart a busy
+    // but healthy replica.
+    let limits = ServiceBuilder::new()
         .layer(HandleErrorLayer::new(|error: tower::BoxError| async move {
             if error.is::<Overloaded>() {
                 AppError::Overloaded
@@ -196,7 +235,9 @@ pub fn app(config: &Config) -> Router {
         ))
         .layer(TimeoutLayer::new(config.request_timeout));
     router
-        .merge(SwaggerUi::new("/docs").url("/openapi.json", spec))
+        .merge(SwaggerUi::new("/docs").external_url_unchecked("/openapi.json", spec))
+        .layer(limits)
+        .merge(probes)
         .fallback(handlers::not_found)
         .method_not_allowed_fallback(handlers::method_not_allowed)
         .layer(middleware)
@@ -223,7 +264,19 @@ fn cors(origins: &[String], x_request_id: &HeaderName) -> Option<CorsLayer> {
         CorsLayer::new()
             .allow_origin(allow)
             .allow_methods([Method::GET, Method::POST])
-            .allow_headers([header::CONTENT_TYPE, header::ACCEPT, header::IF_NONE_MATCH])
-            .expose_headers([header::ETAG, X_CACHE, x_request_id.clone()]),
+            .allow_headers([
+                header::CONTENT_TYPE,
+                header::CONTENT_ENCODING,
+                header::ACCEPT,
+                header::IF_NONE_MATCH,
+                x_request_id.clone(),
+            ])
+            .expose_headers([
+                header::ETAG,
+                X_CACHE,
+                x_request_id.clone(),
+                header::RETRY_AFTER,
+                header::ALLOW,
+            ]),
     )
 }

@@ -5,8 +5,31 @@
 /// push the products of eq. 2.1 to 6.3 towards overflow.
 pub const MAX_ABS_INPUT: f64 = 1e15;
 
+/// Smallest accepted value of a positive input (mass, moments of inertia, reference area,
+/// chord, span): with every other input within [`MAX_ABS_INPUT`], no acceleration of eq. 6.3
+/// can overflow. A subnormal mass made the accelerations infinite and the SVD fail.
+pub const MIN_POSITIVE_INPUT: f64 = 1.0 / MAX_ABS_INPUT;
+
 /// Largest accepted magnitude of an engine's fixed mounting angle ΔE or ΔZ, in degrees.
 pub const MAX_MOUNTING_ANGLE_DEG: f64 = 360.0;
+
+/// Gimbal and surface deflection limits lie in (0, this) degrees, both ends open: a limit of
+/// 90° or more would turn the thrust or the surface past its perpendicular.
+pub const MAX_DEFLECTION_DEG: f64 = 90.0;
+
+/// A throttle's authority, the thrust's variation as a fraction of nominal, lies in
+/// (0, this].
+pub const MAX_THROTTLE_FRACTION: f64 = 1.0;
+
+/// The relative rank tolerance of a request lies in (0, this), both ends open.
+pub const MAX_RANK_TOLERANCE: f64 = 1.0;
+
+/// A requested condition-number warning level must exceed this: no matrix is better
+/// conditioned than 1.
+pub const MIN_CONDITION_WARNING: f64 = 1.0;
+
+/// Trajectory continuity: a requested dominant-gain fraction lies in (0, this].
+pub const MAX_DOMINANT_GAIN_FRACTION: f64 = 1.0;
 
 /// Most effectors (engines plus surfaces) in one vehicle.
 pub const MAX_EFFECTORS: usize = 256;
