@@ -16,7 +16,9 @@ use mixlogic_core::allocation::weights::{Weights, WeightsSpec};
 use mixlogic_core::allocation::what_if::failure_what_if;
 use mixlogic_core::allocation::{AllocationOptions, Allocator, Method};
 use mixlogic_core::dof::{Dof, DofSet};
-use mixlogic_core::effectiveness::{Effectiveness, EffectorRef, Output, OutputKind, effectiveness};
+use mixlogic_core::effectiveness::{
+    Bounds, Effectiveness, EffectorRef, Output, OutputKind, effectiveness,
+};
 use mixlogic_core::mixing::MixingError;
 use mixlogic_core::vehicle::{EngineSpec, GimbalSpec, InertiaSpec, Vehicle, VehicleSpec};
 use proptest::prelude::*;
@@ -121,7 +123,7 @@ fn every_method_agrees_with_the_pseudo_inverse_while_it_is_unsaturated() {
             .enumerate()
             .map(|(j, limit)| 0.8 / m as f64 * limit * if j % 2 == 0 { 1.0 } else { -1.0 })
             .collect();
-        let baseline = allocator.pseudo_inverse(&demand).unwrap();
+        let baseline = allocator.allocate(Method::PseudoInverse, &demand).unwrap();
         assert!(baseline.saturated.is_empty(), "{name}: not unsaturated");
         assert!(relative_miss(&baseline) <= MET_RELATIVE, "{name}");
         assert_eq!(baseline.attainable, Some(true), "{name}");
@@ -150,7 +152,7 @@ fn constrained_methods_reach_demands_beyond_the_linear_limit() {
         let m = allocator.effectiveness().dofs.len();
         for authority in allocator.attainable_maxima().unwrap() {
             // Only axes where Kmix leaves at least 20 % of the authority unused.
-            if authority.ratio < 1.2 {
+            if authority.ratio_positive() < 1.2 {
                 continue;
             }
             let j = allocator
@@ -158,8 +160,8 @@ fn constrained_methods_reach_demands_beyond_the_linear_limit() {
                 .dofs
                 .position(authority.dof)
                 .unwrap();
-            let demand = axis(m, j, 1.1 * authority.linear_limit);
-            let baseline = allocator.pseudo_inverse(&demand).unwrap();
+            let demand = axis(m, j, 1.1 * authority.linear_limit_positive);
+            let baseline = allocator.allocate(Method::PseudoInverse, &demand).unwrap();
             assert!(
                 relative_miss(&baseline) > 1e-3,
                 "{name} {:?}: the pseudo-inverse should miss",
@@ -182,7 +184,7 @@ fn constrained_methods_reach_demands_beyond_the_linear_limit() {
                     relative_miss(&allocation)
                 );
             }
-            let redistributed = allocator.redistributed(&demand).unwrap();
+            let redistributed = allocator.allocate(Method::Redistributed, &demand).unwrap();
             assert!(
                 relative_miss(&redistributed) < relative_miss(&baseline),
                 "{name} {:?}: redistribution does not improve on clipping",
@@ -209,7 +211,7 @@ fn direct_allocation_keeps_the_direction_of_an_unattainable_demand() {
             .enumerate()
             .map(|(j, limit)| 50.0 * limit * if j % 2 == 0 { 1.0 } else { -0.5 })
             .collect();
-        let allocation = allocator.direct(&demand).unwrap();
+        let allocation = allocator.allocate(Method::Direct, &demand).unwrap();
         let scale = allocation.demand_scale.unwrap();
         assert!(scale < 1.0 && scale > 0.0, "{name}: λ = {scale}");
         assert_eq!(allocation.attainable, Some(false), "{name}");
@@ -222,7 +224,7 @@ fn direct_allocation_keeps_the_direction_of_an_unattainable_demand() {
             );
         }
         // The pseudo-inverse, clipped, bends the direction; direct does not.
-        let clipped = allocator.pseudo_inverse(&demand).unwrap();
+        let clipped = allocator.allocate(Method::PseudoInverse, &demand).unwrap();
         let cosine = |a: &[f64]| {
             let dot: f64 = a.iter().zip(&demand).map(|(x, y)| x * y).sum();
             dot / (a.iter().map(|x| x * x).sum::<f64>().sqrt() * demand_norm)
@@ -241,13 +243,13 @@ fn attainable_maximum_is_at_least_the_linear_limit() {
         let allocator = allocator(fixture_effectiveness(&name));
         for authority in allocator.attainable_maxima().unwrap() {
             assert!(
-                authority.attainable >= authority.linear_limit * (1.0 - 1e-9),
+                authority.attainable_positive >= authority.linear_limit_positive * (1.0 - 1e-9),
                 "{name} {:?}: {} < {}",
                 authority.dof,
-                authority.attainable,
-                authority.linear_limit
+                authority.attainable_positive,
+                authority.linear_limit_positive
             );
-            assert!(authority.ratio >= 1.0 - 1e-9);
+            assert!(authority.ratio_positive() >= 1.0 - 1e-9);
         }
     }
 }
@@ -261,6 +263,7 @@ fn constructed(dofs: &[Dof], columns: &[&[f64]]) -> Effectiveness {
             effector: EffectorRef::Surface(i),
             effector_name: format!("S{i}").into(),
             max: 10f64.to_radians(),
+            bounds: Bounds::SYMMETRIC,
         })
         .collect();
     Effectiveness {
@@ -340,11 +343,11 @@ fn attainable_maximum_equals_brute_force_vertex_enumeration() {
     for (j, authority) in allocator.attainable_maxima().unwrap().iter().enumerate() {
         let expected = brute_force_axis_maximum(&a, j);
         assert!(
-            (authority.attainable - expected).abs() <= 1e-7 * expected,
+            (authority.attainable_positive - expected).abs() <= 1e-7 * expected,
             "axis {j}: LP {} vs vertices {expected}",
-            authority.attainable
+            authority.attainable_positive
         );
-        assert!(authority.attainable > authority.linear_limit);
+        assert!(authority.attainable_positive > authority.linear_limit_positive);
     }
 }
 
@@ -396,7 +399,7 @@ fn attainable_area_matches_the_hull_of_every_vertex_command() {
         .collect();
     let expected = hull_area(vertices);
     assert!(
-        (volume.attainable - expected).abs() <= 1e-12 * expected,
+        (volume.attainable_set - expected).abs() <= 1e-12 * expected,
         "{volume:?} vs {expected}"
     );
 
@@ -433,7 +436,7 @@ fn three_dof_fixtures_report_a_volume_share_within_one() {
         match allocator.attainable_volume() {
             Some(volume) => {
                 assert!((2..=3).contains(&m));
-                assert!(volume.attainable > 0.0, "{name}");
+                assert!(volume.attainable_set > 0.0, "{name}");
                 assert!(
                     volume.share > 0.0 && volume.share <= 1.0 + 1e-9,
                     "{name}: {volume:?}"
@@ -648,6 +651,7 @@ fn roll_vehicle() -> Effectiveness {
         azimuth_deg: 0.0,
         gimbal: Some(gimbal),
         throttle_max_fraction: None,
+        throttle_min_fraction: None,
     };
     let double = GimbalSpec::Double {
         max_pitch_deg: 5.0,
@@ -783,8 +787,10 @@ fn a_heavy_weight_moves_effort_off_an_effector() {
         .iter()
         .map(|limit| 0.1 * limit)
         .collect();
-    let linear = weighted.pseudo_inverse(&demand).unwrap();
-    let wls = weighted.wls(&demand, None, None).unwrap();
+    let linear = weighted.allocate(Method::PseudoInverse, &demand).unwrap();
+    let wls = weighted
+        .wls(&demand, weighted.position_setting(), None)
+        .unwrap();
     for (a, b) in linear.normalized.iter().zip(&wls.normalized) {
         assert!((a - b).abs() <= METHOD_AGREEMENT);
     }
@@ -818,10 +824,16 @@ fn warm_started_wls_repeats_its_answer_in_one_iteration() {
     let allocator = allocator(multi_boost());
     let limits = allocator.reconfiguration().diagnostics.max_demand.clone();
     let demand: Vec<f64> = limits.iter().map(|limit| 0.9 * limit).collect();
-    let cold = allocator.wls(&demand, None, None).unwrap();
+    let cold = allocator
+        .wls(&demand, allocator.position_setting(), None)
+        .unwrap();
     assert!(cold.iterations > 1, "the demand saturates something");
     let warm = allocator
-        .wls(&demand, None, cold.warm_start.as_ref())
+        .wls(
+            &demand,
+            allocator.position_setting(),
+            cold.warm_start.as_ref(),
+        )
         .unwrap();
     assert_eq!(warm.iterations, 1);
     for (a, b) in cold.normalized.iter().zip(&warm.normalized) {
@@ -848,7 +860,7 @@ proptest! {
             return Ok(());
         };
         prop_assume!(allocator.reconfiguration().diagnostics.condition_number < 1e3);
-        let direct = allocator.direct(&demand).unwrap();
+        let direct = allocator.allocate(Method::Direct, &demand).unwrap();
         for method in Method::ALL {
             let allocation = allocator.allocate(method, &demand).unwrap();
             prop_assert!(allocation.normalized.iter().all(|u| u.abs() <= 1.0));
@@ -860,7 +872,7 @@ proptest! {
             prop_assert!((achieved - scale * wanted).abs() <= 1e-6 * size);
         }
         if direct.attainable == Some(true) && direct.demand_scale.unwrap() > 1.0 + 1e-3 {
-            let wls = allocator.wls(&demand, None, None).unwrap();
+            let wls = allocator.wls(&demand, allocator.position_setting(), None).unwrap();
             prop_assert!(relative_miss(&wls) <= 1e-5, "wls misses by {}", relative_miss(&wls));
         }
     }

@@ -104,11 +104,15 @@ async fn every_method_stays_within_limits_on_every_fixture() {
         let base = fixture(&name);
         let intact = mixing(&server, &base).await;
         let a = matrix(&intact["effectiveness"]);
-        let limits: Vec<f64> = intact["outputs"]
+        // Each output's limits [min, max]; min is given when it is not −max.
+        let limits: Vec<(f64, f64)> = intact["outputs"]
             .as_array()
             .expect("outputs")
             .iter()
-            .map(|output| output["max"].as_f64().expect("max"))
+            .map(|output| {
+                let max = output["max"].as_f64().expect("max");
+                (output["min"].as_f64().unwrap_or(-max), max)
+            })
             .collect();
         let listed = base["dofs"].as_array().expect("dofs").clone();
         for method in METHODS {
@@ -126,9 +130,15 @@ async fn every_method_stays_within_limits_on_every_fixture() {
                 let commands = numbers(&result["commands"]);
                 let normalized = numbers(&result["normalized"]);
                 assert_eq!(commands.len(), limits.len());
-                for ((command, u), max) in commands.iter().zip(&normalized).zip(&limits) {
+                // A method never clips its command into the box: a step outside it is a
+                // 500, so `ok` above fails; these check the answer as sent.
+                for ((command, u), (min, max)) in commands.iter().zip(&normalized).zip(&limits) {
                     assert!(u.abs() <= 1.0, "{name} {method}: {u}");
-                    assert!(command.abs() <= max * (1.0 + 1e-12), "{name} {method}");
+                    let slack = 1e-12 * max.abs().max(min.abs());
+                    assert!(
+                        *command <= max + slack && *command >= min - slack,
+                        "{name} {method}: {command} outside [{min}, {max}]"
+                    );
                 }
                 let achieved = numbers(&result["achieved"]);
                 for (mine, theirs) in times(&a, &normalized).iter().zip(&achieved) {
@@ -136,17 +146,29 @@ async fn every_method_stays_within_limits_on_every_fixture() {
                 }
                 assert!(result["converged"].as_bool().expect("converged"));
                 assert!(result["iterations"].as_u64().expect("iterations") >= 1);
-                assert!(result["attainable"].is_boolean(), "{result}");
+                assert!(result["demand_attainable"].is_boolean(), "{result}");
+                assert!(result["demand_scale"].is_number(), "{result}");
+                assert_eq!(
+                    result["kkt_residual"].is_number(),
+                    method == "wls",
+                    "{result}"
+                );
             }
-            let axes = answer["attainable"]["axes"].as_array().expect("axes");
-            assert_eq!(axes.len(), listed.len(), "{name}");
-            for axis in axes {
-                let attainable = axis["attainable"].as_f64().expect("attainable");
-                let linear = axis["linear_limit"].as_f64().expect("linear limit");
-                assert!(attainable >= linear * (1.0 - 1e-9), "{name}: {axis}");
-                assert!(axis["ratio"].as_f64().expect("ratio") >= 1.0 - 1e-9);
+            let set = &answer["attainable_set"];
+            for sign in ["positive", "negative"] {
+                let maxima = set[format!("maximum_{sign}")].as_object().expect("maxima");
+                assert_eq!(maxima.len(), listed.len(), "{name}");
+                for (dof, maximum) in maxima {
+                    let attainable = maximum.as_f64().expect("maximum");
+                    let linear = set[format!("linear_limit_{sign}")][dof]
+                        .as_f64()
+                        .expect("linear limit");
+                    assert!(attainable >= linear * (1.0 - 1e-9), "{name}: {set}");
+                    let ratio = set[format!("ratio_{sign}")][dof].as_f64().expect("ratio");
+                    assert!(ratio >= 1.0 - 1e-9, "{name}: {set}");
+                }
             }
-            let volume = &answer["attainable"]["volume"];
+            let volume = &set["size"];
             if (2..=3).contains(&listed.len()) {
                 let share = volume["share"].as_f64().expect("share");
                 assert!(share > 0.0 && share <= 1.0 + 1e-9, "{name}: {volume}");
@@ -200,11 +222,12 @@ async fn methods_agree_below_the_linear_limit_and_go_beyond_it() {
         &allocate_request("shuttle_ascent_3rot", "direct", json!([[1.0, 0.0, 0.0]])),
     )
     .await;
-    let roll = &attainable["attainable"]["axes"][0];
-    assert_eq!(roll["dof"], "roll");
-    let linear = roll["linear_limit"].as_f64().expect("linear");
-    let reach = roll["attainable"].as_f64().expect("attainable");
-    assert!(reach > 1.05 * linear, "{roll}");
+    let set = &attainable["attainable_set"];
+    let linear = set["linear_limit_positive"]["roll"]
+        .as_f64()
+        .expect("linear");
+    let reach = set["maximum_positive"]["roll"].as_f64().expect("maximum");
+    assert!(reach > 1.05 * linear, "{set}");
     let demand = 0.5 * (linear + reach);
     for method in METHODS {
         let answer = ok(
@@ -215,7 +238,7 @@ async fn methods_agree_below_the_linear_limit_and_go_beyond_it() {
         .await;
         let result = &answer["results"][0];
         let achieved = times(&a, &numbers(&result["normalized"]));
-        assert_eq!(result["attainable"], true, "{method}: {result}");
+        assert_eq!(result["demand_attainable"], true, "{method}: {result}");
         let missed = (achieved[0] - demand).abs() / demand;
         if method == "pseudo_inverse" {
             assert!(missed > 1e-3, "{method}: {achieved:?}");
@@ -236,11 +259,16 @@ async fn methods_agree_below_the_linear_limit_and_go_beyond_it() {
 async fn attainable_accelerations_can_be_left_out() {
     let server = Server::default().await;
     let mut request = allocate_request("shuttle_ascent_3rot", "wls", json!([[50.0, 0.0, 0.0]]));
-    request["options"] = json!({"attainable": false, "wls_gamma": 1e8, "wls_max_iterations": 50});
+    request["options"] =
+        json!({"check_attainability": false, "wls_gamma": 1e8, "wls_max_iterations": 50});
     let answer = ok(&server, "/v1/allocate", &request).await;
-    assert!(answer.get("attainable").is_none(), "{answer}");
+    assert!(answer.get("attainable_set").is_none(), "{answer}");
     // Far beyond any authority: missed, and not checked for attainability.
-    assert!(answer["results"][0]["attainable"].is_null(), "{answer}");
+    assert!(
+        answer["results"][0]["demand_attainable"].is_null(),
+        "{answer}"
+    );
+    assert!(answer["results"][0]["demand_scale"].is_null(), "{answer}");
     assert!(answer.get("reconfiguration").is_none());
 }
 
@@ -450,20 +478,19 @@ async fn an_effector_weight_moves_effort_away() {
     assert!(rest_after > rest_before);
     let a = matrix(&result["effectiveness"]);
     assert!(identity_residual(&a, &matrix(&result["normalized_matrix"])) < 1e-9);
-    let weights = numbers(&result["reconfiguration"]["effector_weights"]);
-    for (output, weight) in result["outputs"]
-        .as_array()
-        .expect("outputs")
-        .iter()
-        .zip(weights)
-    {
-        let expected = if output["effector"] == "SRB-L" {
-            100.0
-        } else {
-            1.0
-        };
-        assert!((weight - expected).abs() < 1e-12);
+    // Weights come back in the request's shape: by effector name and by DOF name.
+    let weights = result["reconfiguration"]["effector_weights"]
+        .as_object()
+        .expect("weights by effector");
+    assert!(weights.contains_key("SSME-1"), "{weights:?}");
+    for (effector, weight) in weights {
+        let expected = if effector == "SRB-L" { 100.0 } else { 1.0 };
+        assert_eq!(weight.as_f64(), Some(expected), "{effector}");
     }
+    assert_eq!(
+        result["reconfiguration"]["dof_weights"],
+        json!({"roll": 1.0, "pitch": 1.0, "yaw": 1.0})
+    );
     assert_ne!(result["cache_key"], plain["cache_key"]);
 }
 
@@ -507,10 +534,14 @@ async fn the_what_if_flags_the_engine_whose_loss_makes_roll_unreachable() {
         assert_eq!(case["unreachable"], json!([]));
         let worst = case["worst_ratio"].as_f64().expect("ratio");
         assert!(worst > 0.0 && worst <= 1.0 + 1e-12, "{case}");
-        assert_eq!(
-            case["max_demand_ratio"].as_array().expect("ratios").len(),
-            3
-        );
+        for member in [
+            "max_demand",
+            "max_demand_ratio",
+            "max_demand_negative_ratio",
+        ] {
+            let keys: Vec<&String> = case[member].as_object().expect("per DOF").keys().collect();
+            assert_eq!(keys, ["pitch", "roll", "yaw"], "{case}");
+        }
     }
     let mut pairs = roll_vehicle();
     pairs["pairs"] = json!(true);

@@ -216,7 +216,7 @@ mod tests {
         // encoding or METHOD_VERSION, and then on purpose.
         assert_eq!(
             key(BASE).to_string(),
-            "fe41fe288a920f45bc5313d9b3f8175560f70c8a59fa07e708c9ef48d7499df4"
+            "d18af343eb3b7b0a4fad597ffe2d6b51702f9114fbc31a371c0e3be0a7b47277"
         );
     }
 

@@ -1,16 +1,21 @@
 //! The result documents of constrained allocation (`POST /v1/allocate`) and of the failure
 //! what-if (`POST /v1/mixing/failures`).
+//!
+//! Conventions: a per-DOF scalar (one number per DOF) is an object keyed by DOF name; a
+//! vector that follows the result's `dofs` (a demand, what was achieved, the error) is an
+//! array in that order; a vector over the outputs is an array in the order of `outputs`.
 
-use super::result::{OutputDocument, ReconfigurationDocument};
-use mixlogic_core::allocation::Allocation;
+use super::result::{OutputDocument, PerDof, ReconfigurationDocument, per_dof, per_dof_numbers};
+use mixlogic_core::allocation::attainable::AxisAuthority;
 use mixlogic_core::allocation::problem::{AllocationReport, Attainable};
 use mixlogic_core::allocation::what_if::{FailureCase, FailureWhatIf};
+use mixlogic_core::allocation::{Allocation, Side};
 use mixlogic_core::dof::{Dof, DofSet};
 use mixlogic_core::mixing::Mixing;
 use serde::Serialize;
 use utoipa::ToSchema;
 
-/// `POST /v1/allocate`: one allocation per demand and the attainable accelerations.
+/// `POST /v1/allocate`: one allocation per demand and the attainable set.
 #[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct AllocateResponse {
     /// The method used: `pseudo_inverse`, `redistributed`, `wls` or `direct`.
@@ -23,14 +28,25 @@ pub struct AllocateResponse {
     pub outputs: Vec<OutputDocument>,
     /// One allocation per demand, in request order.
     pub results: Vec<AllocationDocument>,
-    /// The attainable accelerations of the free effectors; absent with
-    /// `options.attainable: false`.
+    /// The attainable set of the free effectors within their position limits; absent with
+    /// `options.check_attainability: false`.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub attainable: Option<AttainableDocument>,
+    pub attainable_set: Option<AttainableSetDocument>,
     /// The failures' held positions, disturbance and cancelling offset, and the weights;
     /// absent when the request gave neither failures nor weights.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reconfiguration: Option<ReconfigurationDocument>,
+}
+
+/// A free output at a bound of its box.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct SaturatedOutputDocument {
+    /// The output's label.
+    pub output: String,
+    /// `min` or `max`: which bound it sits at.
+    pub limit: &'static str,
+    /// True when that bound is a rate bound (previous ± rate·dt), not a position limit.
+    pub rate_limited: bool,
 }
 
 /// The allocation of one demand.
@@ -38,71 +54,87 @@ pub struct AllocateResponse {
 pub struct AllocationDocument {
     /// The demand, in the order of `dofs`, in each DOF's acceleration unit.
     pub demand: Vec<f64>,
-    /// The commands per output, rad or fraction, each within its limit (a failed output at
-    /// its held position).
+    /// The commands per output, rad or fraction, each within its limits (and rate bounds);
+    /// a failed output at its held position.
     pub commands: Vec<f64>,
-    /// The commands as shares of their limits, each in [−1, 1].
+    /// The commands normalized, command / max(|min|, max), each in [−1, 1].
     pub normalized: Vec<f64>,
     /// A·u: the accelerations the commands achieve, in the order of `dofs` (a stuck
     /// effector's disturbance included).
     pub achieved: Vec<f64>,
-    /// achieved − demand, in the order of `dofs`.
+    /// achieved − demand, in the order of `dofs`, in each DOF's unit: how far from the
+    /// demand the answer is, axis by axis.
     pub error: Vec<f64>,
-    /// ‖error‖₂ / ‖demand‖₂, dimensionless; null for a zero demand.
+    /// ‖error‖₂ / ‖demand‖₂, a summary that mixes the DOFs' units (never the verdict); null
+    /// for a zero demand.
     pub relative_error: Option<f64>,
-    /// Labels of the free outputs at a limit.
-    pub saturated: Vec<String>,
+    /// The free outputs at a bound of their box.
+    pub saturated: Vec<SaturatedOutputDocument>,
     /// Iterations of the method: pseudo-inverse solves, active-set iterations (`wls`) or
     /// linear programs (`direct`).
     pub iterations: usize,
-    /// False only when `wls` stopped at its iteration limit; the commands are then its last
-    /// admissible iterate.
+    /// Whether the answer is the method's optimum; false only when `wls` stopped at its
+    /// iteration limit before its optimality conditions held (the commands are then its
+    /// last admissible iterate).
     pub converged: bool,
-    /// Whether some admissible command achieves the demand; null when the method missed it
-    /// and `options.attainable` is false.
-    pub attainable: Option<bool>,
-    /// `direct` only: the largest multiple of the demand (less a stuck effector's
-    /// disturbance) that the free effectors reach, dimensionless.
+    /// `wls` only: the largest violation of its optimality (KKT) conditions, relative to
+    /// the scale of each gradient entry; at most 1e-11 when converged.
     #[serde(skip_serializing_if = "Option::is_none")]
+    pub kkt_residual: Option<f64>,
+    /// The attainability verdict, the same for every method: whether some admissible
+    /// command (within this demand's limits and rate bounds) achieves the demand, decided by
+    /// `demand_scale` ≥ 1 − 1e-7. Null with `options.check_attainability: false` (except
+    /// for `direct`).
+    pub demand_attainable: Option<bool>,
+    /// λ*: the largest multiple of the demand's direction that admissible commands reach
+    /// (a linear program; the direction from the accelerations of the previous commands
+    /// under rate limits), dimensionless, the same in any unit system; null when the
+    /// direction is zero (reached by doing nothing) or not computed.
     pub demand_scale: Option<f64>,
-}
-
-/// The authority along one DOF axis.
-#[derive(Debug, Clone, Serialize, ToSchema)]
-pub struct AxisAuthorityDocument {
-    /// The DOF.
-    pub dof: &'static str,
-    /// The largest acceleration along the axis that admissible commands reach while the
-    /// other DOFs stay zero (a linear program), in the DOF's acceleration unit.
-    pub attainable: f64,
-    /// The largest demand along the axis that Kmix serves before its first command
-    /// saturates, in the DOF's acceleration unit.
-    pub linear_limit: f64,
-    /// attainable / linear_limit, ≥ 1: how much of the real authority Kmix leaves unused.
-    pub ratio: f64,
 }
 
 /// The size of the attainable set, for 2 or 3 DOFs.
 #[derive(Debug, Clone, Serialize, ToSchema)]
-pub struct AttainableVolumeDocument {
+pub struct AttainableSizeDocument {
     /// Area (2 DOFs) or volume (3 DOFs) of the attainable set, in the product of the DOFs'
     /// units.
-    pub attainable: f64,
+    pub attainable_area_or_volume: f64,
     /// Area or volume of the demands the pseudo-inverse serves unsaturated.
-    pub pseudo_inverse: f64,
-    /// pseudo_inverse / attainable, in (0, 1].
+    pub pseudo_inverse_area_or_volume: f64,
+    /// pseudo_inverse_area_or_volume / attainable_area_or_volume, in [0, 1].
     pub share: f64,
 }
 
-/// The attainable accelerations.
+/// The attainable set of the free effectors: per DOF axis (both ways) how far admissible
+/// commands reach and how far Kmix reaches unsaturated.
 #[derive(Debug, Clone, Serialize, ToSchema)]
-pub struct AttainableDocument {
-    /// Per DOF, in the order of `dofs`.
-    pub axes: Vec<AxisAuthorityDocument>,
+pub struct AttainableSetDocument {
+    /// Per DOF, the largest positive acceleration along the axis that admissible commands
+    /// reach while the other DOFs stay zero (a linear program), in the DOF's unit.
+    #[schema(schema_with = per_dof_numbers)]
+    pub maximum_positive: PerDof<f64>,
+    /// Per DOF, the largest magnitude of a negative acceleration along the axis; equal to
+    /// `maximum_positive` for symmetric limits.
+    #[schema(schema_with = per_dof_numbers)]
+    pub maximum_negative: PerDof<f64>,
+    /// Per DOF, the largest positive demand along the axis that Kmix serves before its
+    /// first command reaches a limit.
+    #[schema(schema_with = per_dof_numbers)]
+    pub linear_limit_positive: PerDof<f64>,
+    /// Per DOF, the same for a negative demand (its magnitude).
+    #[schema(schema_with = per_dof_numbers)]
+    pub linear_limit_negative: PerDof<f64>,
+    /// Per DOF, maximum_positive / linear_limit_positive, ≥ 1: how much of the real
+    /// authority Kmix leaves unused (null where the linear limit is 0).
+    #[schema(schema_with = per_dof_numbers)]
+    pub ratio_positive: PerDof<Option<f64>>,
+    /// Per DOF, maximum_negative / linear_limit_negative (null where the linear limit is 0).
+    #[schema(schema_with = per_dof_numbers)]
+    pub ratio_negative: PerDof<Option<f64>>,
     /// For 2 or 3 DOFs, the area or volume of the attainable set and the pseudo-inverse's
     /// share of it; absent otherwise.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub volume: Option<AttainableVolumeDocument>,
+    pub size: Option<AttainableSizeDocument>,
 }
 
 impl AllocationDocument {
@@ -119,35 +151,48 @@ impl AllocationDocument {
             saturated: allocation
                 .saturated
                 .iter()
-                .map(|&i| outputs[i].label().to_string())
+                .map(|saturated| SaturatedOutputDocument {
+                    output: outputs[saturated.output].label().to_string(),
+                    limit: match saturated.side {
+                        Side::Lower => "min",
+                        Side::Upper => "max",
+                    },
+                    rate_limited: saturated.rate_bound,
+                })
                 .collect(),
             iterations: allocation.iterations,
             converged: allocation.converged,
-            attainable: allocation.attainable,
-            demand_scale: allocation.demand_scale,
+            kkt_residual: allocation.kkt_residual,
+            demand_attainable: allocation.attainable,
+            demand_scale: allocation.demand_scale.filter(|scale| scale.is_finite()),
         }
     }
 }
 
-impl AttainableDocument {
-    fn new(attainable: &Attainable) -> Self {
+/// `value` when finite, else null.
+fn finite(value: f64) -> Option<f64> {
+    value.is_finite().then_some(value)
+}
+
+impl AttainableSetDocument {
+    fn new(dofs: DofSet, attainable: &Attainable) -> Self {
+        let axes = &attainable.axes;
+        let each = |value: fn(&AxisAuthority) -> f64| per_dof(dofs, axes.iter().map(value));
+        let each_finite =
+            |value: fn(&AxisAuthority) -> f64| per_dof(dofs, axes.iter().map(|a| finite(value(a))));
         Self {
-            axes: attainable
-                .axes
-                .iter()
-                .map(|axis| AxisAuthorityDocument {
-                    dof: axis.dof.name(),
-                    attainable: axis.attainable,
-                    linear_limit: axis.linear_limit,
-                    ratio: axis.ratio,
-                })
-                .collect(),
-            volume: attainable
+            maximum_positive: each(|axis| axis.attainable_positive),
+            maximum_negative: each(|axis| axis.attainable_negative),
+            linear_limit_positive: each(|axis| axis.linear_limit_positive),
+            linear_limit_negative: each(|axis| axis.linear_limit_negative),
+            ratio_positive: each_finite(AxisAuthority::ratio_positive),
+            ratio_negative: each_finite(AxisAuthority::ratio_negative),
+            size: attainable
                 .volume
                 .as_ref()
-                .map(|volume| AttainableVolumeDocument {
-                    attainable: volume.attainable,
-                    pseudo_inverse: volume.pseudo_inverse,
+                .map(|volume| AttainableSizeDocument {
+                    attainable_area_or_volume: volume.attainable_set,
+                    pseudo_inverse_area_or_volume: volume.pseudo_inverse,
                     share: volume.share,
                 }),
         }
@@ -176,7 +221,10 @@ impl AllocateResponse {
                 .iter()
                 .map(|allocation| AllocationDocument::new(&mixing, allocation))
                 .collect(),
-            attainable: report.attainable.as_ref().map(AttainableDocument::new),
+            attainable_set: report
+                .attainable
+                .as_ref()
+                .map(|attainable| AttainableSetDocument::new(mixing.dofs(), attainable)),
             reconfiguration: reconfigured.then(|| {
                 ReconfigurationDocument::new(&mixing, reconfiguration, allocator.weights())
             }),
@@ -187,11 +235,15 @@ impl AllocateResponse {
 /// `POST /v1/mixing/failures`: every failure case, worst first.
 #[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct FailureWhatIfResponse {
-    /// The controlled directions in canonical order: the order of every per-DOF list.
+    /// The controlled directions in canonical order.
     pub dofs: Vec<&'static str>,
-    /// Per DOF, the intact vehicle's largest demand before the first saturation, in the
-    /// DOF's acceleration unit.
-    pub intact_max_demand: Vec<f64>,
+    /// Per DOF, the intact vehicle's largest positive demand before the first saturation,
+    /// in the DOF's acceleration unit.
+    #[schema(schema_with = per_dof_numbers)]
+    pub intact_max_demand: PerDof<f64>,
+    /// Per DOF, the same for a negative demand (its magnitude).
+    #[schema(schema_with = per_dof_numbers)]
+    pub intact_max_demand_negative: PerDof<f64>,
     /// One case per failed effector (and per pair with `pairs`), worst first: lowest rank,
     /// then lowest worst ratio, then highest condition number.
     pub cases: Vec<FailureCaseDocument>,
@@ -207,12 +259,21 @@ pub struct FailureCaseDocument {
     /// σmax/σmin on the effectors left (scaled by the effector weights); null when
     /// infinite.
     pub condition_number: Option<f64>,
-    /// Per DOF, the largest demand along that axis Kmix serves before the first saturation
-    /// after the failure, in the DOF's acceleration unit; null when rank deficient.
-    pub max_demand: Option<Vec<f64>>,
+    /// Per DOF, the largest positive demand along that axis Kmix serves before the first
+    /// saturation after the failure, in the DOF's acceleration unit; null when rank
+    /// deficient.
+    #[schema(schema_with = per_dof_numbers)]
+    pub max_demand: Option<PerDof<f64>>,
+    /// Per DOF, the same for a negative demand; null when rank deficient.
+    #[schema(schema_with = per_dof_numbers)]
+    pub max_demand_negative: Option<PerDof<f64>>,
     /// Per DOF, max_demand over the intact vehicle's; null when rank deficient.
-    pub max_demand_ratio: Option<Vec<f64>>,
-    /// The smallest of `max_demand_ratio`; 0 when rank deficient.
+    #[schema(schema_with = per_dof_numbers)]
+    pub max_demand_ratio: Option<PerDof<f64>>,
+    /// Per DOF, max_demand_negative over the intact vehicle's; null when rank deficient.
+    #[schema(schema_with = per_dof_numbers)]
+    pub max_demand_negative_ratio: Option<PerDof<f64>>,
+    /// The smallest ratio over every DOF and both signs; 0 when rank deficient.
     pub worst_ratio: f64,
     /// The directions no effector left reaches, in DOF terms (`roll`, `0.71 roll - 0.71
     /// yaw`); empty at full rank.
@@ -224,20 +285,35 @@ impl FailureWhatIfResponse {
     pub fn new(dofs: DofSet, what_if: &FailureWhatIf) -> Self {
         Self {
             dofs: dofs.iter().map(Dof::name).collect(),
-            intact_max_demand: what_if.intact_max_demand.clone(),
-            cases: what_if.cases.iter().map(FailureCaseDocument::new).collect(),
+            intact_max_demand: per_dof(dofs, what_if.intact_max_demand.iter().copied()),
+            intact_max_demand_negative: per_dof(
+                dofs,
+                what_if.intact_max_demand_negative.iter().copied(),
+            ),
+            cases: what_if
+                .cases
+                .iter()
+                .map(|case| FailureCaseDocument::new(dofs, case))
+                .collect(),
         }
     }
 }
 
 impl FailureCaseDocument {
-    fn new(case: &FailureCase) -> Self {
+    fn new(dofs: DofSet, case: &FailureCase) -> Self {
+        let each = |values: &Option<Vec<f64>>| {
+            values
+                .as_ref()
+                .map(|values| per_dof(dofs, values.iter().copied()))
+        };
         Self {
             effectors: case.effectors.clone(),
             rank: case.rank,
             condition_number: case.condition_number,
-            max_demand: case.max_demand.clone(),
-            max_demand_ratio: case.max_demand_ratio.clone(),
+            max_demand: each(&case.max_demand),
+            max_demand_negative: each(&case.max_demand_negative),
+            max_demand_ratio: each(&case.max_demand_ratio),
+            max_demand_negative_ratio: each(&case.max_demand_negative_ratio),
             worst_ratio: case.worst_ratio,
             unreachable: case.unreachable_described.clone(),
         }

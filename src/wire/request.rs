@@ -3,10 +3,10 @@
 //! Every struct refuses unknown fields, so a misspelt optional field is an error rather than
 //! a silent default. Conversion into the domain applies the documented defaults.
 
-use mixlogic_core::allocation::Method;
 use mixlogic_core::allocation::failures::{FailureModeSpec, FailureSpec, StuckPositionSpec};
 use mixlogic_core::allocation::problem::{AllocationSpec, WhatIfSpec};
 use mixlogic_core::allocation::weights::WeightsSpec;
+use mixlogic_core::allocation::{GammaScaling, Method};
 use mixlogic_core::dof::Dof;
 use mixlogic_core::vehicle::{
     AeroSpec, EngineSpec, GimbalSpec, InertiaSpec, SurfaceSpec, VehicleSpec,
@@ -104,20 +104,37 @@ pub struct AllocateRequest {
     /// 1 to 6 of roll, pitch, yaw, ax, ay, az, no duplicates, any order.
     pub dofs: Vec<DofName>,
     /// The vehicle: mass properties, effectors and flight condition.
+    #[serde(deserialize_with = "object")]
     pub vehicle: VehicleDocument,
     /// How demands become commands (default `pseudo_inverse`).
     #[serde(default)]
     pub method: MethodName,
     /// At least one demand vector, each in the order of `dofs` as listed, in each DOF's
-    /// acceleration unit (rad/s² for rotations, length/s² for translations).
+    /// acceleration unit (rad/s² for rotations, length/s² for translations). Under rate
+    /// limits they are consecutive frames `dt` apart.
     #[serde(deserialize_with = "at_least_one")]
     #[schema(min_items = 1)]
     pub demands: Vec<Vec<f64>>,
     /// Numerical, weighting and allocation settings.
+    #[serde(default, deserialize_with = "optional_object")]
     pub options: Option<AllocationOptionsDocument>,
     /// Failed effectors (default none): they leave the allocation, held at their positions.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "objects")]
     pub failures: Vec<FailureDocument>,
+    /// The preferred command per output (QCAT's `ud`), rad or fraction, in the order of the
+    /// answer's `outputs`, each within its limits (default 0): the rest point of `wls`'s
+    /// effort term, of `redistributed` and of `direct`'s exact answers.
+    pub u_preferred: Option<Vec<f64>>,
+    /// The commands before the first demand per output, rad or fraction, in the order of
+    /// `outputs`, each within its limits; with `rate_limits` and `dt`, every method keeps
+    /// each command within previous ± rate·dt (and its limits). Each later demand starts from
+    /// the answer to the one before.
+    pub previous: Option<Vec<f64>>,
+    /// The largest change per second of each output, rad/s or fraction/s, > 0, in the order
+    /// of `outputs`; with `previous` and `dt`.
+    pub rate_limits: Option<Vec<f64>>,
+    /// The time between consecutive commands, s, > 0; with `previous` and `rate_limits`.
+    pub dt: Option<f64>,
 }
 
 /// `POST /v1/mixing/failures`: a vehicle and its directions, whose every single-effector
@@ -128,8 +145,10 @@ pub struct FailureWhatIfRequest {
     /// 1 to 6 of roll, pitch, yaw, ax, ay, az, no duplicates, any order.
     pub dofs: Vec<DofName>,
     /// The vehicle: mass properties, effectors and flight condition.
+    #[serde(deserialize_with = "object")]
     pub vehicle: VehicleDocument,
     /// Numerical settings and weights.
+    #[serde(default, deserialize_with = "optional_object")]
     pub options: Option<OptionsDocument>,
     /// Whether every pair of effectors failing together is assessed too (default false).
     #[serde(default)]
@@ -304,14 +323,38 @@ pub struct AllocationOptionsDocument {
     /// Demand-error weight per DOF name, each in [1e-6, 1e6] (default 1).
     #[serde(default)]
     pub dof_weights: BTreeMap<DofName, f64>,
-    /// γ of weighted least squares, dimensionless, in [1, 1e12] (default 1e6): how much the
-    /// demand error outweighs the effort.
+    /// γ of weighted least squares, in [1, 1e12] (default 1e6): how much the demand error
+    /// outweighs the effort in min ‖Wu(u − u_p)‖² + γ'‖Wv(A·u − d)‖² (see
+    /// `wls_gamma_scaling`).
     pub wls_gamma: Option<f64>,
+    /// How γ becomes the solver's γ': `dimensionless` (default), γ' = γ / (min Wv ·
+    /// σmin(A·Wu⁻¹))², the same meaning on every vehicle; or `as_given`, γ' = γ, QCAT's
+    /// `wls_alloc` objective with B = A, the normalized effectiveness.
+    pub wls_gamma_scaling: Option<GammaScalingName>,
     /// Most active-set iterations of weighted least squares, in [1, 10000] (default 100).
     pub wls_max_iterations: Option<u64>,
-    /// Whether the attainable accelerations are computed and a missed demand is checked for
-    /// attainability by a linear program (default true; false for speed).
-    pub attainable: Option<bool>,
+    /// Whether the attainable set is described and every demand gets the attainability
+    /// verdict and λ* by a linear program (default true; false for speed).
+    pub check_attainability: Option<bool>,
+}
+
+/// How γ of weighted least squares is scaled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum GammaScalingName {
+    /// γ' = γ / (min Wv · σmin(A·Wu⁻¹))²: a pure number, the same meaning on every vehicle.
+    Dimensionless,
+    /// γ' = γ: QCAT's objective exactly.
+    AsGiven,
+}
+
+impl From<GammaScalingName> for GammaScaling {
+    fn from(name: GammaScalingName) -> Self {
+        match name {
+            GammaScalingName::Dimensionless => GammaScaling::Dimensionless,
+            GammaScalingName::AsGiven => GammaScaling::AsGiven,
+        }
+    }
 }
 
 impl OptionsDocument {
@@ -450,12 +493,17 @@ pub struct GimbalDocument {
     pub max_yaw_deg: f64,
 }
 
-/// Throttle authority.
+/// Throttle authority, as fractions of nominal thrust: the command runs from
+/// `min_fraction` to `max_fraction` (a jet that only pushes: 0 to 1; a throttle from 65 % to
+/// 109 % of nominal: −0.35 to 0.09).
 #[derive(Debug, Clone, Copy, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ThrottleDocument {
-    /// Thrust varies by ± this fraction of nominal, in (0, 1].
+    /// Largest thrust rise, a fraction of nominal, in (0, 1].
     pub max_fraction: f64,
+    /// Lowest command, a fraction of nominal in [−1, 0] (default −max_fraction:
+    /// symmetric; 0 for a jet that only pushes).
+    pub min_fraction: Option<f64>,
 }
 
 /// An aerosurface with per-radian control derivatives (each default 0).
@@ -466,6 +514,9 @@ pub struct SurfaceDocument {
     pub name: String,
     /// Maximum deflection, degrees, in (0, 90).
     pub max_deflection_deg: f64,
+    /// Minimum deflection, degrees, in (−90, 0] (default −max_deflection_deg: symmetric; 0
+    /// for a spoiler that deflects one way).
+    pub min_deflection_deg: Option<f64>,
     /// Roll moment derivative, per rad (moment Q̄·S·span·cl).
     #[serde(default)]
     pub cl: f64,
@@ -543,6 +594,7 @@ impl From<EngineDocument> for EngineSpec {
                 },
             }),
             throttle_max_fraction: engine.throttle.map(|throttle| throttle.max_fraction),
+            throttle_min_fraction: engine.throttle.and_then(|throttle| throttle.min_fraction),
         }
     }
 }
@@ -552,6 +604,7 @@ impl From<SurfaceDocument> for SurfaceSpec {
         SurfaceSpec {
             name: surface.name.into(),
             max_deflection_deg: surface.max_deflection_deg,
+            min_deflection_deg: surface.min_deflection_deg,
             cl: surface.cl,
             cm: surface.cm,
             cn: surface.cn,
@@ -638,6 +691,10 @@ impl From<AllocateRequest> for AllocationSpec {
             demands,
             options,
             failures,
+            u_preferred,
+            previous,
+            rate_limits,
+            dt,
         } = request;
         let AllocationOptionsDocument {
             rank_tolerance,
@@ -645,8 +702,9 @@ impl From<AllocateRequest> for AllocationSpec {
             effector_weights,
             dof_weights,
             wls_gamma,
+            wls_gamma_scaling,
             wls_max_iterations,
-            attainable,
+            check_attainability,
         } = options.unwrap_or_default();
         let options = OptionsDocument {
             rank_tolerance,
@@ -668,8 +726,13 @@ impl From<AllocateRequest> for AllocationSpec {
             problem,
             method: method.into(),
             wls_gamma,
+            wls_gamma_scaling: wls_gamma_scaling.map(GammaScaling::from),
             wls_max_iterations,
-            attainable,
+            check_attainability,
+            preferred: u_preferred,
+            previous,
+            rate_limits,
+            dt,
         }
     }
 }

@@ -46,7 +46,7 @@ fn per_dof_schema(value: RefOr<Schema>, meaning: &str) -> Schema {
 }
 
 /// The schema of a `PerDof<f64>`.
-fn per_dof_numbers() -> Schema {
+pub(crate) fn per_dof_numbers() -> Schema {
     per_dof_schema(f64::schema(), "Numbers")
 }
 
@@ -79,8 +79,13 @@ pub struct OutputDocument {
     pub effector: Arc<str>,
     /// `pitch_gimbal`, `yaw_gimbal`, `single_gimbal`, `throttle` or `surface`.
     pub kind: &'static str,
-    /// The command's limit δmax, in `unit`.
+    /// The command's upper limit δmax, in `unit`.
     pub max: f64,
+    /// The command's lower limit δmin, in `unit`, when it is not −max (a jet that only
+    /// pushes: 0). Absent: the limits are ±max. Rows of `matrix` are those of
+    /// `normalized_matrix` times max(|min|, max).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min: Option<f64>,
     /// `rad` (gimbals, surfaces) or `fraction` (throttles, of nominal thrust).
     pub unit: &'static str,
     /// Present and true when the output's effector failed: it is out of the allocation and
@@ -107,10 +112,13 @@ pub struct ReconfigurationDocument {
     /// Whether the offset stays within every limit, so that the disturbance is cancelled
     /// with the free effectors' linear authority.
     pub offset_within_limits: bool,
-    /// Per output, its effort weight (1 unless weighted).
-    pub effector_weights: Vec<f64>,
-    /// Per DOF, in the order of `dofs`, its demand-error weight (1 unless weighted).
-    pub dof_weights: Vec<f64>,
+    /// Effort weight per effector name (1 unless weighted), as the request's
+    /// `options.effector_weights`.
+    pub effector_weights: std::collections::BTreeMap<String, f64>,
+    /// Demand-error weight per DOF name (1 unless weighted), as the request's
+    /// `options.dof_weights`.
+    #[schema(schema_with = per_dof_numbers)]
+    pub dof_weights: PerDof<f64>,
 }
 
 impl ReconfigurationDocument {
@@ -137,8 +145,12 @@ impl ReconfigurationDocument {
             disturbance: reconfiguration.disturbance.clone(),
             offset_commands: reconfiguration.offset_commands.clone(),
             offset_within_limits: reconfiguration.offset_within_limits,
-            effector_weights: weights.effector_weights(),
-            dof_weights: weights.dof_weights().to_vec(),
+            effector_weights: outputs
+                .iter()
+                .zip(weights.effector_weights())
+                .map(|(output, weight)| (output.effector_name.to_string(), weight))
+                .collect(),
+            dof_weights: per_dof(mixing.dofs(), weights.dof_weights().iter().copied()),
         }
     }
 }
@@ -156,10 +168,16 @@ pub struct DiagnosticsDocument {
     pub condition_number: f64,
     /// max |A·Kn − I| (eq. 6.5).
     pub identity_residual: f64,
-    /// Per DOF, the largest demand Kmix serves on that axis alone before the first effector
-    /// reaches its limit, in the DOF's acceleration unit.
+    /// Per DOF, the largest positive demand Kmix serves on that axis alone before the first
+    /// effector reaches its limit, in the DOF's acceleration unit.
     #[schema(schema_with = per_dof_numbers)]
     pub max_demand: PerDof<f64>,
+    /// Per DOF, the largest negative demand (its magnitude) Kmix serves on that axis alone;
+    /// present only when some output's limits are not symmetric (else it equals
+    /// `max_demand`). 0 where a one-sided output would have to go the way it cannot.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(schema_with = per_dof_numbers)]
+    pub max_demand_negative: Option<PerDof<f64>>,
     /// Per DOF, the effector that reaches its limit first.
     #[schema(schema_with = per_dof_names)]
     pub limiting_effector: PerDof<Arc<str>>,
@@ -175,11 +193,16 @@ pub struct SaturationDocument {
     pub demand: Vec<f64>,
     /// Kmix·demand per output, rad or fraction, unclipped.
     pub commands: Vec<f64>,
-    /// |command| / max per output.
-    pub utilization: Vec<f64>,
+    /// Per output, the command as a share of the limit on its side (command / max when
+    /// positive, command / min when negative; |command| / max for symmetric limits); null
+    /// for a command toward a limit of 0 (a jet asked to pull).
+    pub utilization: Vec<Option<f64>>,
     /// Labels of the outputs whose utilization exceeds 1.
     #[schema(value_type = Vec<String>)]
     pub saturated: Vec<Displayed<OutputLabel>>,
+    /// Per saturated output (in the order of `saturated`), the limit it passed: `min` or
+    /// `max`.
+    pub saturated_limit: Vec<&'static str>,
     /// 1 / max utilization: how far the demand scales before the first saturation; null for
     /// a zero demand.
     pub scale_to_first_saturation: Option<f64>,
@@ -277,7 +300,7 @@ pub fn rows_of(matrix: &Mat<f64>) -> Vec<Vec<f64>> {
         .collect()
 }
 
-fn per_dof<T>(dofs: DofSet, values: impl IntoIterator<Item = T>) -> PerDof<T> {
+pub(crate) fn per_dof<T>(dofs: DofSet, values: impl IntoIterator<Item = T>) -> PerDof<T> {
     PerDof(dofs.iter().zip(values).collect())
 }
 
@@ -287,11 +310,20 @@ impl SaturationDocument {
         Self {
             demand: check.demand.clone(),
             commands: check.commands.clone(),
-            utilization: check.utilization.clone(),
+            utilization: check
+                .utilization
+                .iter()
+                .map(|share| share.is_finite().then_some(*share))
+                .collect(),
             saturated: check
                 .saturated
                 .iter()
                 .map(|&i| Displayed(outputs[i].label()))
+                .collect(),
+            saturated_limit: check
+                .saturated_low
+                .iter()
+                .map(|&low| if low { "min" } else { "max" })
                 .collect(),
             scale_to_first_saturation: check.scale_to_first_saturation,
             achieved: check.achieved.clone(),
@@ -311,7 +343,8 @@ impl OutputDocument {
                 label: Displayed(output.label()),
                 effector: Arc::clone(&output.effector_name),
                 kind: output.kind.name(),
-                max: output.max,
+                max: output.max_command(),
+                min: (!output.bounds.is_symmetric()).then(|| output.min_command()),
                 unit: output.kind.unit(),
                 failed: reconfiguration.is_some_and(|r| r.states[index].is_failed()),
             })
@@ -332,6 +365,10 @@ impl DiagnosticsDocument {
             condition_number: diagnostics.condition_number,
             identity_residual: diagnostics.identity_residual,
             max_demand: per_dof(dofs, diagnostics.max_demand.iter().copied()),
+            max_demand_negative: outputs
+                .iter()
+                .any(|output| !output.bounds.is_symmetric())
+                .then(|| per_dof(dofs, diagnostics.max_demand_negative.iter().copied())),
             limiting_effector: per_dof(
                 dofs,
                 diagnostics

@@ -80,6 +80,7 @@ fn write_output(
         effector,
         kind,
         max,
+        min,
         unit,
         failed,
     } = output;
@@ -94,6 +95,10 @@ fn write_output(
     string(out, kind)?;
     out.extend_from_slice(b",\"max\":");
     number(out, *max);
+    if let Some(min) = min {
+        out.extend_from_slice(b",\"min\":");
+        number(out, *min);
+    }
     out.extend_from_slice(b",\"unit\":");
     string(out, unit)?;
     if *failed {

@@ -189,6 +189,7 @@ impl Encoder<'_> {
             azimuth_deg,
             gimbal,
             throttle_max_fraction,
+            throttle_min_fraction,
         } = engine;
         self.text(name);
         self.number(*thrust);
@@ -213,12 +214,17 @@ impl Encoder<'_> {
             }
         }
         self.optional_number(*throttle_max_fraction);
+        // The resolved lower bound: a symmetric limit stated or left out is one problem.
+        self.optional_number(
+            throttle_max_fraction.map(|max| throttle_min_fraction.unwrap_or(-max)),
+        );
     }
 
     fn surface(&mut self, surface: &SurfaceSpec) {
         let SurfaceSpec {
             name,
             max_deflection_deg,
+            min_deflection_deg,
             cl,
             cm,
             cn,
@@ -227,6 +233,16 @@ impl Encoder<'_> {
             cz,
         } = surface;
         self.text(name);
-        self.numbers(&[*max_deflection_deg, *cl, *cm, *cn, *ca, *cy, *cz]);
+        let min_deflection_deg = min_deflection_deg.unwrap_or(-max_deflection_deg);
+        self.numbers(&[
+            *max_deflection_deg,
+            min_deflection_deg,
+            *cl,
+            *cm,
+            *cn,
+            *ca,
+            *cy,
+            *cz,
+        ]);
     }
 }

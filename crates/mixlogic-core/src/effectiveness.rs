@@ -1,9 +1,11 @@
 //! The normalized effectiveness matrix A of eq. 6.3 and the outputs (rows of Kmix) it
 //! stands for.
 //!
-//! Each output is one normalized effector input δ/δmax in [−1, 1]. Its column of A holds the
-//! accelerations that a full-scale input produces: I_n⁻¹·V for the rotations (eq. 6.1) and
-//! U/m_v for the translations (eq. 6.2), restricted to the selected directions.
+//! Each output is one normalized effector input u = δ/δscale, with δscale = max(|δmin|, |δmax|)
+//! the larger magnitude of its two bounds (δmax itself for symmetric limits), so that
+//! u ∈ [δmin/δscale, δmax/δscale] ⊆ [−1, 1]. Its column of A holds the accelerations that
+//! u = 1 produces: I_n⁻¹·V for the rotations (eq. 6.1) and U/m_v for the translations
+//! (eq. 6.2), restricted to the selected directions.
 
 use super::dof::DofSet;
 use super::vehicle::{EngineSpec, GimbalSpec, Vehicle};
@@ -56,6 +58,45 @@ pub enum EffectorRef {
     Surface(usize),
 }
 
+/// The bounds of one normalized command u = δ/δscale: lower ≤ u ≤ upper, lower < upper,
+/// both within [−1, 1] and one of them ±1.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bounds {
+    pub lower: f64,
+    pub upper: f64,
+}
+
+impl Bounds {
+    /// [−1, 1]: a symmetric limit.
+    pub const SYMMETRIC: Bounds = Bounds {
+        lower: -1.0,
+        upper: 1.0,
+    };
+
+    /// The normalized bounds of the physical limits [min, max] (min < max, not both 0),
+    /// with the scale δscale = max(|min|, |max|) they are divided by.
+    pub fn of_limits(min: f64, max: f64) -> (f64, Bounds) {
+        let scale = min.abs().max(max.abs());
+        (
+            scale,
+            Bounds {
+                lower: min / scale,
+                upper: max / scale,
+            },
+        )
+    }
+
+    /// Whether lower = −upper exactly (the command may go as far either way): the
+    /// normalized bounds of symmetric limits are exactly ∓1.
+    #[expect(
+        clippy::float_cmp,
+        reason = "symmetric limits normalize to exactly -1 and 1; any other pair is asymmetric"
+    )]
+    pub fn is_symmetric(self) -> bool {
+        -self.lower == self.upper
+    }
+}
+
 /// One row of Kmix: one effector command.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Output {
@@ -63,9 +104,24 @@ pub struct Output {
     pub effector: EffectorRef,
     /// The effector's name, shared with the vehicle.
     pub effector_name: Arc<str>,
-    /// The command's limit δmax: rad for gimbals and surfaces, a fraction for throttles.
-    /// The diagonal of D_max in eq. 6.4.
+    /// The command's normalization δscale = max(|δmin|, |δmax|): rad for gimbals and
+    /// surfaces, a fraction for throttles; for symmetric limits the limit δmax itself. The
+    /// diagonal of D_max in eq. 6.4.
     pub max: f64,
+    /// The normalized bounds [δmin/δscale, δmax/δscale].
+    pub bounds: Bounds,
+}
+
+impl Output {
+    /// The physical lower limit δmin, in the command's unit.
+    pub fn min_command(&self) -> f64 {
+        self.bounds.lower * self.max
+    }
+
+    /// The physical upper limit δmax, in the command's unit.
+    pub fn max_command(&self) -> f64 {
+        self.bounds.upper * self.max
+    }
 }
 
 impl Output {
@@ -212,7 +268,8 @@ impl EngineFrame {
         )
     }
 
-    /// Eq. 4.1 and 4.2: F = D_Th,max·T·(cΔE·cΔZ, cΔE·sΔZ, −sΔE), the thrust direction of eq. 1.1.
+    /// Eq. 4.1 and 4.2: F = D_Th,scale·T·(cΔE·cΔZ, cΔE·sΔZ, −sΔE), the thrust direction of
+    /// eq. 1.1, with D_Th,scale = max(|D_Th,min|, D_Th,max) (D_Th,max when symmetric).
     fn throttle(&self, max_fraction: f64) -> Column {
         self.column(
             [
@@ -265,7 +322,10 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
         spec.engines
             .iter()
             .enumerate()
-            .filter_map(|(index, engine)| Some((index, engine.throttle_max_fraction?)))
+            .filter_map(|(index, engine)| {
+                let max = engine.throttle_max_fraction?;
+                Some((index, engine.throttle_min_fraction.unwrap_or(-max), max))
+            })
     };
     let surfaces = spec.aero.map_or(&[][..], |_| &spec.surfaces[..]);
     let count = 2 * double_gimbals().count()
@@ -296,41 +356,51 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
         }
         outputs.push(output);
     };
-    let engine_output = |kind, index: usize, max| Output {
+    let engine_output = |kind, index: usize, max, bounds| Output {
         kind,
         effector: EffectorRef::Engine(index),
         effector_name: Arc::clone(&spec.engines[index].name),
         max,
+        bounds,
     };
 
     for (index, max_pitch_rad, _) in double_gimbals() {
         push(
-            engine_output(OutputKind::PitchGimbal, index, max_pitch_rad),
+            engine_output(
+                OutputKind::PitchGimbal,
+                index,
+                max_pitch_rad,
+                Bounds::SYMMETRIC,
+            ),
             frames[index].pitch_gimbal(max_pitch_rad),
         );
     }
     for (index, _, max_yaw_rad) in double_gimbals() {
         push(
-            engine_output(OutputKind::YawGimbal, index, max_yaw_rad),
+            engine_output(OutputKind::YawGimbal, index, max_yaw_rad, Bounds::SYMMETRIC),
             frames[index].yaw_gimbal(max_yaw_rad),
         );
     }
     for (index, direction_rad, max_rad) in single_gimbals() {
         push(
-            engine_output(OutputKind::SingleGimbal, index, max_rad),
+            engine_output(OutputKind::SingleGimbal, index, max_rad, Bounds::SYMMETRIC),
             frames[index].single_gimbal(direction_rad, max_rad),
         );
     }
-    for (index, max_fraction) in throttles() {
+    for (index, min_fraction, max_fraction) in throttles() {
+        let (scale, bounds) = Bounds::of_limits(min_fraction, max_fraction);
         push(
-            engine_output(OutputKind::Throttle, index, max_fraction),
-            frames[index].throttle(max_fraction),
+            engine_output(OutputKind::Throttle, index, scale, bounds),
+            frames[index].throttle(scale),
         );
     }
     if let Some(aero) = spec.aero {
         let pressure_area = aero.dynamic_pressure * aero.reference_area;
         for (index, surface) in surfaces.iter().enumerate() {
-            let max_rad = surface.max_deflection_deg.to_radians();
+            let max_deg = surface.max_deflection_deg;
+            let (scale_deg, bounds) =
+                Bounds::of_limits(surface.min_deflection_deg.unwrap_or(-max_deg), max_deg);
+            let max_rad = scale_deg.to_radians();
             let scale = pressure_area * max_rad;
             // Eq. 5.1 and 5.2: moments Q̄·S·δmax·(span·Cl, chord·Cm, span·Cn),
             // forces Q̄·S·δmax·(−CA, CY, CZ).
@@ -340,6 +410,7 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
                     effector: EffectorRef::Surface(index),
                     effector_name: Arc::clone(&surface.name),
                     max: max_rad,
+                    bounds,
                 },
                 Column {
                     moment: [

@@ -115,12 +115,19 @@ pub struct Diagnostics {
     pub condition_number: f64,
     /// The open-loop check of eq. 6.5: max |A·Kn − I| over all entries.
     pub identity_residual: f64,
-    /// Per DOF (canonical order), the largest demand along that axis alone that Kmix serves
-    /// before the first effector reaches its limit: 1 / max_i |Kn[i, j]|, in the DOF's
-    /// acceleration unit.
+    /// Per DOF (canonical order), the largest positive demand along that axis alone that
+    /// Kmix serves before the first effector reaches a limit: min over i of upper_i/Kn[i, j]
+    /// where Kn[i, j] > 0 and lower_i/Kn[i, j] where Kn[i, j] < 0, in the DOF's acceleration
+    /// unit; 1 / max_i |Kn[i, j]| for symmetric limits.
     pub max_demand: Vec<f64>,
-    /// Per DOF, the output (row index) that reaches its limit first.
+    /// Per DOF, the output (row index) that reaches its limit first on a positive demand.
     pub limiting_output: Vec<usize>,
+    /// Per DOF, the largest magnitude of a negative demand along that axis alone that Kmix
+    /// serves: `max_demand` of −e_j. Equal to `max_demand` when every output's limits are
+    /// symmetric; 0 when a one-sided output (a jet that only pushes) would have to pull.
+    pub max_demand_negative: Vec<f64>,
+    /// Per DOF, the output that reaches its limit first on a negative demand.
+    pub limiting_output_negative: Vec<usize>,
 }
 
 /// A mixing-logic matrix with everything known about it.
@@ -245,21 +252,18 @@ pub fn mix(effectiveness: Effectiveness, options: &MixingOptions) -> Result<Mixi
         }
     }
 
-    let product = a * &normalized;
-    let identity_residual = (0..m)
-        .flat_map(|i| (0..m).map(move |j| (i, j)))
-        .map(|(i, j)| (product[(i, j)] - if i == j { 1.0 } else { 0.0 }).abs())
-        .fold(0.0, f64::max);
-
-    let (max_demand, limiting_output) = saturation_limits(&normalized, 0..n);
+    let identity_residual = identity_residual(a, &normalized);
+    let limits = saturation_limits(&normalized, 0..n, &effectiveness.outputs);
 
     Ok(Mixing {
         diagnostics: Diagnostics {
             rank: report,
             condition_number: sigma_max / sigma_min,
             identity_residual,
-            max_demand,
-            limiting_output,
+            max_demand: limits.positive,
+            limiting_output: limits.positive_output,
+            max_demand_negative: limits.negative,
+            limiting_output_negative: limits.negative_output,
         },
         effectiveness,
         normalized,
@@ -267,32 +271,73 @@ pub fn mix(effectiveness: Effectiveness, options: &MixingOptions) -> Result<Mixi
     })
 }
 
-/// Per DOF (column j of Kn), the largest demand on that axis alone that the outputs `rows`
-/// serve before the first reaches its limit, 1 / max_i |Kn[i, j]|, and which output that is.
+/// The open-loop check of eq. 6.5: max |A·Kn − I| over all entries.
+pub(crate) fn identity_residual(a: &Mat<f64>, normalized: &Mat<f64>) -> f64 {
+    let m = a.nrows();
+    let product = a * normalized;
+    (0..m)
+        .flat_map(|i| (0..m).map(move |j| (i, j)))
+        .map(|(i, j)| (product[(i, j)] - if i == j { 1.0 } else { 0.0 }).abs())
+        .fold(0.0, f64::max)
+}
+
+/// The per-DOF linear limits of [`saturation_limits`].
+pub(crate) struct LinearLimits {
+    pub(crate) positive: Vec<f64>,
+    pub(crate) positive_output: Vec<usize>,
+    pub(crate) negative: Vec<f64>,
+    pub(crate) negative_output: Vec<usize>,
+}
+
+/// Per DOF (column j of Kn), the largest demand a·e_j (a > 0) and −a·e_j that the outputs
+/// `rows` serve before the first reaches a bound, and which output that is: the command
+/// u_i = ±a·Kn[i, j] reaches upper_i or lower_i at a = bound / |Kn[i, j]|.
 pub(crate) fn saturation_limits(
     normalized: &Mat<f64>,
     rows: impl Iterator<Item = usize> + Clone,
-) -> (Vec<f64>, Vec<usize>) {
+    outputs: &[crate::effectiveness::Output],
+) -> LinearLimits {
     let m = normalized.ncols();
-    let mut max_demand = Vec::with_capacity(m);
-    let mut limiting_output = Vec::with_capacity(m);
+    let mut limits = LinearLimits {
+        positive: Vec::with_capacity(m),
+        positive_output: Vec::with_capacity(m),
+        negative: Vec::with_capacity(m),
+        negative_output: Vec::with_capacity(m),
+    };
     for j in 0..m {
         let first = rows.clone().next().unwrap_or(0);
         let column = normalized.col_as_slice(j);
-        let (row, largest) =
-            rows.clone()
-                .map(|i| (i, column[i].abs()))
-                .fold((first, 0.0), |best, candidate| {
-                    if candidate.1 > best.1 {
+        for sign in [1.0, -1.0] {
+            let (row, least) = rows
+                .clone()
+                .filter_map(|i| {
+                    let gain = sign * column[i];
+                    let bounds = outputs[i].bounds;
+                    if gain > 0.0 {
+                        Some((i, bounds.upper / gain))
+                    } else if gain < 0.0 {
+                        Some((i, bounds.lower / gain))
+                    } else {
+                        None
+                    }
+                })
+                .fold((first, f64::INFINITY), |best, candidate| {
+                    if candidate.1 < best.1 {
                         candidate
                     } else {
                         best
                     }
                 });
-        max_demand.push(1.0 / largest);
-        limiting_output.push(row);
+            if sign > 0.0 {
+                limits.positive.push(least);
+                limits.positive_output.push(row);
+            } else {
+                limits.negative.push(least);
+                limits.negative_output.push(row);
+            }
+        }
     }
-    (max_demand, limiting_output)
+    limits
 }
 
 impl Mixing {
@@ -303,12 +348,55 @@ impl Mixing {
 
     /// Sentences worth an engineer's attention: ill-conditioning, outputs with no authority.
     pub fn warnings(&self, options: &MixingOptions) -> Vec<String> {
-        warnings_for(
+        let mut warnings = warnings_for(
             &self.effectiveness,
             self.diagnostics.condition_number,
             options,
-        )
+        );
+        warnings.extend(wrong_way_warnings(&self.effectiveness, &self.normalized));
+        warnings
     }
+}
+
+/// One warning per output whose bounds are one-sided (lower or upper 0: a jet that only
+/// pushes, a spoiler) where the linear law Kn asks for the forbidden sign along some DOF:
+/// Kmix then commands it where it cannot go, and that DOF's demand of that sign saturates
+/// at once (its `max_demand` is 0).
+fn wrong_way_warnings(effectiveness: &Effectiveness, normalized: &Mat<f64>) -> Vec<String> {
+    let mut warnings = Vec::new();
+    for (i, output) in effectiveness.outputs.iter().enumerate() {
+        let bounds = output.bounds;
+        if bounds.lower < 0.0 && bounds.upper > 0.0 {
+            continue;
+        }
+        let forbidden_negative = bounds.lower >= 0.0;
+        let mut asked: Vec<String> = Vec::new();
+        for (j, dof) in effectiveness.dofs.iter().enumerate() {
+            let gain = normalized[(i, j)];
+            if gain == 0.0 {
+                continue;
+            }
+            // The sign of demand along this DOF that makes the command forbidden.
+            let positive_demand_forbidden = (gain < 0.0) == forbidden_negative;
+            let sign = if positive_demand_forbidden { "+" } else { "-" };
+            asked.push(format!("{sign}{}", dof.name()));
+        }
+        if !asked.is_empty() {
+            let way = if forbidden_negative {
+                "below its lower limit 0 (a jet asked to pull)"
+            } else {
+                "above its upper limit 0"
+            };
+            warnings.push(format!(
+                "the linear Kmix commands output `{}` {way} for demands along {}; \
+                 Kmix cannot serve those demands without saturating it: use a constrained \
+                 allocation method",
+                output.label(),
+                asked.join(", ")
+            ));
+        }
+    }
+    warnings
 }
 
 fn warnings_for(

@@ -10,15 +10,20 @@ pub struct SaturationCheck {
     pub demand: Vec<f64>,
     /// Kmix·demand: the linear commands, rad or fraction, before any clipping.
     pub commands: Vec<f64>,
-    /// |Kn·demand| per output: the command as a share of its limit (1 = at the limit).
+    /// Per output, the command as a share of the limit on its side: u/upper for u > 0,
+    /// u/lower for u < 0 (|Kn·demand| for symmetric limits; 1 = at the limit); +∞ for a
+    /// command toward a limit of 0 (a jet asked to pull).
     pub utilization: Vec<f64>,
     /// Outputs (row indices) whose utilization exceeds 1 (by more than [`SATURATION_SLACK`]).
     pub saturated: Vec<usize>,
+    /// Per saturated output (in the order of `saturated`), whether it passed its lower limit
+    /// (otherwise its upper one).
+    pub saturated_low: Vec<bool>,
     /// The factor by which the demand can be scaled before the first output reaches its
     /// limit, 1 / max utilization; `None` for a zero demand (no limit is ever reached).
     pub scale_to_first_saturation: Option<f64>,
-    /// A·clip(Kn·demand, −1, 1): the accelerations actually achieved once every command is
-    /// held at its limit, per DOF in canonical order.
+    /// A·clip(Kn·demand, lower, upper): the accelerations actually achieved once every
+    /// command is held at its limit, per DOF in canonical order.
     pub achieved: Vec<f64>,
 }
 
@@ -27,9 +32,10 @@ impl Mixing {
     /// reconfiguration: `base` holds one normalized command per output
     /// ([`Reconfiguration::base_command`](crate::allocation::Reconfiguration::base_command):
     /// failed outputs at their held position, free ones at the offset cancelling the stuck
-    /// outputs' disturbance). The commands are δmax·u, the achieved accelerations
-    /// A·clip(u, −1, 1) (the stuck outputs' disturbance included), and the scale to the first
-    /// saturation is the largest s ≥ 0 with every |base_i + s·(Kn·demand)_i| ≤ 1.
+    /// outputs' disturbance). The commands are δscale·u, the achieved accelerations
+    /// A·clip(u, lower, upper) (the stuck outputs' disturbance included), and the scale to
+    /// the first saturation is the largest s ≥ 0 with every base_i + s·(Kn·demand)_i within
+    /// [lower_i, upper_i].
     pub fn saturation_about(&self, demand: &[f64], base: &[f64]) -> SaturationCheck {
         let kn = &self.normalized;
         let (n, m) = kn.shape();
@@ -39,12 +45,20 @@ impl Mixing {
             .map(|i| (0..m).map(|j| kn[(i, j)] * demand[j]).sum())
             .collect();
         let normalized: Vec<f64> = linear.iter().zip(base).map(|(v, b)| b + v).collect();
-        let utilization: Vec<f64> = normalized.iter().map(|u| u.abs()).collect();
+        let utilization = self.utilization(&normalized);
+        let outputs = &self.effectiveness.outputs;
         let scale = linear
             .iter()
-            .zip(base)
+            .zip(base.iter().zip(outputs))
             .filter(|(v, _)| **v != 0.0)
-            .map(|(v, b)| ((1.0 - v.signum() * b) / v.abs()).max(0.0))
+            .map(|(v, (b, output))| {
+                let bound = if *v > 0.0 {
+                    output.bounds.upper
+                } else {
+                    output.bounds.lower
+                };
+                ((bound - b) / v).max(0.0)
+            })
             .fold(None, |least: Option<f64>, s| {
                 Some(least.map_or(s, |known| known.min(s)))
             });
@@ -59,7 +73,7 @@ impl Mixing {
         let normalized: Vec<f64> = (0..n)
             .map(|i| (0..m).map(|j| kn[(i, j)] * demand[j]).sum())
             .collect();
-        let utilization: Vec<f64> = normalized.iter().map(|u| u.abs()).collect();
+        let utilization = self.utilization(&normalized);
         let peak = utilization.iter().copied().fold(0.0, f64::max);
         self.check(
             demand,
@@ -67,6 +81,25 @@ impl Mixing {
             utilization,
             (peak > 0.0).then(|| 1.0 / peak),
         )
+    }
+
+    /// Per output, u as a share of the limit on its side (see
+    /// [`SaturationCheck::utilization`]).
+    fn utilization(&self, normalized: &[f64]) -> Vec<f64> {
+        normalized
+            .iter()
+            .zip(&self.effectiveness.outputs)
+            .map(|(&u, output)| {
+                let bounds = output.bounds;
+                if u > 0.0 {
+                    u / bounds.upper
+                } else if u < 0.0 {
+                    u / bounds.lower
+                } else {
+                    0.0
+                }
+            })
+            .collect()
     }
 
     /// The check of `demand` from its normalized commands.
@@ -84,13 +117,18 @@ impl Mixing {
             .zip(&self.effectiveness.outputs)
             .map(|(u, output)| u * output.max)
             .collect();
-        let saturated = (0..n)
+        let outputs = &self.effectiveness.outputs;
+        let saturated: Vec<usize> = (0..n)
             .filter(|&i| utilization[i] > 1.0 + SATURATION_SLACK)
             .collect();
+        let saturated_low = saturated.iter().map(|&i| normalized[i] < 0.0).collect();
         let achieved = (0..m)
             .map(|row| {
                 (0..n)
-                    .map(|i| a[(row, i)] * normalized[i].clamp(-1.0, 1.0))
+                    .map(|i| {
+                        let bounds = outputs[i].bounds;
+                        a[(row, i)] * normalized[i].clamp(bounds.lower, bounds.upper)
+                    })
                     .sum()
             })
             .collect();
@@ -99,6 +137,7 @@ impl Mixing {
             commands,
             utilization,
             saturated,
+            saturated_low,
             scale_to_first_saturation,
             achieved,
         }

@@ -81,9 +81,13 @@ pub struct EngineSpec {
     pub azimuth_deg: f64,
     /// `None`: the nozzle is fixed.
     pub gimbal: Option<GimbalSpec>,
-    /// Throttle authority D_Th,max: thrust varies by ± this fraction of nominal (eq. 4.1, 4.2);
-    /// in (0, 1]. `None`: fixed thrust.
+    /// Throttle authority D_Th,max: thrust rises by up to this fraction of nominal (eq. 4.1,
+    /// 4.2); in (0, 1]. `None`: fixed thrust.
     pub throttle_max_fraction: Option<f64>,
+    /// The lowest throttle command D_Th,min, a fraction of nominal thrust in
+    /// [−1, 0] (nominal thrust stays admissible): 0 for a jet that only pushes, −0.35 for a throttle that runs down to
+    /// 65 % of nominal. `None`: −D_Th,max (symmetric). Ignored without `throttle_max_fraction`.
+    pub throttle_min_fraction: Option<f64>,
 }
 
 /// An aerodynamic control surface, with per-radian control derivatives (eq. 5.1, 5.2).
@@ -94,6 +98,9 @@ pub struct SurfaceSpec {
     pub name: Arc<str>,
     /// Maximum deflection δcs,max, degrees, in (0, 90).
     pub max_deflection_deg: f64,
+    /// Minimum deflection δcs,min, degrees, in (−90, 0] (zero deflection stays admissible):
+    /// 0 for a spoiler that deflects one way. `None`: −δcs,max (symmetric).
+    pub min_deflection_deg: Option<f64>,
     /// Roll moment derivative Clδ, per radian (scaled by span).
     pub cl: f64,
     /// Pitch moment derivative Cmδ, per radian (scaled by chord).
@@ -352,9 +359,20 @@ fn check_engine(faults: &mut Faults, at: FieldPath, engine: &EngineSpec) {
         None => {}
     }
     if let Some(fraction) = engine.throttle_max_fraction {
-        let path = at.key("throttle").key("max_fraction");
-        if faults.finite(|| path.clone(), fraction) && !(fraction > 0.0 && fraction <= 1.0) {
+        let path = at.clone().key("throttle").key("max_fraction");
+        let max_ok = faults.finite(|| path.clone(), fraction);
+        if max_ok && !(fraction > 0.0 && fraction <= 1.0) {
             faults.push(path, format!("must be in (0, 1], got {fraction}"));
+        }
+        if let Some(low) = engine.throttle_min_fraction {
+            let path = at.key("throttle").key("min_fraction");
+            // u = 0, nominal thrust, is the point eq. 6.4 linearizes about: it must be admissible.
+            if faults.finite(|| path.clone(), low) && !(-1.0..=0.0).contains(&low) {
+                faults.push(
+                    path,
+                    format!("must be in [-1, 0] (nominal thrust must be admissible), got {low}"),
+                );
+            }
         }
     }
 }
@@ -369,6 +387,16 @@ fn check_surface(faults: &mut Faults, at: FieldPath, surface: &SurfaceSpec) {
         0.0,
         90.0,
     );
+    if let Some(low) = surface.min_deflection_deg {
+        let path = at.clone().key("min_deflection_deg");
+        // Zero deflection, the point eq. 6.4 linearizes about, must be admissible.
+        if faults.finite(|| path.clone(), low) && !(low > -90.0 && low <= 0.0) {
+            faults.push(
+                path,
+                format!("must be in (-90, 0] (zero deflection must be admissible), got {low}"),
+            );
+        }
+    }
     for (name, value) in [
         ("cl", surface.cl),
         ("cm", surface.cm),

@@ -2,14 +2,17 @@
 //! pseudo-inverse reconfigured on the effectors left; and the answer of one allocation.
 
 use super::failures::{Failures, OutputState};
+use super::limits::Setting;
 use super::linear_algebra::{norm, times_columns};
 use super::linear_program::largest_multiple;
-use super::tolerances::{ATTAINABLE_SCALE_SLACK, ATTAINED_RELATIVE_ERROR};
+use super::tolerances::{ATTAINABLE_SCALE_SLACK, BOUND_TOLERANCE};
 use super::weights::Weights;
 use super::wls::WlsWarmStart;
-use super::{AllocationError, AllocationOptions, Method};
+use super::{AllocationError, AllocationOptions, GammaScaling, Method};
 use crate::effectiveness::Effectiveness;
-use crate::mixing::{Diagnostics, MixingError, MixingOptions, mix, saturation_limits};
+use crate::mixing::{
+    Diagnostics, MixingError, MixingOptions, identity_residual, mix, saturation_limits,
+};
 use crate::tolerances::SATURATION_SLACK;
 use faer::Mat;
 
@@ -37,8 +40,8 @@ pub struct Reconfiguration {
     pub offset_normalized: Vec<f64>,
     /// The offset in rad or fraction: D_max·offset_normalized.
     pub offset_commands: Vec<f64>,
-    /// Whether the offset alone stays within every limit (|u_i| ≤ 1 + [`SATURATION_SLACK`]),
-    /// so that the disturbance can be cancelled with the free effectors' linear authority.
+    /// Whether the offset alone stays within every limit (within [`SATURATION_SLACK`]), so
+    /// that the disturbance can be cancelled with the free effectors' linear authority.
     pub offset_within_limits: bool,
 }
 
@@ -89,12 +92,8 @@ pub(crate) fn reconfigure(
     let matrix = Mat::from_fn(n, m, |i, j| {
         effectiveness.outputs[i].max * normalized[(i, j)]
     });
-    let product = a * &normalized;
-    let identity_residual = (0..m)
-        .flat_map(|i| (0..m).map(move |j| (i, j)))
-        .map(|(i, j)| (product[(i, j)] - if i == j { 1.0 } else { 0.0 }).abs())
-        .fold(0.0, f64::max);
-    let (max_demand, limiting_output) = saturation_limits(&normalized, free.iter().copied());
+    let identity_residual = identity_residual(a, &normalized);
+    let limits = saturation_limits(&normalized, free.iter().copied(), &effectiveness.outputs);
     let held: Vec<usize> = (0..n).filter(|&i| states[i].is_failed()).collect();
     let held_values: Vec<f64> = held
         .iter()
@@ -113,17 +112,24 @@ pub(crate) fn reconfigure(
         .zip(&effectiveness.outputs)
         .map(|(u, output)| u * output.max)
         .collect();
-    let offset_within_limits = offset_normalized
-        .iter()
-        .all(|u| u.abs() <= 1.0 + SATURATION_SLACK);
+    let offset_within_limits =
+        offset_normalized
+            .iter()
+            .zip(&effectiveness.outputs)
+            .all(|(u, output)| {
+                *u >= output.bounds.lower - SATURATION_SLACK
+                    && *u <= output.bounds.upper + SATURATION_SLACK
+            });
     Ok(Reconfiguration {
         states,
         diagnostics: Diagnostics {
             rank: reduced.diagnostics.rank,
             condition_number: reduced.diagnostics.condition_number,
             identity_residual,
-            max_demand,
-            limiting_output,
+            max_demand: limits.positive,
+            limiting_output: limits.positive_output,
+            max_demand_negative: limits.negative,
+            limiting_output_negative: limits.negative_output,
         },
         normalized,
         matrix,
@@ -144,8 +150,28 @@ pub struct Allocator {
     pub(crate) reconfiguration: Reconfiguration,
     /// The free (allocatable) outputs, ascending.
     pub(crate) free: Vec<usize>,
-    /// The demand-error weight of weighted least squares after making γ dimensionless.
+    /// γ' of weighted least squares, the demand-error weight the solver uses (see
+    /// [`super::wls`]).
     pub(crate) wls_gamma_effective: f64,
+    /// Position limits, u_p = 0, u₀ = 0.
+    pub(crate) position: Setting,
+}
+
+/// Which bound of its box a saturated output sits at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Side {
+    Lower,
+    Upper,
+}
+
+/// A free output at a bound of its box.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SaturatedOutput {
+    /// The output (index into the effectiveness outputs).
+    pub output: usize,
+    pub side: Side,
+    /// Whether that bound is a rate bound (previous ± rate·dt) rather than a position limit.
+    pub rate_bound: bool,
 }
 
 /// The answer of one allocation.
@@ -154,31 +180,44 @@ pub struct Allocation {
     pub method: Method,
     /// The demand d, per DOF in canonical order.
     pub demand: Vec<f64>,
-    /// u per output, each within [−1, 1]; a failed output holds its position (0 when off).
+    /// u per output, each within its box: the method's own iterate, which
+    /// [`Allocator`] checks against the box (a step outside by more than
+    /// [`BOUND_TOLERANCE`] is [`AllocationError::OutsideLimits`], never clipped away); a
+    /// failed output holds its position (0 when off).
     pub normalized: Vec<f64>,
-    /// δ = u·δmax per output, rad or fraction.
+    /// δ = u·δscale per output, rad or fraction.
     pub commands: Vec<f64>,
     /// A·u: the accelerations achieved, per DOF (including a stuck effector's disturbance).
     pub achieved: Vec<f64>,
-    /// A·u − d per DOF.
+    /// A·u − d per DOF, in each DOF's unit.
     pub error: Vec<f64>,
-    /// ‖A·u − d‖₂ / ‖d‖₂; `None` for a zero demand.
+    /// ‖A·u − d‖₂ / ‖d‖₂; `None` for a zero demand. It mixes the DOFs' units: a summary,
+    /// never the attainability verdict.
     pub relative_error: Option<f64>,
-    /// Free outputs at a limit (|u_i| ≥ 1 − [`SATURATION_SLACK`]), ascending.
-    pub saturated: Vec<usize>,
+    /// Free outputs at a bound of their box (within [`SATURATION_SLACK`]), ascending.
+    pub saturated: Vec<SaturatedOutput>,
     /// Iterations of the method: solves of the pseudo-inverse (1 for `pseudo_inverse`),
     /// active-set iterations (`wls`), linear programs (`direct`, 1).
     pub iterations: usize,
-    /// False only when weighted least squares stopped at its iteration limit before
-    /// optimality; the commands are then its last (admissible) iterate.
+    /// Whether the answer is the method's optimum: false only when weighted least squares
+    /// stopped at its iteration limit before its optimality conditions held; the commands
+    /// are then its last (admissible) iterate.
     pub converged: bool,
-    /// Whether some admissible command achieves d: the method attained it (relative error
-    /// ≤ [`ATTAINED_RELATIVE_ERROR`]), or the largest multiple λ* of d − disturbance reached
-    /// by the free outputs is ≥ 1 − [`ATTAINABLE_SCALE_SLACK`]. `None` when the method
-    /// missed and [`AllocationOptions::check_attainability`] is off.
+    /// `wls` only: the largest violation of its optimality conditions, relative to the
+    /// scale of each gradient entry (see [`super::wls`]); ≤ [`WLS_KKT_RELATIVE`] when
+    /// converged.
+    ///
+    /// [`WLS_KKT_RELATIVE`]: super::tolerances::WLS_KKT_RELATIVE
+    pub kkt_residual: Option<f64>,
+    /// The verdict: whether some admissible command (within this call's box) achieves d,
+    /// decided for every method alike by λ* ≥ 1 − [`ATTAINABLE_SCALE_SLACK`]. `None` when
+    /// [`AllocationOptions::check_attainability`] is off (except for `direct`, which always
+    /// knows).
     pub attainable: Option<bool>,
-    /// `direct` only: λ*, the largest multiple of d − disturbance the free outputs reach
-    /// (+∞ when that is zero).
+    /// λ*, the largest multiple of the demand's direction (d − disturbance, measured from
+    /// the reference command's accelerations) that the free outputs reach within the box,
+    /// dimensionless and free of units (+∞ when that direction is zero); `None` when not
+    /// computed.
     pub demand_scale: Option<f64>,
     /// `wls` only: the final iterate and its active bounds, to warm-start the next demand.
     pub warm_start: Option<WlsWarmStart>,
@@ -198,16 +237,22 @@ impl Allocator {
         let free: Vec<usize> = (0..effectiveness.outputs.len())
             .filter(|&i| !reconfiguration.states[i].is_failed())
             .collect();
-        // σ_min(A_F·W_u⁻¹) > 0 since the reconfiguration succeeded with full row rank.
-        let sigma_min = reconfiguration
-            .diagnostics
-            .rank
-            .singular_values
-            .last()
-            .copied()
-            .unwrap_or(1.0);
-        let smallest_dof_weight = weights.dof.iter().copied().fold(f64::INFINITY, f64::min);
-        let wls_gamma_effective = options.wls_gamma / (smallest_dof_weight * sigma_min).powi(2);
+        let wls_gamma_effective = match options.wls_gamma_scaling {
+            GammaScaling::AsGiven => options.wls_gamma,
+            GammaScaling::Dimensionless => {
+                // σ_min(A_F·W_u⁻¹) > 0 since the reconfiguration succeeded with full row rank.
+                let sigma_min = reconfiguration
+                    .diagnostics
+                    .rank
+                    .singular_values
+                    .last()
+                    .copied()
+                    .unwrap_or(1.0);
+                let smallest_dof_weight = weights.dof.iter().copied().fold(f64::INFINITY, f64::min);
+                options.wls_gamma / (smallest_dof_weight * sigma_min).powi(2)
+            }
+        };
+        let position = Setting::position(&effectiveness);
         Ok(Self {
             effectiveness,
             weights: weights.clone(),
@@ -215,6 +260,7 @@ impl Allocator {
             reconfiguration,
             free,
             wls_gamma_effective,
+            position,
         })
     }
 
@@ -239,14 +285,67 @@ impl Allocator {
         &self.free
     }
 
-    /// Allocates `demand` (per DOF, canonical order) by `method`, `wls` cold-started with
-    /// no preferred command.
+    /// γ', the demand-error weight weighted least squares uses (γ itself with
+    /// [`GammaScaling::AsGiven`]).
+    pub fn wls_gamma_effective(&self) -> f64 {
+        self.wls_gamma_effective
+    }
+
+    /// The position limits with u_p = 0 and u₀ = 0, the setting of [`Allocator::allocate`].
+    pub fn position_setting(&self) -> &Setting {
+        &self.position
+    }
+
+    /// Allocates `demand` (per DOF, canonical order) by `method` within the position limits,
+    /// with no preferred command, `wls` cold-started.
     pub fn allocate(&self, method: Method, demand: &[f64]) -> Result<Allocation, AllocationError> {
+        self.allocate_in(method, demand, &self.position)
+    }
+
+    /// Allocates `demand` by `method` within `setting` (one value per output in each of its
+    /// vectors), `wls` cold-started.
+    pub fn allocate_in(
+        &self,
+        method: Method,
+        demand: &[f64],
+        setting: &Setting,
+    ) -> Result<Allocation, AllocationError> {
+        self.check_setting(setting)?;
         match method {
-            Method::PseudoInverse => self.pseudo_inverse(demand),
-            Method::Redistributed => self.redistributed(demand),
-            Method::Wls => self.wls(demand, None, None),
-            Method::Direct => self.direct(demand),
+            Method::PseudoInverse => self.pseudo_inverse(demand, setting),
+            Method::Redistributed => self.redistributed(demand, setting),
+            Method::Wls => self.wls(demand, setting, None),
+            Method::Direct => self.direct(demand, setting),
+        }
+    }
+
+    /// Refuses a setting without one finite value per output in each vector, a box with a
+    /// free output's lower bound above its upper one, or a reference outside the box.
+    pub(crate) fn check_setting(&self, setting: &Setting) -> Result<(), AllocationError> {
+        let n = self.effectiveness.outputs.len();
+        let lengths = [
+            setting.limits.lower.len(),
+            setting.limits.upper.len(),
+            setting.preferred.len(),
+            setting.reference.len(),
+        ];
+        if lengths.iter().any(|&length| length != n) {
+            return Err(AllocationError::BadStart { what: "setting" });
+        }
+        let consistent = self.free.iter().all(|&i| {
+            let (low, high) = (setting.limits.lower[i], setting.limits.upper[i]);
+            let reference = setting.reference[i];
+            low.is_finite()
+                && high.is_finite()
+                && low <= high
+                && setting.preferred[i].is_finite()
+                && reference >= low
+                && reference <= high
+        });
+        if consistent {
+            Ok(())
+        } else {
+            Err(AllocationError::BadStart { what: "setting" })
         }
     }
 
@@ -269,8 +368,8 @@ impl Allocator {
             .collect())
     }
 
-    /// The unclipped pseudo-inverse commands Kn_w·`remaining` of the free outputs, in their
-    /// order.
+    /// Kn_w·`remaining` per free output, in their order: the weighted pseudo-inverse's
+    /// command, unclipped.
     pub(crate) fn linear_commands(&self, remaining: &[f64]) -> Vec<f64> {
         let kn = &self.reconfiguration.normalized;
         self.free
@@ -283,24 +382,81 @@ impl Allocator {
             .collect()
     }
 
-    /// The largest multiple λ* of `remaining` that the free outputs reach, with its command.
+    /// The minimum-effort exact command about the preferred one, per free output:
+    /// u_p + Kn_w·(r − A_F·u_p) (the linear commands when u_p = 0). It achieves r exactly and
+    /// minimizes ‖W_u(u − u_p)‖ among the commands that do.
+    pub(crate) fn linear_commands_about(&self, remaining: &[f64], preferred: &[f64]) -> Vec<f64> {
+        let preferred_free: Vec<f64> = self.free.iter().map(|&i| preferred[i]).collect();
+        if preferred_free.iter().all(|u| *u == 0.0) {
+            return self.linear_commands(remaining);
+        }
+        let produced = times_columns(&self.effectiveness.matrix, &self.free, &preferred_free);
+        let rest: Vec<f64> = remaining
+            .iter()
+            .zip(&produced)
+            .map(|(r, p)| r - p)
+            .collect();
+        self.linear_commands(&rest)
+            .iter()
+            .zip(&preferred_free)
+            .map(|(u, p)| u + p)
+            .collect()
+    }
+
+    /// The largest multiple λ* of the direction r − A_F·u₀ that the free outputs reach from
+    /// the reference u₀ within the box of `setting`, with its command u₀ + x* per free output.
     pub(crate) fn largest_multiple(
         &self,
         remaining: &[f64],
+        setting: &Setting,
     ) -> Result<(f64, Vec<f64>), AllocationError> {
-        let optimum = largest_multiple(&self.effectiveness.matrix, &self.free, remaining)?;
-        Ok((optimum.scale, optimum.commands))
+        let reference: Vec<f64> = self.free.iter().map(|&i| setting.reference[i]).collect();
+        let produced = times_columns(&self.effectiveness.matrix, &self.free, &reference);
+        let direction: Vec<f64> = remaining
+            .iter()
+            .zip(&produced)
+            .map(|(r, p)| r - p)
+            .collect();
+        let lower: Vec<f64> = self
+            .free
+            .iter()
+            .zip(&reference)
+            .map(|(&i, u)| setting.limits.lower[i] - u)
+            .collect();
+        let upper: Vec<f64> = self
+            .free
+            .iter()
+            .zip(&reference)
+            .map(|(&i, u)| setting.limits.upper[i] - u)
+            .collect();
+        let optimum = largest_multiple(
+            &self.effectiveness.matrix,
+            &self.free,
+            &direction,
+            &lower,
+            &upper,
+        )?;
+        let commands = optimum
+            .commands
+            .iter()
+            .zip(&reference)
+            .map(|(x, u)| u + x)
+            .collect();
+        Ok((optimum.scale, commands))
     }
 
-    /// Assembles the answer from the free outputs' commands (one per free output, clipped
-    /// to [−1, 1] here so that rounding never leaves a limit). `attainable` is computed when
-    /// not known: by the method's own error first, else (when enabled) by the linear program.
+    /// Assembles the answer from the free outputs' commands (one per free output, in their
+    /// order). Every command is checked against the box of `setting` first: one outside by
+    /// more than [`BOUND_TOLERANCE`] (or not finite) is [`AllocationError::OutsideLimits`];
+    /// one outside by less is rounding and is set onto its bound. The verdict is the
+    /// method's own λ* when it has one, else (when enabled) that of the linear program.
     pub(crate) fn answer(
         &self,
         method: Method,
         demand: &[f64],
+        setting: &Setting,
         free_commands: &[f64],
-        progress: Progress,
+        outcome: SolverOutcome,
     ) -> Result<Allocation, AllocationError> {
         let n = self.effectiveness.outputs.len();
         let mut normalized: Vec<f64> = self
@@ -309,8 +465,18 @@ impl Allocator {
             .iter()
             .map(|state| state.held().unwrap_or(0.0))
             .collect();
-        for (&column, value) in self.free.iter().zip(free_commands) {
-            normalized[column] = value.clamp(-1.0, 1.0);
+        for (&column, &value) in self.free.iter().zip(free_commands) {
+            let (lower, upper) = (setting.limits.lower[column], setting.limits.upper[column]);
+            if !(value >= lower - BOUND_TOLERANCE && value <= upper + BOUND_TOLERANCE) {
+                return Err(AllocationError::OutsideLimits {
+                    method,
+                    output: column,
+                    value,
+                    lower,
+                    upper,
+                });
+            }
+            normalized[column] = value.clamp(lower, upper);
         }
         let all: Vec<usize> = (0..n).collect();
         let achieved = times_columns(&self.effectiveness.matrix, &all, &normalized);
@@ -322,30 +488,36 @@ impl Allocator {
             .zip(&self.effectiveness.outputs)
             .map(|(u, output)| u * output.max)
             .collect();
+        let position = &self.position.limits;
         let saturated = self
             .free
             .iter()
-            .copied()
-            .filter(|&i| normalized[i].abs() >= 1.0 - SATURATION_SLACK)
+            .filter_map(|&i| {
+                let u = normalized[i];
+                let (side, bound, position_bound) =
+                    if u <= setting.limits.lower[i] + SATURATION_SLACK {
+                        (Side::Lower, setting.limits.lower[i], position.lower[i])
+                    } else if u >= setting.limits.upper[i] - SATURATION_SLACK {
+                        (Side::Upper, setting.limits.upper[i], position.upper[i])
+                    } else {
+                        return None;
+                    };
+                Some(SaturatedOutput {
+                    output: i,
+                    side,
+                    rate_bound: (bound - position_bound).abs() > SATURATION_SLACK,
+                })
+            })
             .collect();
-        let attainable = match progress.attainable {
-            Some(known) => Some(known),
-            None => {
-                let attained = match relative_error {
-                    None => norm(&error) == 0.0,
-                    Some(relative) => relative <= ATTAINED_RELATIVE_ERROR,
-                };
-                if attained {
-                    Some(true)
-                } else if self.options.check_attainability {
-                    let remaining = self.remaining_demand(demand)?;
-                    let (scale, _) = self.largest_multiple(&remaining)?;
-                    Some(scale >= 1.0 - ATTAINABLE_SCALE_SLACK)
-                } else {
-                    None
-                }
+        let demand_scale = match outcome.demand_scale {
+            Some(scale) => Some(scale),
+            None if self.options.check_attainability => {
+                let remaining = self.remaining_demand(demand)?;
+                Some(self.largest_multiple(&remaining, setting)?.0)
             }
+            None => None,
         };
+        let attainable = demand_scale.map(|scale| scale >= 1.0 - ATTAINABLE_SCALE_SLACK);
         Ok(Allocation {
             method,
             demand: demand.to_vec(),
@@ -355,33 +527,35 @@ impl Allocator {
             error,
             relative_error,
             saturated,
-            iterations: progress.iterations,
-            converged: progress.converged,
+            iterations: outcome.iterations,
+            converged: outcome.converged,
+            kkt_residual: outcome.kkt_residual,
             attainable,
-            demand_scale: progress.demand_scale,
-            warm_start: progress.warm_start,
+            demand_scale,
+            warm_start: outcome.warm_start,
         })
     }
 }
 
-/// What a method knows about its own run, for [`Allocator::answer`].
+/// What a method reports about its own run, for [`Allocator::answer`].
 #[derive(Debug, Clone, PartialEq)]
-pub(crate) struct Progress {
+pub(crate) struct SolverOutcome {
     pub(crate) iterations: usize,
     pub(crate) converged: bool,
-    /// Known attainability (`direct` knows it from its linear program).
-    pub(crate) attainable: Option<bool>,
+    /// `wls`: its relative KKT residual.
+    pub(crate) kkt_residual: Option<f64>,
+    /// λ*, when the method computed it (`direct` does: it is its linear program).
     pub(crate) demand_scale: Option<f64>,
     pub(crate) warm_start: Option<WlsWarmStart>,
 }
 
-impl Progress {
+impl SolverOutcome {
     /// A run of `iterations` that converged, with nothing else known.
     pub(crate) fn converged(iterations: usize) -> Self {
         Self {
             iterations,
             converged: true,
-            attainable: None,
+            kkt_residual: None,
             demand_scale: None,
             warm_start: None,
         }

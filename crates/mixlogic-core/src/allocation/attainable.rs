@@ -1,15 +1,18 @@
 //! Attainable accelerations: how much of the vehicle's real authority the linear Kmix uses.
 //!
-//! The attainable set is Φ = {A_F·u : |u|∞ ≤ 1} over the free outputs F, a zonotope (a
-//! Minkowski sum of the segments [−a_i, a_i] of A's columns). Kmix serves exactly the
-//! demands of Π = {d : |Kn_w·d|∞ ≤ 1} ⊆ Φ, a polytope bounded by the planes ±k_i·d = 1 of
-//! Kn_w's rows k_i. A stuck effector's disturbance shifts what the vehicle can hold but not
-//! the free effectors' authority measured here; it is reported by the reconfiguration.
+//! The attainable set is Φ = {A_F·u : lower ≤ u ≤ upper} over the free outputs F and their
+//! position limits, a zonotope (a Minkowski sum of the segments [lower_i·a_i, upper_i·a_i]
+//! of A's columns); it contains 0, since every position box does. Kmix serves exactly the
+//! demands of Π = {d : lower ≤ Kn_w·d ≤ upper} ⊆ Φ, a polytope bounded by the planes
+//! k_i·d = upper_i and k_i·d = lower_i of Kn_w's rows k_i. A stuck effector's disturbance
+//! shifts what the vehicle can hold but not the free effectors' authority measured here;
+//! it is reported by the reconfiguration.
 
 use super::linear_algebra::norm;
 use super::tolerances::{POLYTOPE_PLANE_SLACK, POLYTOPE_VERTEX_SLACK};
 use super::{AllocationError, Allocator};
 use crate::dof::Dof;
+use crate::effectiveness::Bounds;
 use faer::Mat;
 
 /// The authority along one DOF axis.
@@ -17,45 +20,73 @@ use faer::Mat;
 pub struct AxisAuthority {
     pub dof: Dof,
     /// The largest a such that some admissible u gives A_F·u = a·e_j (a linear program),
-    /// in the DOF's acceleration unit. By the box's symmetry −a is attainable too.
-    pub attainable: f64,
-    /// The pseudo-inverse's linear limit 1/max_i |Kn_w[i, j]|: the largest demand along the
-    /// axis that Kmix serves before its first command saturates.
-    pub linear_limit: f64,
-    /// attainable / linear_limit, ≥ 1: the share of the real authority left unused by Kmix
-    /// is 1 − 1/ratio.
-    pub ratio: f64,
+    /// in the DOF's acceleration unit.
+    pub attainable_positive: f64,
+    /// The largest a such that some admissible u gives A_F·u = −a·e_j; equal to
+    /// `attainable_positive` when every limit is symmetric.
+    pub attainable_negative: f64,
+    /// The pseudo-inverse's linear limit along +e_j: the largest demand along the axis
+    /// that Kmix serves before its first command reaches a bound.
+    pub linear_limit_positive: f64,
+    /// The same along −e_j.
+    pub linear_limit_negative: f64,
+}
+
+impl AxisAuthority {
+    /// attainable / linear limit along +e_j, ≥ 1 (+∞ when the linear limit is 0): the share
+    /// of the real authority left unused by Kmix is 1 − 1/ratio.
+    pub fn ratio_positive(&self) -> f64 {
+        self.attainable_positive / self.linear_limit_positive
+    }
+
+    /// The same along −e_j.
+    pub fn ratio_negative(&self) -> f64 {
+        self.attainable_negative / self.linear_limit_negative
+    }
 }
 
 /// The size of the attainable set for two or three DOFs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AttainableVolume {
     /// Area (2 DOFs) or volume (3 DOFs) of Φ, in the product of the DOFs' units.
-    pub attainable: f64,
+    pub attainable_set: f64,
     /// Area or volume of Π, the demands the pseudo-inverse serves unsaturated.
     pub pseudo_inverse: f64,
-    /// pseudo_inverse / attainable, in (0, 1].
+    /// pseudo_inverse / attainable_set, in [0, 1].
     pub share: f64,
 }
 
 impl Allocator {
-    /// The attainable maximum, the linear limit and their ratio along every DOF axis
-    /// (canonical order): one linear program per DOF.
+    /// The attainable maxima both ways and the linear limits along every DOF axis
+    /// (canonical order), within the position limits: two linear programs per DOF, one when
+    /// every free output's limits are symmetric (the attainable set is then symmetric about
+    /// 0, so both ways reach as far).
     pub fn attainable_maxima(&self) -> Result<Vec<AxisAuthority>, AllocationError> {
         let m = self.effectiveness.dofs.len();
+        let diagnostics = &self.reconfiguration.diagnostics;
+        let symmetric = self
+            .free
+            .iter()
+            .all(|&i| self.effectiveness.outputs[i].bounds.is_symmetric());
         self.effectiveness
             .dofs
             .iter()
             .enumerate()
             .map(|(j, dof)| {
-                let axis: Vec<f64> = (0..m).map(|row| if row == j { 1.0 } else { 0.0 }).collect();
-                let (attainable, _) = self.largest_multiple(&axis)?;
-                let linear_limit = self.reconfiguration.diagnostics.max_demand[j];
+                let reach = |sign: f64| -> Result<f64, AllocationError> {
+                    let axis: Vec<f64> = (0..m)
+                        .map(|row| if row == j { sign } else { 0.0 })
+                        .collect();
+                    Ok(self.largest_multiple(&axis, &self.position)?.0)
+                };
+                let positive = reach(1.0)?;
+                let negative = if symmetric { positive } else { reach(-1.0)? };
                 Ok(AxisAuthority {
                     dof,
-                    attainable,
-                    linear_limit,
-                    ratio: attainable / linear_limit,
+                    attainable_positive: positive,
+                    attainable_negative: negative,
+                    linear_limit_positive: diagnostics.max_demand[j],
+                    linear_limit_negative: diagnostics.max_demand_negative[j],
                 })
             })
             .collect()
@@ -68,21 +99,30 @@ impl Allocator {
             return None;
         }
         let a = &self.effectiveness.matrix;
-        let attainable = zonotope_volume(a, &self.free);
-        let rows: Vec<Vec<f64>> = self
+        let bounds: Vec<Bounds> = self
+            .effectiveness
+            .outputs
+            .iter()
+            .map(|output| output.bounds)
+            .collect();
+        let attainable_set = zonotope_volume(a, &self.free, &bounds);
+        let rows: Vec<(Vec<f64>, Bounds)> = self
             .free
             .iter()
             .map(|&i| {
-                (0..m)
-                    .map(|j| self.reconfiguration.normalized[(i, j)])
-                    .collect()
+                (
+                    (0..m)
+                        .map(|j| self.reconfiguration.normalized[(i, j)])
+                        .collect(),
+                    bounds[i],
+                )
             })
             .collect();
         let pseudo_inverse = polytope_volume(&rows, m);
         Some(AttainableVolume {
-            attainable,
+            attainable_set,
             pseudo_inverse,
-            share: pseudo_inverse / attainable,
+            share: pseudo_inverse / attainable_set,
         })
     }
 }
@@ -98,16 +138,20 @@ fn determinant(columns: &[&[f64]]) -> f64 {
     }
 }
 
-/// The m-volume (m = 2 or 3) of the zonotope Σ_i [−1, 1]·a_i over the columns `columns` of
-/// `matrix`. A zonotope with generators g_i has volume Σ over m-subsets S of |det g_S|
-/// (Shephard 1974; McMullen 1971): it tiles into one parallelepiped per subset. Here the
-/// generators are the full segments g_i = 2·a_i, so vol = 2^m·Σ_S |det a_S|; for m = 2,
-/// area = 4·Σ_(i<j) |det[a_i a_j]|.
-pub(crate) fn zonotope_volume(matrix: &Mat<f64>, columns: &[usize]) -> f64 {
+/// The m-volume (m = 2 or 3) of the zonotope Σ_i [lower_i, upper_i]·a_i over the columns
+/// `columns` of `matrix` (`bounds` indexed by column). A zonotope with generators g_i has
+/// volume Σ over m-subsets S of |det g_S| (Shephard 1974; McMullen 1971): it tiles into one
+/// parallelepiped per subset. Here the generators are the full segments
+/// g_i = (upper_i − lower_i)·a_i; for symmetric limits g_i = 2·a_i and
+/// vol = 2^m·Σ_S |det a_S| (for m = 2, area = 4·Σ_(i<j) |det[a_i a_j]|).
+pub(crate) fn zonotope_volume(matrix: &Mat<f64>, columns: &[usize], bounds: &[Bounds]) -> f64 {
     let m = matrix.nrows();
     let generators: Vec<Vec<f64>> = columns
         .iter()
-        .map(|&column| (0..m).map(|row| matrix[(row, column)]).collect())
+        .map(|&column| {
+            let length = bounds[column].upper - bounds[column].lower;
+            (0..m).map(|row| length * matrix[(row, column)]).collect()
+        })
         .collect();
     let count = generators.len();
     let mut sum = 0.0;
@@ -130,7 +174,7 @@ pub(crate) fn zonotope_volume(matrix: &Mat<f64>, columns: &[usize]) -> f64 {
         }
         _ => return 0.0,
     }
-    sum * f64::from(1u32 << m)
+    sum
 }
 
 /// One bounding plane n·x = h of the polytope, n a unit vector, h > 0 its distance from 0.
@@ -139,27 +183,29 @@ struct Plane {
     offset: f64,
 }
 
-/// The m-volume (m = 2 or 3) of {x : |k_i·x| ≤ 1 for every row k_i}, a polytope containing
-/// the origin (bounded when the rows span R^m), computed exactly by vertex enumeration:
-/// every vertex is the intersection of m bounding planes that satisfies all constraints;
-/// each distinct plane's facet is the convex hull of the vertices on it; and the volume is
-/// the sum of the pyramids from the origin over the facets, (1/m)·Σ h·facet measure. Zero
-/// rows bound nothing and are skipped; coinciding planes (equal rows, within
-/// [`POLYTOPE_PLANE_SLACK`]) count once.
-pub(crate) fn polytope_volume(rows: &[Vec<f64>], m: usize) -> f64 {
+/// The m-volume (m = 2 or 3) of {x : lower_i ≤ k_i·x ≤ upper_i for every row k_i}, a
+/// polytope containing the origin (every lower_i ≤ 0 ≤ upper_i; bounded when the rows span
+/// R^m), computed exactly by vertex enumeration: every vertex is the intersection of m
+/// bounding planes that satisfies all constraints; each distinct plane's facet is the convex
+/// hull of the vertices on it; and the volume is the sum of the pyramids from the origin
+/// over the facets, (1/m)·Σ h·facet measure (a facet through the origin, h = 0, adds
+/// nothing). Zero rows bound nothing and are skipped; coinciding planes (equal rows and
+/// bounds, within [`POLYTOPE_PLANE_SLACK`]) count once.
+pub(crate) fn polytope_volume(rows: &[(Vec<f64>, Bounds)], m: usize) -> f64 {
     let mut planes: Vec<Plane> = Vec::new();
-    for row in rows {
+    for (row, bounds) in rows {
         let length = norm(row);
         if length == 0.0 {
             continue;
         }
-        for sign in [1.0, -1.0] {
+        for (sign, bound) in [(1.0, bounds.upper), (-1.0, -bounds.lower)] {
             let normal: Vec<f64> = row.iter().map(|x| sign * x / length).collect();
-            let offset = 1.0 / length;
+            let offset = bound / length;
             let duplicate = planes.iter().any(|plane| {
                 let cosine: f64 = plane.normal.iter().zip(&normal).map(|(a, b)| a * b).sum();
                 cosine >= 1.0 - POLYTOPE_PLANE_SLACK
-                    && (plane.offset - offset).abs() <= POLYTOPE_PLANE_SLACK * offset
+                    && (plane.offset - offset).abs()
+                        <= POLYTOPE_PLANE_SLACK * offset.max(1.0 / length)
             });
             if !duplicate {
                 planes.push(Plane { normal, offset });
@@ -167,8 +213,10 @@ pub(crate) fn polytope_volume(rows: &[Vec<f64>], m: usize) -> f64 {
         }
     }
     let inside = |x: &[f64]| {
-        rows.iter().all(|row| {
-            row.iter().zip(x).map(|(k, v)| k * v).sum::<f64>().abs() <= 1.0 + POLYTOPE_VERTEX_SLACK
+        rows.iter().all(|(row, bounds)| {
+            let value: f64 = row.iter().zip(x).map(|(k, v)| k * v).sum();
+            value <= bounds.upper + POLYTOPE_VERTEX_SLACK
+                && value >= bounds.lower - POLYTOPE_VERTEX_SLACK
         })
     };
     let mut vertices: Vec<Vec<f64>> = Vec::new();
@@ -206,7 +254,8 @@ pub(crate) fn polytope_volume(rows: &[Vec<f64>], m: usize) -> f64 {
             .iter()
             .filter(|x| {
                 let distance: f64 = plane.normal.iter().zip(x.iter()).map(|(n, v)| n * v).sum();
-                (distance - plane.offset).abs() <= POLYTOPE_VERTEX_SLACK * plane.offset.max(norm(x))
+                (distance - plane.offset).abs()
+                    <= POLYTOPE_VERTEX_SLACK * plane.offset.max(norm(x)).max(f64::MIN_POSITIVE)
             })
             .collect();
         let measure = if m == 2 {
@@ -310,18 +359,38 @@ fn polygon_area(points: &[&Vec<f64>], normal: &[f64]) -> f64 {
 mod tests {
     use super::*;
 
+    const S: Bounds = Bounds::SYMMETRIC;
+
+    fn symmetric(rows: Vec<Vec<f64>>) -> Vec<(Vec<f64>, Bounds)> {
+        rows.into_iter().map(|row| (row, S)).collect()
+    }
+
     #[test]
     fn unit_square_and_cube() {
         let square = Mat::from_fn(2, 2, |i, j| if i == j { 1.0 } else { 0.0 });
-        assert!((zonotope_volume(&square, &[0, 1]) - 4.0).abs() < 1e-15);
+        assert!((zonotope_volume(&square, &[0, 1], &[S; 2]) - 4.0).abs() < 1e-15);
         let cube = Mat::from_fn(3, 3, |i, j| if i == j { 1.0 } else { 0.0 });
-        assert!((zonotope_volume(&cube, &[0, 1, 2]) - 8.0).abs() < 1e-15);
-        let rows = vec![
+        assert!((zonotope_volume(&cube, &[0, 1, 2], &[S; 3]) - 8.0).abs() < 1e-15);
+        let rows = symmetric(vec![
             vec![1.0, 0.0, 0.0],
             vec![0.0, 1.0, 0.0],
             vec![0.0, 0.0, 1.0],
-        ];
+        ]);
         assert!((polytope_volume(&rows, 3) - 8.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn one_sided_limits_halve_the_square() {
+        // u₁ ∈ [0, 1] (a jet), u₂ ∈ [−1, 1]: the rectangle [0, 1] × [−1, 1] of area 2, both
+        // as the zonotope of the identity and as the polytope of its rows.
+        let jet = Bounds {
+            lower: 0.0,
+            upper: 1.0,
+        };
+        let square = Mat::from_fn(2, 2, |i, j| if i == j { 1.0 } else { 0.0 });
+        assert!((zonotope_volume(&square, &[0, 1], &[jet, S]) - 2.0).abs() < 1e-15);
+        let rows = vec![(vec![1.0, 0.0], jet), (vec![0.0, 1.0], S)];
+        assert!((polytope_volume(&rows, 2) - 2.0).abs() < 1e-12);
     }
 
     #[test]
@@ -332,13 +401,13 @@ mod tests {
             (0, 1) | (1, 0) => 0.0,
             _ => 1.0,
         });
-        assert!((zonotope_volume(&a, &[0, 1, 2]) - 12.0).abs() < 1e-14);
+        assert!((zonotope_volume(&a, &[0, 1, 2], &[S; 3]) - 12.0).abs() < 1e-14);
     }
 
     #[test]
     fn repeated_rows_bound_once() {
         // |x| ≤ 1 twice and |y| ≤ 1/2: the rectangle 2 × 1.
-        let rows = vec![vec![1.0, 0.0], vec![1.0, 0.0], vec![0.0, 2.0]];
+        let rows = symmetric(vec![vec![1.0, 0.0], vec![1.0, 0.0], vec![0.0, 2.0]]);
         assert!((polytope_volume(&rows, 2) - 2.0).abs() < 1e-12);
     }
 
@@ -346,12 +415,12 @@ mod tests {
     fn octahedron_volume() {
         // |x ± y ± z| ≤ 1 over the four sign patterns: the octahedron |x|+|y|+|z| ≤ 1 of
         // volume 4/3.
-        let rows = vec![
+        let rows = symmetric(vec![
             vec![1.0, 1.0, 1.0],
             vec![1.0, 1.0, -1.0],
             vec![1.0, -1.0, 1.0],
             vec![-1.0, 1.0, 1.0],
-        ];
+        ]);
         assert!((polytope_volume(&rows, 3) - 4.0 / 3.0).abs() < 1e-12);
     }
 }

@@ -17,7 +17,8 @@
 //! | `deflection_deg` | surface | δcs | deflection_deg / max_deflection_deg |
 //! | `fraction` | throttling engine | throttle D_Th | fraction / max_fraction |
 //!
-//! Each |u| must be ≤ 1: an actuator cannot stick beyond its own limit.
+//! Each u must lie within its output's bounds: an actuator cannot stick beyond its own
+//! limits.
 
 use crate::effectiveness::{Effectiveness, OutputKind};
 use crate::input_error::{Faults, FieldPath, InputErrors};
@@ -56,11 +57,11 @@ pub struct FailureSpec {
 /// What allocation may do with one output.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum OutputState {
-    /// Allocated: any normalized command in [−1, 1].
+    /// Allocated: any normalized command within its bounds.
     Free,
     /// Failed off: held at 0.
     Off,
-    /// Failed stuck: held at this normalized command, |u| ≤ 1.
+    /// Failed stuck: held at this normalized command, within its bounds.
     Stuck { normalized: f64 },
 }
 
@@ -231,7 +232,7 @@ fn resolve_stuck(
         if !faults.finite(|| path.clone(), value) {
             continue;
         }
-        let (limit, unit) = if output.kind == OutputKind::Throttle {
+        let (scale, unit) = if output.kind == OutputKind::Throttle {
             (output.max, "")
         } else {
             (output.max.to_degrees(), "°")
@@ -241,20 +242,25 @@ fn resolve_stuck(
         } else {
             value.to_radians() / output.max
         };
+        let bounds = output.bounds;
         // The slack lets a position stated exactly at the limit survive the degree–radian
         // round trip.
-        if normalized.abs() > 1.0 + SATURATION_SLACK {
+        if normalized < bounds.lower - SATURATION_SLACK
+            || normalized > bounds.upper + SATURATION_SLACK
+        {
             faults.push(
                 path,
                 format!(
-                    "must be within the limit ±{limit}{unit} of `{}`, got {value}",
+                    "must be within the limits [{}{unit}, {}{unit}] of `{}`, got {value}",
+                    bounds.lower * scale,
+                    bounds.upper * scale,
                     output.label()
                 ),
             );
             continue;
         }
         states[position] = OutputState::Stuck {
-            normalized: normalized.clamp(-1.0, 1.0),
+            normalized: normalized.clamp(bounds.lower, bounds.upper),
         };
     }
 }
@@ -272,6 +278,7 @@ mod tests {
             effector: EffectorRef::Engine(0),
             effector_name: effector.into(),
             max,
+            bounds: crate::effectiveness::Bounds::SYMMETRIC,
         }
     }
 

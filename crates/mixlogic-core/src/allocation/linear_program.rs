@@ -1,10 +1,12 @@
 //! The one linear program of allocation,
 //!
-//! maximize λ subject to A_S·u = λ·r, −1 ≤ u ≤ 1, λ ≥ 0,
+//! maximize λ subject to A_S·x = λ·r, l ≤ x ≤ h, λ ≥ 0, with l ≤ 0 ≤ h,
 //!
 //! over the columns S of A. Its optimum λ* says how far along the direction r admissible
 //! commands reach: r is attainable when λ* ≥ 1 (Durham's direct allocation, and the
-//! attainable acceleration along an axis for r = e_j).
+//! attainable acceleration along an axis for r = e_j). The callers pass x = u − u₀, the
+//! command's offset from a reference u₀ inside the box (0, or the previous command under
+//! rate limits), so that x = 0 is feasible; λ* does not depend on the units of the rows.
 //!
 //! Scaling: each equality row j is divided by s_j = max_i |A[j, i]|, and λ is replaced by
 //! μ = λ/c with c = 1 / max_j |r_j / s_j|, so that every coefficient of the scaled rows,
@@ -18,15 +20,12 @@
 //! tableau B⁻¹·M of m × (n + 1) entries, allocated once per solve, with no allocation in the
 //! pivoting loop, and refines the final basic values by an LU solve of the original rows.
 //!
-//! Why not a crate: `microlp` (a maintained pure-Rust simplex, used before) builds a general
-//! model for every solve; on the 6 DOF × 24 output `multi_boost_6dof` fixture it took 100–140
-//! µs per program (attainable maxima of the six axes 743 µs, `direct` 102–111 µs, one core).
-//! The other pure-Rust LP crates found, `simplex` (last release 2020) and `rustplex` (0.x,
-//! "early development" by its README), are general modeling APIs too, with
-//! the same per-model setup. This hand-written simplex does the same programs in about 6 µs
-//! each (`benches/allocation.rs`, medians of three runs on one pinned core: attainable maxima
-//! of the six axes 40 µs instead of 743 µs, `direct` 7 µs instead of 111 µs); `microlp`
-//! stays as a dev-dependency that the tests below compare it with on random programs.
+//! Why not a crate: `microlp` (a maintained pure-Rust simplex) builds a general model for
+//! every solve; `benches/kernels.rs` of this crate times both on the programs of the
+//! shipped fixtures. The other pure-Rust LP crates found, `simplex` (last release 2020) and
+//! `rustplex` (0.x, "early development" by its README), are general modeling APIs too, with
+//! the same per-model setup. `microlp` stays as a dev-dependency that the tests below
+//! compare this solver with on random programs.
 
 use super::AllocationError;
 use super::tolerances::{
@@ -39,17 +38,20 @@ use faer::Mat;
 pub(crate) struct LargestMultiple {
     /// λ*, ≥ 0.
     pub(crate) scale: f64,
-    /// An optimal u, one value per listed column, each within [−1, 1].
+    /// An optimal x, one value per listed column, each within its bounds.
     pub(crate) commands: Vec<f64>,
 }
 
-/// Solves the linear program for the columns `columns` of `matrix` and direction `direction`
-/// (one value per row). A zero direction is unbounded in λ; it is answered λ* = +∞ with
-/// u = 0, which the callers treat as "attained by doing nothing".
+/// Solves the linear program for the columns `columns` of `matrix`, direction `direction`
+/// (one value per row) and bounds `lower` ≤ x ≤ `upper` (one pair per listed column, with
+/// lower ≤ 0 ≤ upper). A zero direction is unbounded in λ; it is answered λ* = +∞ with
+/// x = 0, which the callers treat as "attained by doing nothing".
 pub(crate) fn largest_multiple(
     matrix: &Mat<f64>,
     columns: &[usize],
     direction: &[f64],
+    lower: &[f64],
+    upper: &[f64],
 ) -> Result<LargestMultiple, AllocationError> {
     let zero = LargestMultiple {
         scale: 0.0,
@@ -102,27 +104,24 @@ pub(crate) fn largest_multiple(
     }
     let mut cost = vec![0.0; width];
     cost[k] = 1.0;
-    let mut lower = vec![-1.0; width];
-    let mut upper = vec![1.0; width];
-    lower[k] = 0.0;
-    upper[k] = f64::INFINITY;
+    let mut lower_all = lower[..k].to_vec();
+    let mut upper_all = upper[..k].to_vec();
+    lower_all.push(0.0);
+    upper_all.push(f64::INFINITY);
     let solution = bounded_simplex(
         &BoundedProgram {
             rows: kept.len(),
             coefficients: &coefficients,
             cost: &cost,
-            lower: &lower,
-            upper: &upper,
+            lower: &lower_all,
+            upper: &upper_all,
         },
         &mut SimplexWorkspace::default(),
     )
     .map_err(|failure| AllocationError::LinearProgram(failure.to_string()))?;
     Ok(LargestMultiple {
         scale: solution[k].max(0.0) * multiple_unit,
-        commands: solution[..k]
-            .iter()
-            .map(|value| value.clamp(-1.0, 1.0))
-            .collect(),
+        commands: solution[..k].to_vec(),
     })
 }
 
@@ -542,14 +541,14 @@ mod tests {
     fn two_unit_columns_reach_two_along_their_sum() {
         // A = [[1, 1]]: u₁ + u₂ = λ with |u| ≤ 1 gives λ* = 2.
         let matrix = Mat::from_fn(1, 2, |_, _| 1.0);
-        let optimum = largest_multiple(&matrix, &[0, 1], &[1.0]).unwrap();
+        let optimum = largest_multiple(&matrix, &[0, 1], &[1.0], &[-1.0; 2], &[1.0; 2]).unwrap();
         assert!((optimum.scale - 2.0).abs() < 1e-9, "{optimum:?}");
     }
 
     #[test]
     fn an_axis_nothing_acts_on_is_not_reached() {
         let matrix = Mat::from_fn(2, 1, |row, _| if row == 0 { 1.0 } else { 0.0 });
-        let optimum = largest_multiple(&matrix, &[0], &[0.0, 1.0]).unwrap();
+        let optimum = largest_multiple(&matrix, &[0], &[0.0, 1.0], &[-1.0], &[1.0]).unwrap();
         assert_eq!(optimum.commands, vec![0.0]);
         assert!(optimum.scale.abs() < 1e-15);
     }
@@ -564,7 +563,8 @@ mod tests {
                 if row == column { (row + 1) as f64 } else { 0.0 }
             },
         );
-        let optimum = largest_multiple(&matrix, &[0, 1], &[1e-9, 0.0]).unwrap();
+        let optimum =
+            largest_multiple(&matrix, &[0, 1], &[1e-9, 0.0], &[-1.0; 2], &[1.0; 2]).unwrap();
         assert!((optimum.scale / 1e9 - 1.0).abs() < 1e-9, "{optimum:?}");
     }
 
@@ -572,9 +572,10 @@ mod tests {
     fn a_direction_outside_the_span_is_not_reached() {
         // Two equal columns (1, 1): only multiples of (1, 1) are reached, so (1, 0) gets 0.
         let matrix = Mat::from_fn(2, 2, |_, _| 1.0);
-        let optimum = largest_multiple(&matrix, &[0, 1], &[1.0, 0.0]).unwrap();
+        let optimum =
+            largest_multiple(&matrix, &[0, 1], &[1.0, 0.0], &[-1.0; 2], &[1.0; 2]).unwrap();
         assert!(optimum.scale.abs() < 1e-12, "{optimum:?}");
-        let along = largest_multiple(&matrix, &[0, 1], &[1.0, 1.0]).unwrap();
+        let along = largest_multiple(&matrix, &[0, 1], &[1.0, 1.0], &[-1.0; 2], &[1.0; 2]).unwrap();
         assert!((along.scale - 2.0).abs() < 1e-12, "{along:?}");
     }
 
@@ -610,11 +611,11 @@ mod tests {
     }
 
     /// λ* by `microlp` on the same scaled program, the solver used before this one.
-    fn microlp_scale(matrix: &Mat<f64>, direction: &[f64]) -> f64 {
+    fn microlp_scale(matrix: &Mat<f64>, direction: &[f64], lower: &[f64], upper: &[f64]) -> f64 {
         let (rows, columns) = matrix.shape();
         let mut problem = Problem::new(OptimizationDirection::Maximize);
         let variables: Vec<_> = (0..columns)
-            .map(|_| problem.add_var(0.0, (-1.0, 1.0)))
+            .map(|column| problem.add_var(0.0, (lower[column], upper[column])))
             .collect();
         let multiple = problem.add_var(1.0, (0.0, f64::INFINITY));
         for row in 0..rows {
@@ -637,27 +638,39 @@ mod tests {
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(256))]
 
-        /// On random programs of 1 to 6 rows and up to 24 columns, λ* agrees with `microlp`'s
-        /// and the command meets A·u = λ*·r inside the box.
+        /// On random programs of 1 to 6 rows and up to 24 columns with bounds that contain 0
+        /// (some one-sided, as a jet's), λ* agrees with `microlp`'s and the command meets
+        /// A·x = λ*·r inside the box.
         #[test]
         fn agrees_with_microlp_on_random_programs(
             rows in 1usize..=6,
             extra in 0usize..=18,
             entries in proptest::collection::vec(-1.0f64..1.0, 6 * 24),
             direction in proptest::collection::vec(-2.0f64..2.0, 6),
+            lows in proptest::collection::vec(-1.0f64..0.0, 24),
+            highs in proptest::collection::vec(0.0f64..1.0, 24),
+            one_sided in proptest::collection::vec(0u8..4, 24),
         ) {
             let columns = rows + extra;
             let matrix = Mat::from_fn(rows, columns, |row, column| entries[row * 24 + column]);
             let direction = &direction[..rows];
             prop_assume!(direction.iter().any(|value| value.abs() > 1e-3));
+            // A quarter of the columns push only (lower bound 0).
+            let lower: Vec<f64> = (0..columns)
+                .map(|column| if one_sided[column] == 0 { 0.0 } else { lows[column] })
+                .collect();
+            let upper: Vec<f64> = (0..columns).map(|column| highs[column] + 1e-3).collect();
             let all: Vec<usize> = (0..columns).collect();
-            let optimum = largest_multiple(&matrix, &all, direction).unwrap();
-            let expected = microlp_scale(&matrix, direction);
+            let optimum = largest_multiple(&matrix, &all, direction, &lower, &upper).unwrap();
+            let expected = microlp_scale(&matrix, direction, &lower, &upper);
             prop_assert!(
                 (optimum.scale - expected).abs() <= SOLVER_AGREEMENT * expected.max(1.0),
                 "λ* {} vs microlp {}", optimum.scale, expected
             );
-            prop_assert!(optimum.commands.iter().all(|u| u.abs() <= 1.0));
+            prop_assert!(
+                (0..columns).all(|column| optimum.commands[column] >= lower[column]
+                    && optimum.commands[column] <= upper[column])
+            );
             for row in 0..rows {
                 let achieved: f64 = (0..columns)
                     .map(|column| matrix[(row, column)] * optimum.commands[column])

@@ -1,10 +1,11 @@
 //! Constrained control allocation beyond the linear Kmix of eq. 6.4: allocation inside every
 //! effector limit, attainable accelerations, effector failures and weights.
 //!
-//! Everything works in normalized commands u (u_i = δ_i/δ_i,max, |u_i| ≤ 1, the input of
-//! eq. 6.3), so that the limits are the unit box and A is the normalized effectiveness of
-//! [`crate::effectiveness`]; physical commands δ_i = u_i·δ_i,max (rad or fraction)
-//! are reported beside them.
+//! Everything works in normalized commands u (u_i = δ_i/δ_i,scale, the input of eq. 6.3,
+//! δscale = max(|δmin|, |δmax|)), so that the limits are a box inside [−1, 1]ⁿ
+//! ([`limits`]: position limits, tightened by rate limits) and A is the normalized
+//! effectiveness of [`crate::effectiveness`]; physical commands δ_i = u_i·δ_i,scale (rad or
+//! fraction) are reported beside them.
 //!
 //! The flow: check the request's [`failures::FailureSpec`]s and [`weights::WeightsSpec`]
 //! against an [`Effectiveness`](crate::effectiveness::Effectiveness), prepare an
@@ -17,6 +18,7 @@ pub mod allocator;
 pub mod attainable;
 pub mod direct;
 pub mod failures;
+pub mod limits;
 mod linear_algebra;
 mod linear_program;
 pub mod problem;
@@ -27,7 +29,8 @@ pub mod weights;
 pub mod what_if;
 pub mod wls;
 
-pub use allocator::{Allocation, Allocator, Reconfiguration};
+pub use allocator::{Allocation, Allocator, Reconfiguration, SaturatedOutput, Side};
+pub use limits::{CommandLimits, Setting};
 
 use crate::input_error::{Faults, FieldPath, InputErrors};
 use crate::mixing::MixingOptions;
@@ -40,8 +43,10 @@ use tolerances::{
 pub enum Method {
     /// Kn·d, then every command clipped to its limit: the seed's Kmix (the baseline).
     PseudoInverse,
-    /// The redistributed pseudo-inverse: saturated effectors are fixed at their limit and
-    /// the rest of the demand is re-solved with the others, until none newly saturates.
+    /// The redistributed pseudo-inverse: effectors past a bound are fixed at it and the rest
+    /// of the demand is re-solved with the others, until no command passes a bound. Meets
+    /// what the pseudo-inverse meets and often more, but can stop short of an attainable
+    /// demand (see [`redistributed`]).
     Redistributed,
     /// Weighted least squares with box constraints by an active-set method (Härkegård 2002).
     Wls,
@@ -70,18 +75,42 @@ impl Method {
     }
 }
 
+/// How the γ of a request becomes the γ' weighted least squares uses (see [`wls`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum GammaScaling {
+    /// γ' = γ / (min_j w_v,j · σ_min(A_F·W_u⁻¹))²: γ is a pure number, and on an attainable
+    /// demand the answer differs from the weighted pseudo-inverse's by a relative bias of at
+    /// most 1/γ whatever the vehicle's units.
+    #[default]
+    Dimensionless,
+    /// γ' = γ: QCAT's `wls_alloc` objective exactly, with A the normalized effectiveness.
+    AsGiven,
+}
+
+impl GammaScaling {
+    /// The contract name (`dimensionless`, `as_given`).
+    pub fn name(self) -> &'static str {
+        match self {
+            GammaScaling::Dimensionless => "dimensionless",
+            GammaScaling::AsGiven => "as_given",
+        }
+    }
+}
+
 /// Numerical settings of allocation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AllocationOptions {
     /// Rank decisions and the condition warning of the (reconfigured) pseudo-inverse.
     pub mixing: MixingOptions,
-    /// γ of weighted least squares, dimensionless (see [`wls`]).
+    /// γ of weighted least squares (see [`wls`]).
     pub wls_gamma: f64,
+    /// How γ is scaled into the solver's γ'.
+    pub wls_gamma_scaling: GammaScaling,
     /// Most active-set iterations of weighted least squares.
     pub wls_max_iterations: usize,
-    /// Whether an allocation that misses its demand runs the linear program that decides
-    /// whether the demand was attainable at all (about 0.1 ms on 24 outputs); when false,
-    /// such an allocation reports `attainable: None`.
+    /// Whether every allocation runs the linear program that decides whether its demand is
+    /// attainable (the verdict and λ*); when false, allocations other than `direct` report
+    /// `attainable: None`.
     pub check_attainability: bool,
 }
 
@@ -90,6 +119,7 @@ impl Default for AllocationOptions {
         Self {
             mixing: MixingOptions::default(),
             wls_gamma: DEFAULT_WLS_GAMMA,
+            wls_gamma_scaling: GammaScaling::Dimensionless,
             wls_max_iterations: DEFAULT_WLS_MAX_ITERATIONS,
             check_attainability: true,
         }
@@ -102,6 +132,7 @@ impl AllocationOptions {
     pub fn new(
         mixing: MixingOptions,
         wls_gamma: Option<f64>,
+        wls_gamma_scaling: Option<GammaScaling>,
         wls_max_iterations: Option<u64>,
         check_attainability: Option<bool>,
     ) -> Result<Self, InputErrors> {
@@ -109,6 +140,7 @@ impl AllocationOptions {
         let at = FieldPath::root().key("options");
         let mut options = Self {
             mixing,
+            wls_gamma_scaling: wls_gamma_scaling.unwrap_or_default(),
             check_attainability: check_attainability.unwrap_or(true),
             ..Self::default()
         };
@@ -154,6 +186,17 @@ pub enum AllocationError {
     NoConvergence,
     /// The linear-program solver failed; its message.
     LinearProgram(String),
+    /// A method's command left its box by more than [`tolerances::BOUND_TOLERANCE`]: a
+    /// fault of the method, never clipped away.
+    OutsideLimits {
+        method: Method,
+        /// The output (index into the effectiveness outputs).
+        output: usize,
+        /// The normalized command, and the bounds it left.
+        value: f64,
+        lower: f64,
+        upper: f64,
+    },
 }
 
 impl std::fmt::Display for AllocationError {
@@ -168,7 +211,7 @@ impl std::fmt::Display for AllocationError {
             }
             AllocationError::BadStart { what } => write!(
                 f,
-                "the {what} must have one finite value per output, each within [-1, 1]"
+                "the {what} must have one finite value per output, each within its bounds"
             ),
             AllocationError::NoConvergence => {
                 write!(f, "the singular value decomposition did not converge")
@@ -176,6 +219,17 @@ impl std::fmt::Display for AllocationError {
             AllocationError::LinearProgram(message) => {
                 write!(f, "the linear program failed: {message}")
             }
+            AllocationError::OutsideLimits {
+                method,
+                output,
+                value,
+                lower,
+                upper,
+            } => write!(
+                f,
+                "`{}` commanded output {output} to {value} (normalized), outside its bounds [{lower}, {upper}]",
+                method.name()
+            ),
         }
     }
 }

@@ -3,12 +3,14 @@
 
 use super::attainable::{AttainableVolume, AxisAuthority};
 use super::failures::Failures;
+use super::limits::Setting;
 use super::weights::Weights;
 use super::what_if::{FailureWhatIf, failure_what_if};
-use super::{Allocation, AllocationError, AllocationOptions, Allocator, Method};
+use super::{Allocation, AllocationError, AllocationOptions, Allocator, GammaScaling, Method};
 use crate::effectiveness::{Effectiveness, effectiveness};
-use crate::input_error::InputErrors;
+use crate::input_error::{Faults, FieldPath, InputErrors};
 use crate::mixing::MixingError;
+use crate::tolerances::SATURATION_SLACK;
 use crate::{Adjustments, MixingProblem, ProblemSpec};
 
 /// An allocation request as stated, not yet checked.
@@ -20,11 +22,31 @@ pub struct AllocationSpec {
     pub method: Method,
     /// γ of weighted least squares; `None`: the default.
     pub wls_gamma: Option<f64>,
+    /// How γ is scaled; `None`: dimensionless.
+    pub wls_gamma_scaling: Option<GammaScaling>,
     /// Most active-set iterations of weighted least squares; `None`: the default.
     pub wls_max_iterations: Option<u64>,
-    /// Whether the attainable accelerations are computed (and a missed demand is checked
-    /// for attainability); `None`: yes.
-    pub attainable: Option<bool>,
+    /// Whether the attainable set is described and every demand gets the attainability
+    /// verdict; `None`: yes.
+    pub check_attainability: Option<bool>,
+    /// The preferred command u_p per output, rad or fraction; `None`: 0.
+    pub preferred: Option<Vec<f64>>,
+    /// The commands before the first demand, per output, rad or fraction (with
+    /// `rate_limits` and `dt`).
+    pub previous: Option<Vec<f64>>,
+    /// The largest change of each output per second, rad/s or fraction/s.
+    pub rate_limits: Option<Vec<f64>>,
+    /// The time between consecutive commands, s.
+    pub dt: Option<f64>,
+}
+
+/// Checked rate limits, normalized.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RateLimits {
+    /// The commands before the first demand, per output, normalized.
+    pub previous: Vec<f64>,
+    /// rate·dt per output, normalized.
+    pub step: Vec<f64>,
 }
 
 /// A checked allocation request.
@@ -36,6 +58,10 @@ pub struct AllocationProblem {
     /// The allocation settings; `check_attainability` also decides whether the attainable
     /// accelerations are computed.
     pub options: AllocationOptions,
+    /// u_p per output, normalized (0 by default).
+    pub preferred: Vec<f64>,
+    /// The rate limits; `None`: position limits only.
+    pub rate_limits: Option<RateLimits>,
 }
 
 impl AllocationProblem {
@@ -50,22 +76,176 @@ impl AllocationProblem {
         let options = AllocationOptions::new(
             mixing_options,
             spec.wls_gamma,
+            spec.wls_gamma_scaling,
             spec.wls_max_iterations,
-            spec.attainable,
+            spec.check_attainability,
         );
-        match (problem, options) {
-            (Ok(problem), Ok(options)) => Ok(Self {
+        let commands = problem.as_ref().ok().map(|problem| {
+            let effectiveness = effectiveness(&problem.vehicle, problem.dofs);
+            check_commands(
+                &effectiveness,
+                spec.preferred.as_deref(),
+                spec.previous.as_deref(),
+                spec.rate_limits.as_deref(),
+                spec.dt,
+            )
+        });
+        match (problem, options, commands) {
+            (Ok(problem), Ok(options), Some(Ok((preferred, rate_limits)))) => Ok(Self {
                 problem,
                 method: spec.method,
                 options,
+                preferred,
+                rate_limits,
             }),
-            (problem, options) => Err([problem.err(), options.err()]
-                .into_iter()
-                .flatten()
-                .flatten()
-                .collect()),
+            (problem, options, commands) => {
+                Err(
+                    [problem.err(), options.err(), commands.and_then(Result::err)]
+                        .into_iter()
+                        .flatten()
+                        .flatten()
+                        .collect(),
+                )
+            }
         }
     }
+}
+
+/// One normalized command per output from `values` (physical, one per output) at `at`,
+/// each within its output's limits (by [`SATURATION_SLACK`]).
+fn normalized_commands(
+    faults: &mut Faults,
+    at: FieldPath,
+    effectiveness: &Effectiveness,
+    values: &[f64],
+) -> Option<Vec<f64>> {
+    let outputs = &effectiveness.outputs;
+    if values.len() != outputs.len() {
+        faults.push(
+            at,
+            format!(
+                "has {} values; it has one per output ({}, in the order of the answer's `outputs`)",
+                values.len(),
+                outputs.len()
+            ),
+        );
+        return None;
+    }
+    let mut normalized = Vec::with_capacity(values.len());
+    let mut ok = true;
+    for (index, (value, output)) in values.iter().zip(outputs).enumerate() {
+        let path = at.clone().index(index);
+        if !faults.finite(|| path.clone(), *value) {
+            ok = false;
+            continue;
+        }
+        let u = value / output.max;
+        let bounds = output.bounds;
+        if u < bounds.lower - SATURATION_SLACK || u > bounds.upper + SATURATION_SLACK {
+            faults.push(
+                path,
+                format!(
+                    "must lie within the limits [{}, {}] {} of `{}`, got {value}",
+                    output.min_command(),
+                    output.max_command(),
+                    output.kind.unit(),
+                    output.label()
+                ),
+            );
+            ok = false;
+            continue;
+        }
+        normalized.push(u.clamp(bounds.lower, bounds.upper));
+    }
+    ok.then_some(normalized)
+}
+
+/// Checks the preferred command and the rate limits against the outputs; faults at
+/// `u_preferred`, `previous`, `rate_limits` and `dt`.
+fn check_commands(
+    effectiveness: &Effectiveness,
+    preferred: Option<&[f64]>,
+    previous: Option<&[f64]>,
+    rates: Option<&[f64]>,
+    dt: Option<f64>,
+) -> Result<(Vec<f64>, Option<RateLimits>), InputErrors> {
+    let mut faults = Faults::default();
+    let root = FieldPath::root();
+    let n = effectiveness.outputs.len();
+    let preferred = match preferred {
+        None => Some(vec![0.0; n]),
+        Some(values) => normalized_commands(
+            &mut faults,
+            root.clone().key("u_preferred"),
+            effectiveness,
+            values,
+        ),
+    };
+    let rate_limits = match (previous, rates, dt) {
+        (None, None, None) => None,
+        (previous, rates, dt) => {
+            let previous = match previous {
+                None => {
+                    faults.push(
+                        root.clone().key("previous"),
+                        "is required with `rate_limits` and `dt`: the commands the rates start from",
+                    );
+                    None
+                }
+                Some(values) => normalized_commands(
+                    &mut faults,
+                    root.clone().key("previous"),
+                    effectiveness,
+                    values,
+                ),
+            };
+            let dt = match dt {
+                None => {
+                    faults.push(
+                        root.clone().key("dt"),
+                        "is required with `previous` and `rate_limits`: the time step, s",
+                    );
+                    None
+                }
+                Some(dt) => faults.positive(|| root.clone().key("dt"), dt).then_some(dt),
+            };
+            let rates = match rates {
+                None => {
+                    faults.push(
+                        root.clone().key("rate_limits"),
+                        "is required with `previous` and `dt`: the largest change per second of each output",
+                    );
+                    None
+                }
+                Some(values) if values.len() != n => {
+                    faults.push(
+                        root.clone().key("rate_limits"),
+                        format!("has {} values; it has one per output ({n})", values.len()),
+                    );
+                    None
+                }
+                Some(values) => {
+                    let ok = values.iter().enumerate().fold(true, |ok, (index, rate)| {
+                        faults.positive(|| root.clone().key("rate_limits").index(index), *rate)
+                            && ok
+                    });
+                    ok.then_some(values)
+                }
+            };
+            match (previous, rates, dt) {
+                (Some(previous), Some(rates), Some(dt)) => Some(RateLimits {
+                    previous,
+                    step: rates
+                        .iter()
+                        .zip(&effectiveness.outputs)
+                        .map(|(rate, output)| rate * dt / output.max)
+                        .collect(),
+                }),
+                _ => None,
+            }
+        }
+    };
+    faults.finish(|| (preferred.unwrap_or_default(), rate_limits))
 }
 
 /// The attainable accelerations of the free effectors.
@@ -122,16 +302,32 @@ fn adjustments(problem: &MixingProblem) -> (Effectiveness, Adjustments) {
 }
 
 /// Allocates every demand of `problem` by its method, with the attainable accelerations
-/// unless it opted out.
+/// unless it opted out. Under rate limits the demands are consecutive frames dt apart: the
+/// first starts from `previous`, each later one from the answer before it.
 pub fn allocate(problem: &AllocationProblem) -> Result<AllocationReport, AllocateError> {
     let (effectiveness, Adjustments { failures, weights }) = adjustments(&problem.problem);
     let allocator = Allocator::new(effectiveness, &failures, &weights, &problem.options)?;
-    let allocations = problem
-        .problem
-        .demands
-        .iter()
-        .map(|demand| allocator.allocate(problem.method, demand))
-        .collect::<Result<Vec<_>, _>>()?;
+    let position = allocator.position_setting().limits.clone();
+    let mut setting = Setting {
+        preferred: problem.preferred.clone(),
+        ..allocator.position_setting().clone()
+    };
+    let mut previous = problem
+        .rate_limits
+        .as_ref()
+        .map(|rates| rates.previous.clone());
+    let mut allocations = Vec::with_capacity(problem.problem.demands.len());
+    for demand in &problem.problem.demands {
+        if let (Some(rates), Some(previous)) = (&problem.rate_limits, &previous) {
+            setting.limits = position.rate_limited(previous, &rates.step);
+            setting.reference.clone_from(previous);
+        }
+        let allocation = allocator.allocate_in(problem.method, demand, &setting)?;
+        if previous.is_some() {
+            previous = Some(allocation.normalized.clone());
+        }
+        allocations.push(allocation);
+    }
     let attainable = if problem.options.check_attainability {
         Some(Attainable {
             axes: allocator.attainable_maxima()?,

@@ -5,20 +5,27 @@
 //! [`SATURATION_SLACK`]: crate::tolerances::SATURATION_SLACK
 //! [`default_rank_tolerance`]: crate::tolerances::default_rank_tolerance
 
-/// A demand counts as attainable when the largest multiple λ of it that admissible commands
-/// reach (the direct-allocation linear program) is at least `1 − this`: λ·d then lies within
-/// this·‖d‖ of d, the same relative miss as [`ATTAINED_RELATIVE_ERROR`]. It covers the linear
-/// program's own feasibility tolerance (about 1e-7 on scaled rows) with a margin.
-pub const ATTAINABLE_SCALE_SLACK: f64 = 1e-5;
+/// The attainability verdict, one for every method: a demand counts as attainable when the
+/// largest multiple λ* of its direction that admissible commands reach (the direct-allocation
+/// linear program, [`super::linear_program`]) is at least `1 − this`. λ* is a pure number,
+/// the same in any unit system, so the verdict does not depend on the DOFs' units. It covers
+/// the linear program's own tolerances (about 1e-9 on rows scaled to 1) with a margin; a
+/// demand outside the attainable set by more than this share of its length along its own
+/// direction is refused.
+pub const ATTAINABLE_SCALE_SLACK: f64 = 1e-7;
 
-/// A method's answer proves its demand attainable, without a linear program, when its
-/// relative demand error ‖A·u − d‖₂ / ‖d‖₂ is at most this. It admits weighted least
-/// squares' Tikhonov bias (1/γ = 1e-6 relative with every output free, a few times that
-/// once some saturate), so that a met demand never pays for the linear program.
-pub const ATTAINED_RELATIVE_ERROR: f64 = 1e-5;
+/// Every method's raw command is checked against its box before the answer is assembled:
+/// beyond a bound by more than this (in normalized commands, a share of δscale), it is a
+/// fault of the method ([`super::AllocationError::OutsideLimits`]); within it, rounding,
+/// and the command is set onto the bound. Equal to [`SATURATION_SLACK`], the slack by which
+/// redistribution decides that a command exceeds a bound.
+///
+/// [`SATURATION_SLACK`]: crate::tolerances::SATURATION_SLACK
+pub const BOUND_TOLERANCE: f64 = crate::tolerances::SATURATION_SLACK;
 
 /// Default weight γ of the demand error against the effector effort in weighted least
-/// squares (Härkegård 2002 uses 1e6). Here γ is dimensionless (see [`super::wls`]).
+/// squares (Härkegård 2002 uses 1e6). By default γ is made dimensionless (see
+/// [`super::wls`]).
 pub const DEFAULT_WLS_GAMMA: f64 = 1e6;
 
 /// Accepted range of γ: below 1 effort is not dominated by demand error; above 1e12 the
@@ -32,10 +39,15 @@ pub const DEFAULT_WLS_MAX_ITERATIONS: usize = 100;
 /// Largest accepted iteration limit of weighted least squares.
 pub const MAX_WLS_ITERATIONS: usize = 10_000;
 
-/// A Lagrange multiplier of an active bound counts as negative (so the bound is dropped)
-/// only below `−this · ‖b‖₂ · max column norm of the stacked matrix`, the scale of A_lsᵀ·b;
-/// the slack keeps rounding from cycling a bound in and out.
-pub const WLS_MULTIPLIER_RELATIVE: f64 = 1e-12;
+/// Optimality of weighted least squares (the KKT conditions of [`super::wls`]): with
+/// q = A_lsᵀ·(b_ls − A_ls·u), each free output needs |q_i| ≤ this · s_i and each output at a
+/// bound a multiplier of the right sign, ∓q_i ≤ this · s_i, where
+/// s_i = Σ_j |A_ls[j, i]|·(|b_ls[j]| + Σ_k |A_ls[j, k]·u_k|) is the size of the terms whose
+/// sum q_i is, the scale of its rounding error (about ε·s_i per operation). A relative
+/// 1e-11 sits a few hundred roundings above ε·s_i, so that rounding never cycles a bound,
+/// and far below any multiplier that matters: the effort term's share of s_i is 1/√γ'
+/// even when the demand is far outside the attainable set.
+pub const WLS_KKT_RELATIVE: f64 = 1e-11;
 
 /// Accepted range of an effector or DOF weight. A ratio of up to 1e12 between weights is
 /// more than any allocation needs and keeps the scaling A·W^(−1/2) from making A

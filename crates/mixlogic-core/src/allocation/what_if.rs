@@ -28,12 +28,18 @@ pub struct FailureCase {
     /// σmax/σmin of A on the effectors left (scaled by the effector weights); `None` when
     /// σmin is 0 or fewer outputs than DOFs are left.
     pub condition_number: Option<f64>,
-    /// Per DOF (canonical order) the linear limit 1/max_i |Kn_w[i, j]| after the failure;
-    /// `None` when rank-deficient (no Kmix exists).
+    /// Per DOF (canonical order) the linear limit of a positive demand after the failure
+    /// (1/max_i |Kn_w[i, j]| for symmetric limits); `None` when rank-deficient (no Kmix
+    /// exists).
     pub max_demand: Option<Vec<f64>>,
+    /// Per DOF the linear limit of a negative demand; `None` when rank-deficient.
+    pub max_demand_negative: Option<Vec<f64>>,
     /// max_demand / the intact vehicle's, per DOF; `None` when rank-deficient.
     pub max_demand_ratio: Option<Vec<f64>>,
-    /// The smallest of `max_demand_ratio`, 0 when rank-deficient.
+    /// max_demand_negative / the intact vehicle's, per DOF; `None` when rank-deficient.
+    pub max_demand_negative_ratio: Option<Vec<f64>>,
+    /// The smallest of both ratios over every DOF (a ratio 0/0 of a sign the intact vehicle
+    /// cannot serve either counts as 1), 0 when rank-deficient.
     pub worst_ratio: f64,
     /// An orthonormal basis of the directions no effector left reaches; empty at full rank.
     pub unreachable: Vec<Direction>,
@@ -46,6 +52,8 @@ pub struct FailureCase {
 pub struct FailureWhatIf {
     /// Per DOF the intact vehicle's max_demand.
     pub intact_max_demand: Vec<f64>,
+    /// Per DOF the intact vehicle's max_demand_negative.
+    pub intact_max_demand_negative: Vec<f64>,
     pub cases: Vec<FailureCase>,
 }
 
@@ -65,6 +73,18 @@ pub fn failure_what_if(
         options,
     )?;
     let intact_max_demand = intact.diagnostics.max_demand;
+    let intact_max_demand_negative = intact.diagnostics.max_demand_negative;
+    let ratios = |after: &[f64], before: &[f64]| -> Vec<f64> {
+        after
+            .iter()
+            .zip(before)
+            .map(
+                |(after, before)| {
+                    if *before == 0.0 { 1.0 } else { after / before }
+                },
+            )
+            .collect()
+    };
     let mut names: Vec<&str> = Vec::new();
     for output in &effectiveness.outputs {
         if !names.contains(&&*output.effector_name) {
@@ -97,19 +117,24 @@ pub fn failure_what_if(
         let case = match reconfigure(effectiveness, &failures, weights, options) {
             Ok(reconfiguration) => {
                 let diagnostics = reconfiguration.diagnostics;
-                let ratio: Vec<f64> = diagnostics
-                    .max_demand
-                    .iter()
-                    .zip(&intact_max_demand)
-                    .map(|(after, before)| after / before)
-                    .collect();
+                let ratio = ratios(&diagnostics.max_demand, &intact_max_demand);
+                let negative_ratio = ratios(
+                    &diagnostics.max_demand_negative,
+                    &intact_max_demand_negative,
+                );
                 FailureCase {
                     effectors,
                     rank: diagnostics.rank.rank,
                     condition_number: Some(diagnostics.condition_number),
-                    worst_ratio: ratio.iter().copied().fold(f64::INFINITY, f64::min),
+                    worst_ratio: ratio
+                        .iter()
+                        .chain(&negative_ratio)
+                        .copied()
+                        .fold(f64::INFINITY, f64::min),
                     max_demand: Some(diagnostics.max_demand),
+                    max_demand_negative: Some(diagnostics.max_demand_negative),
                     max_demand_ratio: Some(ratio),
+                    max_demand_negative_ratio: Some(negative_ratio),
                     unreachable: Vec::new(),
                     unreachable_described: Vec::new(),
                 }
@@ -122,7 +147,9 @@ pub fn failure_what_if(
                 rank: report.rank,
                 condition_number: report.condition_number,
                 max_demand: None,
+                max_demand_negative: None,
                 max_demand_ratio: None,
+                max_demand_negative_ratio: None,
                 worst_ratio: 0.0,
                 unreachable_described: unreachable.iter().map(Direction::describe).collect(),
                 unreachable,
@@ -134,6 +161,7 @@ pub fn failure_what_if(
     cases.sort_by(worst_first);
     Ok(FailureWhatIf {
         intact_max_demand,
+        intact_max_demand_negative,
         cases,
     })
 }

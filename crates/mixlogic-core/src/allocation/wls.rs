@@ -1,36 +1,54 @@
 //! Weighted least-squares allocation with box constraints, by the active-set method of
 //! Härkegård, "Efficient active set algorithms for solving constrained least squares
-//! problems in aircraft control allocation" (CDC 2002), QCAT's `wls_alloc`:
+//! problems in aircraft control allocation" (CDC 2002), QCAT's `wls_alloc`.
 //!
-//! min over −1 ≤ u ≤ 1 of ‖W_u(u − u_p)‖² + γ'·‖W_v(A·u − d)‖²,
+//! # The objective
 //!
-//! rewritten as the least-squares problem min ‖A_ls·u − b_ls‖ with
-//! A_ls = [√γ'·W_v·A; W_u] and b_ls = [√γ'·W_v·d; W_u·u_p], over the free outputs (failed
-//! ones are held and their effect moved into d). W_u = W^(1/2) holds the effector weights,
-//! W_v the DOF weights, u_p the preferred command (0 by default).
+//! Over the free outputs F (failed ones are held and their effect moved into d), in
+//! normalized commands u (see [`super::limits`]):
 //!
-//! γ is made dimensionless: the rows of A mix units (rad/s² and length/s²) and their scale
-//! varies by orders of magnitude between vehicles, so a fixed γ would let effort compete
-//! with demand error on a weak vehicle. With γ' = γ / (min_j w_v,j · σ_min(A_F·W_u⁻¹))², the
-//! solution of an attainable demand whose commands stay inside the limits differs from the
-//! weighted pseudo-inverse's by a relative Tikhonov bias of at most 1/γ (1e-6 by default).
+//! min over lower ≤ u ≤ upper of ‖W_u(u − u_p)‖² + γ'·‖W_v(A_F·u − r)‖²,
 //!
-//! Each iteration solves the equality-constrained problem on the free set: with f free
-//! outputs it is a least-squares problem of m + f rows and f columns, which
-//! the private `regularized_step` turns into the minimum-norm solution of an m × (m + f) system and
-//! solves by a Householder QR of m columns (never the normal equations, whose condition
-//! number would be squared). On `multi_boost_6dof` (m = 6, f ≤ 24) that is about 2·30·36
-//! flops per iteration instead of the 2·30·576 of a QR of the stacked matrix, and with no
-//! allocation in the loop; the iterates are those of the stacked QR up to rounding. With the
-//! cold start of [`Allocator::wls`] the benchmark's saturating demand takes 14 µs (median of three
-//! runs) instead of 70 µs before (one run), on one core without the attainability check. A step that
-//! leaves the box is cut at the first bound, which joins the working set; at a feasible
-//! optimum of the working set, the bound with the most negative Lagrange multiplier leaves
-//! it, and when none is negative the solution is optimal.
+//! with r = d − disturbance, W_u = diag(√w_i) the effector weights (w_i per output, default 1),
+//! W_v = diag(w_v,j) the DOF weights (default 1), u_p the preferred command (QCAT's `ud`,
+//! default 0) and the box of position limits, tightened by rate limits. It is the
+//! least-squares problem min ‖A_ls·u − b_ls‖ with A_ls = [√γ'·W_v·A_F; W_u] and
+//! b_ls = [√γ'·W_v·r; W_u·u_p].
+//!
+//! γ' is the request's γ itself with [`GammaScaling::AsGiven`](super::GammaScaling::AsGiven) (QCAT's objective exactly,
+//! B = A_F and commands normalized), or by default ([`GammaScaling::Dimensionless`](super::GammaScaling::Dimensionless))
+//! γ' = γ / (min_j w_v,j · σ_min(A_F·W_u⁻¹))²: the rows of A mix units (rad/s² and length/s²)
+//! and their scale varies by orders of magnitude between vehicles, so a fixed γ would let
+//! effort compete with demand error on a weak vehicle; scaled, the solution of an attainable
+//! demand whose commands stay inside the limits differs from the weighted pseudo-inverse's
+//! by a relative Tikhonov bias of at most 1/γ (1e-6 by default).
+//!
+//! # The iteration
+//!
+//! Each iteration solves the equality-constrained problem on the working set's free
+//! outputs: with f of them it is a least-squares problem of m + f rows and f columns, which
+//! the private `regularized_step` turns into the minimum-norm solution of an m × (m + f)
+//! system and solves by a Householder QR of m columns (never the normal equations, whose
+//! condition number would be squared), with no allocation in the loop. A step that leaves
+//! the box is cut at the first bound it meets (ratio test), which joins the working set; no
+//! command is ever clipped.
+//!
+//! # The termination test (the KKT conditions)
+//!
+//! With q = A_lsᵀ·(b_ls − A_ls·u) (minus half the gradient) and the scale
+//! s_i = Σ_j |A_ls[j, i]|·(|b_ls[j]| + Σ_k |A_ls[j, k]·u_k|) of the terms whose sum q_i is,
+//! u is optimal when every free output has |q_i| ≤ τ·s_i and every output at a bound a
+//! multiplier of the right sign: q_i ≥ −τ·s_i at its upper bound, q_i ≤ τ·s_i at its lower
+//! one, τ = [`WLS_KKT_RELATIVE`]. After a full step the bound of most negative relative
+//! multiplier leaves the working set; when none is negative and the free gradient is below
+//! τ the iteration stops with `converged: true`, otherwise it steps again (a refinement on
+//! the same working set). The answer reports the final max over i of the violation / s_i
+//! as `kkt_residual`; when the iteration limit comes first, `converged` is false.
 
-use super::allocator::Progress;
-use super::linear_algebra::{StepWorkspace, norm, regularized_step};
-use super::tolerances::WLS_MULTIPLIER_RELATIVE;
+use super::allocator::SolverOutcome;
+use super::limits::Setting;
+use super::linear_algebra::{StepWorkspace, regularized_step};
+use super::tolerances::WLS_KKT_RELATIVE;
 use super::{Allocation, AllocationError, Allocator, Method};
 use crate::tolerances::SATURATION_SLACK;
 
@@ -39,50 +57,144 @@ use crate::tolerances::SATURATION_SLACK;
 pub enum ActiveBound {
     /// Not in the working set.
     Free,
-    /// Held at u = −1.
+    /// Held at its lower bound.
     Lower,
-    /// Held at u = +1.
+    /// Held at its upper bound.
     Upper,
 }
 
 /// A start for weighted least squares: normally the previous demand's final iterate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WlsWarmStart {
-    /// u per output (values of failed outputs are ignored); clipped to [−1, 1] and set to
+    /// u per output (values of failed outputs are ignored); projected onto the box and set to
     /// the bound of every active output before use.
     pub normalized: Vec<f64>,
     /// The working set, one entry per output (entries of failed outputs are ignored).
     pub active: Vec<ActiveBound>,
 }
 
+/// The stacked problem A_ls, b_ls of one call, column by column over the free outputs.
+struct Stacked<'a> {
+    m: usize,
+    /// √γ'·W_v·A_F, m values per free output.
+    demand_part: &'a [f64],
+    /// diag(W_u) per free output.
+    effort: &'a [f64],
+    /// √γ'·W_v·r.
+    b_demand: &'a [f64],
+    /// W_u·u_p per free output.
+    b_effort: &'a [f64],
+}
+
+impl Stacked<'_> {
+    /// The relative KKT violation of `u` with working set `active` and the residual
+    /// (`residual_demand`, `residual_effort`) = b_ls − A_ls·u: per output its violation / s_i,
+    /// and the most negative relative multiplier of an output at a bound (with that output).
+    fn kkt(
+        &self,
+        u: &[f64],
+        active: &[ActiveBound],
+        fixed: &[bool],
+        residual_demand: &[f64],
+        residual_effort: &[f64],
+    ) -> Kkt {
+        let m = self.m;
+        // t_j = |b_d,j| + Σ_k |G_jk·u_k|, the size of residual_demand[j]'s terms.
+        let mut sizes: Vec<f64> = self.b_demand.iter().map(|b| b.abs()).collect();
+        for (position, value) in u.iter().enumerate() {
+            let column = &self.demand_part[position * m..(position + 1) * m];
+            for (size, g) in sizes.iter_mut().zip(column) {
+                *size += (g * value).abs();
+            }
+        }
+        let mut kkt = Kkt {
+            free_violation: 0.0,
+            bound_violation: 0.0,
+            most_negative: None,
+        };
+        for (position, &bound) in active.iter().enumerate() {
+            if fixed[position] {
+                continue;
+            }
+            let column = &self.demand_part[position * m..(position + 1) * m];
+            let effort = self.effort[position];
+            let q: f64 = column
+                .iter()
+                .zip(residual_demand)
+                .map(|(g, r)| g * r)
+                .sum::<f64>()
+                + effort * residual_effort[position];
+            let scale: f64 = column
+                .iter()
+                .zip(&sizes)
+                .map(|(g, t)| g.abs() * t)
+                .sum::<f64>()
+                + effort * (self.b_effort[position].abs() + (effort * u[position]).abs());
+            if scale == 0.0 {
+                continue;
+            }
+            let relative = q / scale;
+            match bound {
+                ActiveBound::Free => {
+                    kkt.free_violation = kkt.free_violation.max(relative.abs());
+                }
+                ActiveBound::Upper | ActiveBound::Lower => {
+                    let multiplier = if bound == ActiveBound::Upper {
+                        relative
+                    } else {
+                        -relative
+                    };
+                    kkt.bound_violation = kkt.bound_violation.max(-multiplier);
+                    if kkt
+                        .most_negative
+                        .is_none_or(|(_, least)| multiplier < least)
+                    {
+                        kkt.most_negative = Some((position, multiplier));
+                    }
+                }
+            }
+        }
+        kkt
+    }
+}
+
+/// The KKT state of an iterate, relative to each gradient entry's scale.
+struct Kkt {
+    /// max |q_i| / s_i over the free outputs.
+    free_violation: f64,
+    /// max over outputs at a bound of the wrong-sign part of their multiplier / s_i.
+    bound_violation: f64,
+    /// The output at a bound with the least relative multiplier, and that multiplier.
+    most_negative: Option<(usize, f64)>,
+}
+
+impl Kkt {
+    fn residual(&self) -> f64 {
+        self.free_violation.max(self.bound_violation)
+    }
+}
+
 impl Allocator {
-    /// Weighted least-squares allocation of `demand`. `preferred` (u_p per output, within
-    /// [−1, 1]) defaults to 0. `warm_start` defaults to the clipped pseudo-inverse
-    /// u = clip(Kn_w·(d − disturbance), −1, 1) with the outputs it saturates (beyond
-    /// 1 + [`SATURATION_SLACK`]) in the working set at their bound: any admissible start with a
-    /// consistent working set reaches the same optimum (the problem is strictly convex), and
-    /// this one is near it (on the saturating `multi_boost_6dof` demand of the benchmark,
-    /// 15 instead of 28 iterations from u = 0 with an empty working set). At
-    /// most `options.wls_max_iterations` iterations; when they run out the last iterate,
-    /// always admissible, is answered with `converged: false`.
+    /// Weighted least-squares allocation of `demand` within `setting` (its box, and its
+    /// preferred command u_p). `warm_start` defaults to the clipped minimum-effort exact
+    /// command u = clip(u_p + Kn_w·(r − A_F·u_p)) with the outputs it puts beyond a bound (by
+    /// more than [`SATURATION_SLACK`]) in the working set at that bound: any admissible start
+    /// with a consistent working set reaches the same optimum (the problem is strictly
+    /// convex), and this one is near it. At most `options.wls_max_iterations` iterations; when
+    /// they run out before the KKT conditions hold, the last iterate, always admissible, is
+    /// answered with `converged: false`.
     pub fn wls(
         &self,
         demand: &[f64],
-        preferred: Option<&[f64]>,
+        setting: &Setting,
         warm_start: Option<&WlsWarmStart>,
     ) -> Result<Allocation, AllocationError> {
+        self.check_setting(setting)?;
         let remaining = self.remaining_demand(demand)?;
         let n = self.effectiveness.outputs.len();
         let free = &self.free;
         let k = free.len();
         let m = remaining.len();
-        if let Some(preferred) = preferred
-            && (preferred.len() != n || preferred.iter().any(|u| !u.is_finite() || u.abs() > 1.0))
-        {
-            return Err(AllocationError::BadStart {
-                what: "preferred command",
-            });
-        }
         if let Some(start) = warm_start
             && (start.normalized.len() != n
                 || start.active.len() != n
@@ -90,6 +202,10 @@ impl Allocator {
         {
             return Err(AllocationError::BadStart { what: "warm start" });
         }
+        let lower: Vec<f64> = free.iter().map(|&i| setting.limits.lower[i]).collect();
+        let upper: Vec<f64> = free.iter().map(|&i| setting.limits.upper[i]).collect();
+        // Outputs whose box is a point are fixed there: no multiplier sign applies.
+        let fixed: Vec<bool> = lower.iter().zip(&upper).map(|(l, h)| l >= h).collect();
 
         // A_ls = [G; D] with G = √γ'·W_v·A_F (m × k, column by column) and D = diag(W_u)
         // on the free outputs; b_ls = [b_d; b_u].
@@ -112,32 +228,50 @@ impl Allocator {
         let b_effort: Vec<f64> = free
             .iter()
             .zip(&effort)
-            .map(|(&column, w)| w * preferred.map_or(0.0, |p| p[column]))
+            .map(|(&column, w)| w * setting.preferred[column])
             .collect();
+        let stacked = Stacked {
+            m,
+            demand_part: &demand_part,
+            effort: &effort,
+            b_demand: &b_demand,
+            b_effort: &b_effort,
+        };
 
         let mut u = vec![0.0; k];
         let mut active = vec![ActiveBound::Free; k];
+        let at_bound = |position: usize, bound: ActiveBound| match bound {
+            ActiveBound::Free => None,
+            ActiveBound::Lower => Some(lower[position]),
+            ActiveBound::Upper => Some(upper[position]),
+        };
         if let Some(start) = warm_start {
             for (position, &column) in free.iter().enumerate() {
                 active[position] = start.active[column];
-                u[position] = match active[position] {
-                    ActiveBound::Free => start.normalized[column].clamp(-1.0, 1.0),
-                    ActiveBound::Lower => -1.0,
-                    ActiveBound::Upper => 1.0,
-                };
+                u[position] = at_bound(position, active[position]).unwrap_or_else(|| {
+                    start.normalized[column].clamp(lower[position], upper[position])
+                });
             }
         } else {
-            // Cold start: the clipped pseudo-inverse, its saturated outputs in the working set.
-            let kn = &self.reconfiguration.normalized;
-            for (position, &column) in free.iter().enumerate() {
-                let linear: f64 = (0..m).map(|j| kn[(column, j)] * remaining[j]).sum();
-                (u[position], active[position]) = if linear > 1.0 + SATURATION_SLACK {
-                    (1.0, ActiveBound::Upper)
-                } else if linear < -1.0 - SATURATION_SLACK {
-                    (-1.0, ActiveBound::Lower)
+            // Cold start: the clipped exact command, its outputs past a bound in the working set.
+            let linear = self.linear_commands_about(&remaining, &setting.preferred);
+            for (position, &value) in linear.iter().enumerate() {
+                (u[position], active[position]) = if value > upper[position] + SATURATION_SLACK {
+                    (upper[position], ActiveBound::Upper)
+                } else if value < lower[position] - SATURATION_SLACK {
+                    (lower[position], ActiveBound::Lower)
                 } else {
-                    (linear.clamp(-1.0, 1.0), ActiveBound::Free)
+                    (
+                        value.clamp(lower[position], upper[position]),
+                        ActiveBound::Free,
+                    )
                 };
+            }
+        }
+        for position in 0..k {
+            if fixed[position] {
+                active[position] = ActiveBound::Lower;
+                u[position] = lower[position];
             }
         }
         // Residual r = b_ls − A_ls·u, demand rows and effort rows.
@@ -155,18 +289,6 @@ impl Allocator {
                 }
             };
         update_residual(&u, &mut residual_demand, &mut residual_effort);
-        let largest_column = (0..k)
-            .map(|position| {
-                (demand_part[position * m..(position + 1) * m]
-                    .iter()
-                    .map(|x| x * x)
-                    .sum::<f64>()
-                    + effort[position] * effort[position])
-                    .sqrt()
-            })
-            .fold(0.0, f64::max);
-        let b_norm = (norm(&b_demand).powi(2) + norm(&b_effort).powi(2)).sqrt();
-        let multiplier_floor = -WLS_MULTIPLIER_RELATIVE * largest_column * b_norm;
 
         // Buffers of the loop, sized once.
         let mut working: Vec<usize> = Vec::with_capacity(k);
@@ -176,7 +298,7 @@ impl Allocator {
         let mut workspace = StepWorkspace::default();
 
         let mut iterations = 0;
-        let mut converged = false;
+        let mut optimal = false;
         while iterations < self.options.wls_max_iterations {
             iterations += 1;
             working.clear();
@@ -203,78 +325,53 @@ impl Allocator {
                     step[position] = z / effort[position];
                 }
             }
-            let leaves = working
-                .iter()
-                .any(|&position| (u[position] + step[position]).abs() > 1.0 + SATURATION_SLACK);
-            let fraction = if leaves {
-                // Cut the step at the first bound it meets; that bound joins the working set.
-                let (blocking, fraction) = working
-                    .iter()
-                    .filter(|&&position| step[position] != 0.0)
-                    .map(|&position| {
-                        let bound = step[position].signum();
-                        (position, ((bound - u[position]) / step[position]).max(0.0))
-                    })
-                    .fold((working[0], f64::INFINITY), |best, candidate| {
-                        if candidate.1 < best.1 {
-                            candidate
-                        } else {
-                            best
-                        }
-                    });
-                active[blocking] = if step[blocking] > 0.0 {
-                    ActiveBound::Upper
-                } else {
-                    ActiveBound::Lower
-                };
-                fraction.min(1.0)
-            } else {
-                1.0
-            };
+            // Ratio test: the largest fraction α ≤ 1 of the step that stays in the box; the
+            // output that limits it (the first bound met) joins the working set at that bound.
+            let mut fraction = 1.0;
+            let mut blocking: Option<(usize, ActiveBound)> = None;
             for &position in &working {
-                u[position] = (u[position] + fraction * step[position]).clamp(-1.0, 1.0);
-            }
-            for (position, bound) in active.iter().enumerate() {
-                match bound {
-                    ActiveBound::Lower => u[position] = -1.0,
-                    ActiveBound::Upper => u[position] = 1.0,
-                    ActiveBound::Free => {}
+                let p = step[position];
+                let (bound, side) = if p > 0.0 {
+                    (upper[position], ActiveBound::Upper)
+                } else if p < 0.0 {
+                    (lower[position], ActiveBound::Lower)
+                } else {
+                    continue;
+                };
+                let ratio = ((bound - u[position]) / p).max(0.0);
+                if ratio < fraction {
+                    fraction = ratio;
+                    blocking = Some((position, side));
                 }
+            }
+            for &position in &working {
+                u[position] += fraction * step[position];
+            }
+            if let Some((position, side)) = blocking {
+                active[position] = side;
+                u[position] = at_bound(position, side).unwrap_or(u[position]);
             }
             update_residual(&u, &mut residual_demand, &mut residual_effort);
-            if leaves {
+            if blocking.is_some() {
                 continue;
             }
-            // Multipliers μ_i = ±(A_lsᵀ·r)_i, + at an upper bound and − at a lower one.
-            let most_negative = (0..k)
-                .filter_map(|position| {
-                    let sign = match active[position] {
-                        ActiveBound::Free => return None,
-                        ActiveBound::Upper => 1.0,
-                        ActiveBound::Lower => -1.0,
-                    };
-                    let gradient: f64 = demand_part[position * m..(position + 1) * m]
-                        .iter()
-                        .zip(&residual_demand)
-                        .map(|(g, r)| g * r)
-                        .sum::<f64>()
-                        + effort[position] * residual_effort[position];
-                    Some((position, sign * gradient))
-                })
-                .fold(None, |best: Option<(usize, f64)>, candidate| match best {
-                    Some(best) if best.1 <= candidate.1 => Some(best),
-                    _ => Some(candidate),
-                });
-            match most_negative {
-                Some((position, multiplier)) if multiplier < multiplier_floor => {
+            let kkt = stacked.kkt(&u, &active, &fixed, &residual_demand, &residual_effort);
+            match kkt.most_negative {
+                Some((position, multiplier)) if multiplier < -WLS_KKT_RELATIVE => {
                     active[position] = ActiveBound::Free;
                 }
+                _ if kkt.free_violation > WLS_KKT_RELATIVE => {
+                    // Rounding left a gradient on the free set: step again from here.
+                }
                 _ => {
-                    converged = true;
+                    optimal = true;
                     break;
                 }
             }
         }
+        let kkt = stacked
+            .kkt(&u, &active, &fixed, &residual_demand, &residual_effort)
+            .residual();
 
         let mut start = WlsWarmStart {
             normalized: vec![0.0; n],
@@ -287,11 +384,12 @@ impl Allocator {
         self.answer(
             Method::Wls,
             demand,
+            setting,
             &u,
-            Progress {
+            SolverOutcome {
                 iterations,
-                converged,
-                attainable: None,
+                converged: optimal && kkt <= WLS_KKT_RELATIVE,
+                kkt_residual: Some(kkt),
                 demand_scale: None,
                 warm_start: Some(start),
             },
