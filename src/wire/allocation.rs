@@ -77,8 +77,9 @@ pub struct AllocationDocument {
     /// iteration limit before its optimality conditions held (the commands are then its
     /// last admissible iterate).
     pub converged: bool,
-    /// `wls` only: the largest violation of its optimality (KKT) conditions, relative to
-    /// the scale of each gradient entry; at most 1e-11 when converged.
+    /// `wls` only: the largest violation of its optimality (KKT) conditions, each relative
+    /// to the size of the terms its gradient entry sums; about 1e-14 (64 ε) on
+    /// well-conditioned problems, at most 1e-8 when converged.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub kkt_residual: Option<f64>,
     /// The attainability verdict, the same for every method: whether some admissible

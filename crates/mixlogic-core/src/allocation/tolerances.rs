@@ -40,14 +40,30 @@ pub const DEFAULT_WLS_MAX_ITERATIONS: usize = 100;
 pub const MAX_WLS_ITERATIONS: usize = 10_000;
 
 /// Optimality of weighted least squares (the KKT conditions of [`super::wls`]): with
-/// q = A_lsᵀ·(b_ls − A_ls·u), each free output needs |q_i| ≤ this · s_i and each output at a
-/// bound a multiplier of the right sign, ∓q_i ≤ this · s_i, where
+/// q = A_lsᵀ·(b_ls − A_ls·u), each free output needs |q_i| ≤ τ · s_i and each output at a
+/// bound a multiplier of the right sign, ∓q_i ≤ τ · s_i, where
 /// s_i = Σ_j |A_ls[j, i]|·(|b_ls[j]| + Σ_k |A_ls[j, k]·u_k|) is the size of the terms whose
-/// sum q_i is, the scale of its rounding error (about ε·s_i per operation). A relative
-/// 1e-11 sits a few hundred roundings above ε·s_i, so that rounding never cycles a bound,
-/// and far below any multiplier that matters: the effort term's share of s_i is 1/√γ'
-/// even when the demand is far outside the attainable set.
-pub const WLS_KKT_RELATIVE: f64 = 1e-11;
+/// sum q_i is: computing q_i from u rounds it by a few ε·s_i. τ is this, 64·ε, unless the
+/// free gradient cannot get that small (then see [`WLS_FLOOR_MARGIN`]). Far outside the
+/// attainable set with γ' near 1e10, a multiplier that matters (an effort term of order 1)
+/// is about 1e-13·s_i: well above 64·ε.
+pub const WLS_KKT_RELATIVE: f64 = 64.0 * f64::EPSILON;
+
+/// Refinement of weighted least squares: after a full step the solver steps again on the
+/// same working set while each step shrinks the free gradient (relative to s_i) below this
+/// share of the one before; once it does not, the gradient has reached the rounding floor
+/// of this problem's conditioning.
+pub const WLS_REFINEMENT_GAIN: f64 = 0.5;
+
+/// Where the free gradient's floor g lies above [`WLS_KKT_RELATIVE`], the multipliers are
+/// known no better than g, and a multiplier counts as negative only below −this·g (so that
+/// rounding never cycles a bound in and out).
+pub const WLS_FLOOR_MARGIN: f64 = 4.0;
+
+/// The largest rounding floor of the free gradient (relative to s_i) at which weighted least
+/// squares still reports `converged: true`; above it the iterate is reported as
+/// not converged.
+pub const WLS_FREE_GRADIENT_LIMIT: f64 = 1e-8;
 
 /// Accepted range of an effector or DOF weight. A ratio of up to 1e12 between weights is
 /// more than any allocation needs and keeps the scaling A·W^(−1/2) from making A

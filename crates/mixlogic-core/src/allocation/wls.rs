@@ -36,19 +36,27 @@
 //! # The termination test (the KKT conditions)
 //!
 //! With q = A_lsᵀ·(b_ls − A_ls·u) (minus half the gradient) and the scale
-//! s_i = Σ_j |A_ls[j, i]|·(|b_ls[j]| + Σ_k |A_ls[j, k]·u_k|) of the terms whose sum q_i is,
-//! u is optimal when every free output has |q_i| ≤ τ·s_i and every output at a bound a
-//! multiplier of the right sign: q_i ≥ −τ·s_i at its upper bound, q_i ≤ τ·s_i at its lower
-//! one, τ = [`WLS_KKT_RELATIVE`]. After a full step the bound of most negative relative
-//! multiplier leaves the working set; when none is negative and the free gradient is below
-//! τ the iteration stops with `converged: true`, otherwise it steps again (a refinement on
-//! the same working set). The answer reports the final max over i of the violation / s_i
-//! as `kkt_residual`; when the iteration limit comes first, `converged` is false.
+//! s_i = Σ_j |A_ls[j, i]|·(|b_ls[j]| + Σ_k |A_ls[j, k]·u_k|) of the terms whose sum q_i is
+//! (computing q_i rounds it by a few ε·s_i), u is optimal when every free output has
+//! |q_i| ≤ τ·s_i and every output at a bound a multiplier of the right sign: q_i ≥ −τ·s_i at
+//! its upper bound, q_i ≤ τ·s_i at its lower one.
+//!
+//! After a full step (one the box did not cut), the solver steps again on the same working
+//! set while that halves the free gradient g = max over free i of |q_i|/s_i
+//! ([`WLS_REFINEMENT_GAIN`]): a refinement, until g ≤ [`WLS_KKT_RELATIVE`] (64·ε) or g stops
+//! shrinking (the rounding floor of this problem's conditioning). Then
+//! τ = max([`WLS_KKT_RELATIVE`], [`WLS_FLOOR_MARGIN`]·g): the bound of most negative
+//! relative multiplier below −τ leaves the working set; when none does, the iteration stops,
+//! with `converged: true` when g ≤ [`WLS_FREE_GRADIENT_LIMIT`]. The answer reports
+//! max over i of the violation / s_i as `kkt_residual`; when the iteration limit comes first,
+//! `converged` is false.
 
 use super::allocator::SolverOutcome;
 use super::limits::Setting;
 use super::linear_algebra::{StepWorkspace, regularized_step};
-use super::tolerances::WLS_KKT_RELATIVE;
+use super::tolerances::{
+    WLS_FLOOR_MARGIN, WLS_FREE_GRADIENT_LIMIT, WLS_KKT_RELATIVE, WLS_REFINEMENT_GAIN,
+};
 use super::{Allocation, AllocationError, Allocator, Method};
 use crate::tolerances::SATURATION_SLACK;
 
@@ -299,6 +307,10 @@ impl Allocator {
 
         let mut iterations = 0;
         let mut optimal = false;
+        // The free gradient after the last full step on this working set (+∞ after a change).
+        let mut previous_free_violation = f64::INFINITY;
+        // The tolerance the final multipliers met.
+        let mut precision = WLS_KKT_RELATIVE;
         while iterations < self.options.wls_max_iterations {
             iterations += 1;
             working.clear();
@@ -353,18 +365,28 @@ impl Allocator {
             }
             update_residual(&u, &mut residual_demand, &mut residual_effort);
             if blocking.is_some() {
+                previous_free_violation = f64::INFINITY;
                 continue;
             }
             let kkt = stacked.kkt(&u, &active, &fixed, &residual_demand, &residual_effort);
+            // Refine on the same working set while each step still halves the free
+            // gradient; where it no longer does, that gradient is the precision this problem
+            // allows, and the multipliers are judged against it.
+            let refining = kkt.free_violation > WLS_KKT_RELATIVE
+                && kkt.free_violation < WLS_REFINEMENT_GAIN * previous_free_violation;
+            previous_free_violation = kkt.free_violation;
+            if refining {
+                continue;
+            }
+            let tolerance = WLS_KKT_RELATIVE.max(WLS_FLOOR_MARGIN * kkt.free_violation);
             match kkt.most_negative {
-                Some((position, multiplier)) if multiplier < -WLS_KKT_RELATIVE => {
+                Some((position, multiplier)) if multiplier < -tolerance => {
                     active[position] = ActiveBound::Free;
-                }
-                _ if kkt.free_violation > WLS_KKT_RELATIVE => {
-                    // Rounding left a gradient on the free set: step again from here.
+                    previous_free_violation = f64::INFINITY;
                 }
                 _ => {
-                    optimal = true;
+                    optimal = kkt.free_violation <= WLS_FREE_GRADIENT_LIMIT;
+                    precision = tolerance;
                     break;
                 }
             }
@@ -388,7 +410,7 @@ impl Allocator {
             &u,
             SolverOutcome {
                 iterations,
-                converged: optimal && kkt <= WLS_KKT_RELATIVE,
+                converged: optimal && kkt <= precision,
                 kkt_residual: Some(kkt),
                 demand_scale: None,
                 warm_start: Some(start),
