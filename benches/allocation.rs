@@ -18,7 +18,6 @@ use mixlogic_core::allocation::problem::AllocationProblem;
 use mixlogic_core::allocation::weights::Weights;
 use mixlogic_core::allocation::what_if::failure_what_if;
 use mixlogic_core::allocation::{AllocationOptions, Allocator, Method, Setting};
-use mixlogic_core::effectiveness::effectiveness;
 use serde_json::{Value, json};
 use std::hint::black_box;
 
@@ -43,7 +42,7 @@ fn problem(asymmetric: bool) -> AllocationProblem {
 }
 
 fn allocator(problem: &AllocationProblem, options: &AllocationOptions) -> Allocator {
-    let effectiveness = effectiveness(&problem.problem.vehicle, problem.problem.dofs);
+    let effectiveness = problem.problem.plant.effectiveness(problem.problem.dofs);
     let failures = Failures::none(&effectiveness);
     let weights = Weights::uniform(&effectiveness);
     Allocator::new(effectiveness, &failures, &weights, options).expect("full rank")
@@ -113,7 +112,7 @@ fn multi_boost(criterion: &mut Criterion) {
         });
     }
     let problem = problem(false);
-    let effectiveness = effectiveness(&problem.problem.vehicle, problem.problem.dofs);
+    let effectiveness = problem.problem.plant.effectiveness(problem.problem.dofs);
     let failures = Failures::none(&effectiveness);
     let weights = Weights::uniform(&effectiveness);
     criterion.bench_function("what-if single failures (9 engines)", |bencher| {

@@ -8,7 +8,6 @@ use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use mixlogic::cache::CachedResult;
 use mixlogic::wire::parse::{Checkable, parse_problem, parse_well_formed};
 use mixlogic::wire::request::MixingRequest;
-use mixlogic_core::effectiveness::effectiveness;
 use mixlogic_core::mixing::mix;
 use mixlogic_core::{MixingProblem, ProblemSpec, compute};
 use std::hint::black_box;
@@ -56,9 +55,9 @@ fn compute_stages(c: &mut Criterion) {
     {
         let problem = parse_problem::<MixingRequest>(&bytes).expect("fixture parses");
         group.bench_function(format!("{name}/effectiveness"), |b| {
-            b.iter(|| effectiveness(black_box(&problem.vehicle), problem.dofs))
+            b.iter(|| black_box(&problem.plant).effectiveness(problem.dofs))
         });
-        let built = effectiveness(&problem.vehicle, problem.dofs);
+        let built = problem.plant.effectiveness(problem.dofs);
         group.bench_function(format!("{name}/mix"), |b| {
             b.iter_batched(
                 || built.clone(),

@@ -42,7 +42,7 @@ fn problem(name: &str) -> MixingProblem {
 
 fn fixture_effectiveness(name: &str) -> Effectiveness {
     let problem = problem(name);
-    effectiveness(&problem.vehicle, problem.dofs)
+    problem.plant.effectiveness(problem.dofs)
 }
 
 fn allocator(effectiveness: Effectiveness) -> Allocator {
@@ -264,6 +264,7 @@ fn constructed(dofs: &[Dof], columns: &[&[f64]]) -> Effectiveness {
             effector_name: format!("S{i}").into(),
             max: 10f64.to_radians(),
             bounds: Bounds::SYMMETRIC,
+            unit: None,
         })
         .collect();
     Effectiveness {

@@ -31,9 +31,7 @@ use mixlogic_core::allocation::{
     Allocation, AllocationOptions, Allocator, GammaScaling, Method, Setting,
 };
 use mixlogic_core::dof::{Dof, DofSet};
-use mixlogic_core::effectiveness::{
-    Bounds, Effectiveness, EffectorRef, Output, OutputKind, effectiveness,
-};
+use mixlogic_core::effectiveness::{Bounds, Effectiveness, EffectorRef, Output, OutputKind};
 use serde_json::{Value, json};
 
 /// Our objective may exceed that of Clarabel's answer by at most this, relative to it: at
@@ -82,7 +80,7 @@ fn allocator_of(effectiveness: Effectiveness, options: &AllocationOptions) -> Al
 /// The cases of a checked request: one per demand, the settings of `allocate` (rate limits
 /// from `previous` for every demand, not chained, so each case stands alone).
 fn cases_of(label: &str, problem: &AllocationProblem) -> Vec<Case> {
-    let effectiveness = effectiveness(&problem.problem.vehicle, problem.problem.dofs);
+    let effectiveness = problem.problem.plant.effectiveness(problem.problem.dofs);
     let allocator = allocator_of(effectiveness, &problem.options);
     let position = allocator.position_setting().clone();
     let setting = match &problem.rate_limits {
@@ -114,7 +112,7 @@ fn cases_of(label: &str, problem: &AllocationProblem) -> Vec<Case> {
 /// `factor` times its linear limit, and every axis at once.
 fn far_demands(fixture: &str, factors: &[f64]) -> Vec<Vec<f64>> {
     let problem = checked(fixture, json!({}));
-    let effectiveness = effectiveness(&problem.problem.vehicle, problem.problem.dofs);
+    let effectiveness = problem.problem.plant.effectiveness(problem.problem.dofs);
     let allocator = allocator_of(effectiveness, &AllocationOptions::default());
     let limits = &allocator.reconfiguration().diagnostics.max_demand;
     let m = limits.len();
@@ -163,6 +161,7 @@ fn ill_conditioned(gamma: f64, scaling: GammaScaling) -> Allocator {
             } else {
                 Bounds::SYMMETRIC
             },
+            unit: None,
         })
         .collect();
     let effectiveness = Effectiveness {
@@ -245,7 +244,7 @@ fn hard_cases() -> Vec<Case> {
     // over 0.5 s.
     let problem = checked("multi_boost_6dof", json!({}));
     let plain = allocator_of(
-        effectiveness(&problem.problem.vehicle, problem.problem.dofs),
+        problem.problem.plant.effectiveness(problem.problem.dofs),
         &AllocationOptions::default(),
     );
     let outputs = &plain.effectiveness().outputs;

@@ -66,7 +66,17 @@ fn arrays_are_replaced_and_null_deletes() {
         ],
     );
     let batch = batch(&request).unwrap();
-    assert_eq!(batch.problem(0).unwrap().vehicle.engines().len(), 1);
+    assert_eq!(
+        batch
+            .problem(0)
+            .unwrap()
+            .plant
+            .vehicle()
+            .expect("a vehicle")
+            .engines()
+            .len(),
+        1
+    );
     let faults = batch.problem(1).unwrap_err();
     assert_eq!(
         faults[0].path.to_string(),
@@ -74,8 +84,23 @@ fn arrays_are_replaced_and_null_deletes() {
         "{faults:?}"
     );
     let without_surfaces = batch.problem(2).unwrap();
-    assert!(without_surfaces.vehicle.surfaces().is_empty());
-    assert!(without_surfaces.vehicle.spec().aero.is_none());
+    assert!(
+        without_surfaces
+            .plant
+            .vehicle()
+            .expect("a vehicle")
+            .surfaces()
+            .is_empty()
+    );
+    assert!(
+        without_surfaces
+            .plant
+            .vehicle()
+            .expect("a vehicle")
+            .spec()
+            .aero
+            .is_none()
+    );
 }
 
 #[test]

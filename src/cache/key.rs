@@ -216,7 +216,7 @@ mod tests {
         // encoding or METHOD_VERSION, and then on purpose.
         assert_eq!(
             key(BASE).to_string(),
-            "d18af343eb3b7b0a4fad597ffe2d6b51702f9114fbc31a371c0e3be0a7b47277"
+            "4c8f294379abe65f594e370af3dbc345aa44b74d56d31631df5541897c130a58"
         );
     }
 

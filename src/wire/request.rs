@@ -8,6 +8,7 @@ use mixlogic_core::allocation::problem::{AllocationSpec, WhatIfSpec};
 use mixlogic_core::allocation::weights::WeightsSpec;
 use mixlogic_core::allocation::{GammaScaling, Method};
 use mixlogic_core::dof::Dof;
+use mixlogic_core::plant::{GivenEffectivenessSpec, GivenOutputSpec};
 use mixlogic_core::vehicle::{
     AeroSpec, EngineSpec, GimbalSpec, InertiaSpec, SurfaceSpec, VehicleSpec,
 };
@@ -57,9 +58,13 @@ pub struct MixingRequest {
     pub title: Option<String>,
     /// 1 to 6 of roll, pitch, yaw, ax, ay, az, no duplicates, any order.
     pub dofs: Vec<DofName>,
-    /// The vehicle: mass properties, effectors and flight condition.
-    #[serde(deserialize_with = "object")]
-    pub vehicle: VehicleDocument,
+    /// The vehicle: mass properties, effectors and flight condition; or, instead of it,
+    /// `effectiveness`.
+    #[serde(default, deserialize_with = "optional_object")]
+    pub vehicle: Option<VehicleDocument>,
+    /// An effectiveness matrix stated directly, instead of `vehicle`.
+    #[serde(default, deserialize_with = "optional_object")]
+    pub effectiveness: Option<EffectivenessDocument>,
     /// Numerical settings.
     #[serde(default, deserialize_with = "optional_object")]
     pub options: Option<OptionsDocument>,
@@ -79,9 +84,13 @@ pub struct MixingRequest {
 pub struct SaturationRequest {
     /// 1 to 6 of roll, pitch, yaw, ax, ay, az, no duplicates, any order.
     pub dofs: Vec<DofName>,
-    /// The vehicle: mass properties, effectors and flight condition.
-    #[serde(deserialize_with = "object")]
-    pub vehicle: VehicleDocument,
+    /// The vehicle: mass properties, effectors and flight condition; or, instead of it,
+    /// `effectiveness`.
+    #[serde(default, deserialize_with = "optional_object")]
+    pub vehicle: Option<VehicleDocument>,
+    /// An effectiveness matrix stated directly, instead of `vehicle`.
+    #[serde(default, deserialize_with = "optional_object")]
+    pub effectiveness: Option<EffectivenessDocument>,
     /// Numerical settings.
     #[serde(default, deserialize_with = "optional_object")]
     pub options: Option<OptionsDocument>,
@@ -103,9 +112,13 @@ pub struct SaturationRequest {
 pub struct AllocateRequest {
     /// 1 to 6 of roll, pitch, yaw, ax, ay, az, no duplicates, any order.
     pub dofs: Vec<DofName>,
-    /// The vehicle: mass properties, effectors and flight condition.
-    #[serde(deserialize_with = "object")]
-    pub vehicle: VehicleDocument,
+    /// The vehicle: mass properties, effectors and flight condition; or, instead of it,
+    /// `effectiveness`.
+    #[serde(default, deserialize_with = "optional_object")]
+    pub vehicle: Option<VehicleDocument>,
+    /// An effectiveness matrix stated directly, instead of `vehicle`.
+    #[serde(default, deserialize_with = "optional_object")]
+    pub effectiveness: Option<EffectivenessDocument>,
     /// How demands become commands (default `pseudo_inverse`).
     #[serde(default)]
     pub method: MethodName,
@@ -144,9 +157,13 @@ pub struct AllocateRequest {
 pub struct FailureWhatIfRequest {
     /// 1 to 6 of roll, pitch, yaw, ax, ay, az, no duplicates, any order.
     pub dofs: Vec<DofName>,
-    /// The vehicle: mass properties, effectors and flight condition.
-    #[serde(deserialize_with = "object")]
-    pub vehicle: VehicleDocument,
+    /// The vehicle: mass properties, effectors and flight condition; or, instead of it,
+    /// `effectiveness`.
+    #[serde(default, deserialize_with = "optional_object")]
+    pub vehicle: Option<VehicleDocument>,
+    /// An effectiveness matrix stated directly, instead of `vehicle`.
+    #[serde(default, deserialize_with = "optional_object")]
+    pub effectiveness: Option<EffectivenessDocument>,
     /// Numerical settings and weights.
     #[serde(default, deserialize_with = "optional_object")]
     pub options: Option<OptionsDocument>,
@@ -206,6 +223,8 @@ pub enum FailureDocument {
         deflection_deg: Option<f64>,
         /// Throttle command: the thrust variation as a fraction of nominal thrust.
         fraction: Option<f64>,
+        /// The command of an output of a stated `effectiveness`, in its unit.
+        command: Option<f64>,
     },
 }
 
@@ -222,6 +241,7 @@ impl From<FailureDocument> for FailureSpec {
                 yaw_deg,
                 deflection_deg,
                 fraction,
+                command,
             } => FailureSpec {
                 effector,
                 mode: FailureModeSpec::Stuck(StuckPositionSpec {
@@ -229,6 +249,7 @@ impl From<FailureDocument> for FailureSpec {
                     yaw_deg,
                     deflection_deg,
                     fraction,
+                    command,
                 }),
             },
         }
@@ -403,6 +424,52 @@ pub struct VehicleDocument {
     /// Aerodynamic control surfaces (default none).
     #[serde(default, deserialize_with = "objects")]
     pub surfaces: Vec<SurfaceDocument>,
+}
+
+/// An effectiveness matrix B stated directly (from an aircraft model, a multicopter mixer,
+/// a published test case), instead of a vehicle. Outputs are normalized by
+/// max(|min|, |max|), so that for outputs from 0 to 1 Kmix is the plain pseudo-inverse of B.
+#[derive(Debug, Clone, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct EffectivenessDocument {
+    /// B: one row per DOF in the order of the request's `dofs`, one column per output;
+    /// accelerations (rad/s² for rotations, length/s² for translations) per unit of output.
+    pub matrix: Vec<Vec<f64>>,
+    /// One per column of `matrix`, 1 to 256.
+    #[serde(deserialize_with = "objects")]
+    pub outputs: Vec<GivenOutputDocument>,
+}
+
+/// One output of a stated effectiveness matrix.
+#[derive(Debug, Clone, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GivenOutputDocument {
+    /// Unique among the outputs: the name failures and effector weights use.
+    pub name: String,
+    /// The lowest command, in `unit`, ≤ 0 (0 for a rotor or a jet that only pushes).
+    pub min: f64,
+    /// The highest command, in `unit`, ≥ 0 and > min.
+    pub max: f64,
+    /// The output's unit, free text (default `unit`).
+    pub unit: Option<String>,
+}
+
+impl From<EffectivenessDocument> for GivenEffectivenessSpec {
+    fn from(document: EffectivenessDocument) -> Self {
+        GivenEffectivenessSpec {
+            matrix: document.matrix,
+            outputs: document
+                .outputs
+                .into_iter()
+                .map(|output| GivenOutputSpec {
+                    name: output.name,
+                    min: output.min,
+                    max: output.max,
+                    unit: output.unit,
+                })
+                .collect(),
+        }
+    }
 }
 
 /// Moments (> 0) and products (default 0) of inertia about the CG, mass·length². The matrix
@@ -622,7 +689,8 @@ impl From<MixingRequest> for ProblemSpec {
             name: request.name,
             title: request.title,
             dofs: request.dofs.into_iter().map(Dof::from).collect(),
-            vehicle: request.vehicle.into(),
+            vehicle: request.vehicle.map(VehicleSpec::from),
+            effectiveness: request.effectiveness.map(GivenEffectivenessSpec::from),
             options,
             demands: request.demands,
             failures: request
@@ -641,6 +709,7 @@ impl From<SaturationRequest> for ProblemSpec {
         let SaturationRequest {
             dofs,
             vehicle,
+            effectiveness,
             options,
             demands,
             failures,
@@ -650,6 +719,7 @@ impl From<SaturationRequest> for ProblemSpec {
             title: None,
             dofs,
             vehicle,
+            effectiveness,
             options,
             demands,
             failures,
@@ -665,6 +735,7 @@ impl From<FailureWhatIfRequest> for WhatIfSpec {
         let FailureWhatIfRequest {
             dofs,
             vehicle,
+            effectiveness,
             options,
             pairs,
         } = request;
@@ -673,6 +744,7 @@ impl From<FailureWhatIfRequest> for WhatIfSpec {
             title: None,
             dofs,
             vehicle,
+            effectiveness,
             options,
             demands: Vec::new(),
             failures: Vec::new(),
@@ -687,6 +759,7 @@ impl From<AllocateRequest> for AllocationSpec {
         let AllocateRequest {
             dofs,
             vehicle,
+            effectiveness,
             method,
             demands,
             options,
@@ -717,6 +790,7 @@ impl From<AllocateRequest> for AllocationSpec {
             title: None,
             dofs,
             vehicle,
+            effectiveness,
             options: Some(options),
             demands,
             failures,

@@ -86,8 +86,10 @@ pub struct OutputDocument {
     /// `normalized_matrix` times max(|min|, max).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub min: Option<f64>,
-    /// `rad` (gimbals, surfaces) or `fraction` (throttles, of nominal thrust).
-    pub unit: &'static str,
+    /// `rad` (gimbals, surfaces), `fraction` (throttles, of nominal thrust), or a stated
+    /// output's own unit.
+    #[schema(value_type = String)]
+    pub unit: std::borrow::Cow<'static, str>,
     /// Present and true when the output's effector failed: it is out of the allocation and
     /// its row of every matrix is exactly 0.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
@@ -148,7 +150,7 @@ impl ReconfigurationDocument {
             effector_weights: outputs
                 .iter()
                 .zip(weights.effector_weights())
-                .map(|(output, weight)| (output.effector_name.to_string(), weight))
+                .map(|(output, weight)| (output.effector_name.to_string(), *weight))
                 .collect(),
             dof_weights: per_dof(mixing.dofs(), weights.dof_weights().iter().copied()),
         }
@@ -345,7 +347,10 @@ impl OutputDocument {
                 kind: output.kind.name(),
                 max: output.max_command(),
                 min: (!output.bounds.is_symmetric()).then(|| output.min_command()),
-                unit: output.kind.unit(),
+                unit: match &output.unit {
+                    Some(unit) => unit.to_string().into(),
+                    None => output.kind.unit().into(),
+                },
                 failed: reconfiguration.is_some_and(|r| r.states[index].is_failed()),
             })
             .collect()

@@ -12,6 +12,7 @@ use crate::allocation::failures::{Failures, OutputState};
 use crate::allocation::weights::Weights;
 use crate::dof::{Dof, DofSet};
 use crate::mixing::MixingOptions;
+use crate::plant::{GivenEffectiveness, GivenOutputSpec, Plant};
 use crate::vehicle::{AeroSpec, EngineSpec, GimbalSpec, InertiaSpec, SurfaceSpec, VehicleSpec};
 use crate::{Adjustments, MixingProblem};
 
@@ -69,7 +70,7 @@ impl Encoder<'_> {
             name,
             title,
             dofs,
-            vehicle,
+            plant,
             options,
             demands,
             adjustments,
@@ -77,7 +78,16 @@ impl Encoder<'_> {
         self.text(name);
         self.text(title);
         self.dofs(*dofs);
-        self.vehicle(vehicle.spec());
+        match plant {
+            Plant::Vehicle(vehicle) => {
+                self.tag(0);
+                self.vehicle(vehicle.spec());
+            }
+            Plant::Given(given) => {
+                self.tag(1);
+                self.given(given);
+            }
+        }
         self.options(options);
         self.length(demands.len());
         for demand in demands {
@@ -114,8 +124,13 @@ impl Encoder<'_> {
     }
 
     fn weights(&mut self, weights: &Weights) {
-        let Weights { effort_sqrt, dof } = weights;
-        self.numbers(effort_sqrt);
+        // √w follows from w.
+        let Weights {
+            effort,
+            effort_sqrt: _,
+            dof,
+        } = weights;
+        self.numbers(effort);
         self.numbers(dof);
     }
 
@@ -218,6 +233,30 @@ impl Encoder<'_> {
         self.optional_number(
             throttle_max_fraction.map(|max| throttle_min_fraction.unwrap_or(-max)),
         );
+    }
+
+    /// A stated matrix: per output its name, limits, unit and column (canonical DOF order;
+    /// the DOFs themselves are encoded before).
+    fn given(&mut self, given: &GivenEffectiveness) {
+        self.length(given.outputs().len());
+        for (output, column) in given.outputs().iter().zip(given.columns()) {
+            let GivenOutputSpec {
+                name,
+                min,
+                max,
+                unit,
+            } = output;
+            self.text(name);
+            self.numbers(&[*min, *max]);
+            match unit {
+                None => self.tag(0),
+                Some(unit) => {
+                    self.tag(1);
+                    self.text(unit);
+                }
+            }
+            self.numbers(column);
+        }
     }
 
     fn surface(&mut self, surface: &SurfaceSpec) {

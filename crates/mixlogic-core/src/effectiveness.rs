@@ -26,6 +26,8 @@ pub enum OutputKind {
     Throttle,
     /// Deflection δcs of an aerosurface, rad.
     Surface,
+    /// An output of an effectiveness matrix stated directly, in its own unit.
+    Given,
 }
 
 impl OutputKind {
@@ -37,13 +39,16 @@ impl OutputKind {
             OutputKind::SingleGimbal => "single_gimbal",
             OutputKind::Throttle => "throttle",
             OutputKind::Surface => "surface",
+            OutputKind::Given => "given",
         }
     }
 
-    /// Unit of the command and of its limit.
+    /// Unit of the command and of its limit (a given output's own unit is on its
+    /// [`Output`]).
     pub fn unit(self) -> &'static str {
         match self {
             OutputKind::Throttle => "fraction",
+            OutputKind::Given => "unit",
             _ => "rad",
         }
     }
@@ -56,6 +61,8 @@ pub enum EffectorRef {
     Engine(usize),
     /// Index into the vehicle's surfaces.
     Surface(usize),
+    /// Index into the outputs of a stated effectiveness matrix.
+    Given(usize),
 }
 
 /// The bounds of one normalized command u = δ/δscale: lower ≤ u ≤ upper, lower < upper,
@@ -110,9 +117,16 @@ pub struct Output {
     pub max: f64,
     /// The normalized bounds [δmin/δscale, δmax/δscale].
     pub bounds: Bounds,
+    /// The unit of an output of a stated matrix; `None`: its kind's.
+    pub unit: Option<Arc<str>>,
 }
 
 impl Output {
+    /// The command's unit.
+    pub fn unit(&self) -> &str {
+        self.unit.as_deref().unwrap_or(self.kind.unit())
+    }
+
     /// The physical lower limit δmin, in the command's unit.
     pub fn min_command(&self) -> f64 {
         self.bounds.lower * self.max
@@ -130,7 +144,9 @@ impl Output {
     /// it.
     pub fn label(&self) -> OutputLabel {
         let number = match self.effector {
-            EffectorRef::Engine(index) | EffectorRef::Surface(index) => index + 1,
+            EffectorRef::Engine(index)
+            | EffectorRef::Surface(index)
+            | EffectorRef::Given(index) => index + 1,
         };
         OutputLabel {
             kind: self.kind,
@@ -163,6 +179,7 @@ impl fmt::Display for OutputLabel {
                 "Control Surface: {number} {} Deflection (radians)",
                 self.effector_name
             ),
+            OutputKind::Given => write!(f, "{}", self.effector_name),
         }
     }
 }
@@ -362,6 +379,7 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
         effector_name: Arc::clone(&spec.engines[index].name),
         max,
         bounds,
+        unit: None,
     };
 
     for (index, max_pitch_rad, _) in double_gimbals() {
@@ -411,6 +429,7 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
                     effector_name: Arc::clone(&surface.name),
                     max: max_rad,
                     bounds,
+                    unit: None,
                 },
                 Column {
                     moment: [

@@ -14,6 +14,7 @@ pub mod format;
 mod householder;
 pub mod input_error;
 pub mod mixing;
+pub mod plant;
 mod problem;
 pub mod saturation;
 mod small_svd;

@@ -8,6 +8,7 @@ use crate::allocation::weights::{Weights, WeightsSpec};
 use crate::dof::{Dof, DofSet};
 use crate::input_error::{Faults, FieldPath, InputErrors};
 use crate::mixing::{Mixing, MixingError, MixingOptions};
+use crate::plant::{GivenEffectiveness, GivenEffectivenessSpec, Plant};
 use crate::saturation::SaturationCheck;
 use crate::vehicle::{Vehicle, VehicleSpec};
 
@@ -27,7 +28,10 @@ pub struct ProblemSpec {
     pub title: Option<String>,
     /// The directions as listed by the caller (any order).
     pub dofs: Vec<Dof>,
-    pub vehicle: VehicleSpec,
+    /// The vehicle; exactly one of it and `effectiveness` is given.
+    pub vehicle: Option<VehicleSpec>,
+    /// An effectiveness matrix stated directly, instead of a vehicle.
+    pub effectiveness: Option<GivenEffectivenessSpec>,
     pub options: OptionsSpec,
     /// Demand vectors for saturation checks, each in the order of `dofs` as listed.
     pub demands: Vec<Vec<f64>>,
@@ -54,7 +58,8 @@ pub struct MixingProblem {
     /// The matrix's title (default `Mixing Logic for <vehicle title>`).
     pub title: String,
     pub dofs: DofSet,
-    pub vehicle: Vehicle,
+    /// The vehicle or the stated effectiveness matrix.
+    pub plant: Plant,
     pub options: MixingOptions,
     /// Demand vectors, each reordered to the canonical DOF order.
     pub demands: Vec<Vec<f64>>,
@@ -69,8 +74,43 @@ impl MixingProblem {
         let mut faults = Faults::default();
         let root = FieldPath::root();
         let dofs = faults.take(&root.clone().key("dofs"), DofSet::new(&spec.dofs));
-        let vehicle_title = spec.vehicle.title.clone();
-        let vehicle = faults.take(&root.clone().key("vehicle"), Vehicle::new(spec.vehicle));
+        let vehicle_title = spec
+            .vehicle
+            .as_ref()
+            .map(|vehicle| vehicle.title.clone())
+            .unwrap_or_default();
+        let vehicle = match (spec.vehicle, spec.effectiveness) {
+            (Some(vehicle), None) => faults
+                .take(&root.clone().key("vehicle"), Vehicle::new(vehicle))
+                .map(Plant::Vehicle),
+            (None, Some(given)) => dofs.and_then(|dofs| {
+                faults
+                    .take(
+                        &root,
+                        GivenEffectiveness::new(
+                            given,
+                            &spec.dofs,
+                            dofs,
+                            &root.clone().key("effectiveness"),
+                        ),
+                    )
+                    .map(Plant::Given)
+            }),
+            (Some(_), Some(_)) => {
+                faults.push(
+                    root.clone().key("effectiveness"),
+                    "is given with `vehicle`: give one of them",
+                );
+                None
+            }
+            (None, None) => {
+                faults.push(
+                    root.clone().key("vehicle"),
+                    "is required, or `effectiveness` instead",
+                );
+                None
+            }
+        };
         let options = check_options(&mut faults, spec.options);
         let mut demands = Vec::with_capacity(spec.demands.len());
         if let Some(dofs) = dofs {
@@ -114,7 +154,7 @@ impl MixingProblem {
             || !spec.weights.dof_weights.is_empty();
         let adjustments = match (&dofs, &vehicle) {
             (Some(dofs), Some(vehicle)) if adjusted => {
-                let effectiveness = crate::effectiveness::effectiveness(vehicle, *dofs);
+                let effectiveness = vehicle.effectiveness(*dofs);
                 let failures = faults.take(&root, Failures::new(&effectiveness, &spec.failures));
                 let weights = faults.take(&root, Weights::new(&effectiveness, &spec.weights));
                 // Nothing failed and every weight 1 is the plain problem: same result, same key.
@@ -129,11 +169,11 @@ impl MixingProblem {
             _ => None,
         };
         match (dofs, vehicle) {
-            (Some(dofs), Some(vehicle)) if faults.is_empty() => Ok(Self {
+            (Some(dofs), Some(plant)) if faults.is_empty() => Ok(Self {
                 name,
                 title,
                 dofs,
-                vehicle,
+                plant,
                 options,
                 demands,
                 adjustments,
@@ -192,7 +232,7 @@ pub struct MixingReport {
 /// Computes the mixing logic of `problem`: A (eq. 6.3), Kmix (eq. 6.4) reconfigured for its
 /// failures and weights, diagnostics and the saturation checks of its demands.
 pub fn compute(problem: &MixingProblem) -> Result<MixingReport, MixingError> {
-    let effectiveness = crate::effectiveness::effectiveness(&problem.vehicle, problem.dofs);
+    let effectiveness = problem.plant.effectiveness(problem.dofs);
     let (mixing, reconfiguration) = match &problem.adjustments {
         None => (crate::mixing::mix(effectiveness, &problem.options)?, None),
         Some(Adjustments { failures, weights }) => {
@@ -221,9 +261,8 @@ pub fn compute(problem: &MixingProblem) -> Result<MixingReport, MixingError> {
             Some(base) => mixing.saturation_about(demand, base),
         })
         .collect();
-    let mut warnings: Vec<String> = problem
-        .vehicle
-        .engines()
+    let engines = problem.plant.vehicle().map_or(&[][..], Vehicle::engines);
+    let mut warnings: Vec<String> = engines
         .iter()
         .enumerate()
         .filter(|(_, engine)| engine.gimbal.is_none() && engine.throttle_max_fraction.is_none())

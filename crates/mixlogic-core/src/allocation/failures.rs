@@ -15,7 +15,8 @@
 //! | `yaw_deg` | double-gimbal engine | yaw gimbal δz | yaw_deg / max_yaw_deg |
 //! | `deflection_deg` | single-gimbal engine | skewed gimbal δγ | deflection_deg / hypot(max_pitch_deg, max_yaw_deg) |
 //! | `deflection_deg` | surface | δcs | deflection_deg / max_deflection_deg |
-//! | `fraction` | throttling engine | throttle D_Th | fraction / max_fraction |
+//! | `fraction` | throttling engine | throttle D_Th | fraction / max(|min_fraction|, max_fraction) |
+//! | `command` | output of a stated matrix | the output | command / max(|min|, max) |
 //!
 //! Each u must lie within its output's bounds: an actuator cannot stick beyond its own
 //! limits.
@@ -35,6 +36,8 @@ pub struct StuckPositionSpec {
     pub deflection_deg: Option<f64>,
     /// Throttle command D_Th, the thrust variation as a fraction of nominal thrust.
     pub fraction: Option<f64>,
+    /// The command of an output of a stated effectiveness matrix, in its unit.
+    pub command: Option<f64>,
 }
 
 /// How an effector failed.
@@ -187,6 +190,7 @@ fn field_of(kind: OutputKind) -> &'static str {
         OutputKind::YawGimbal => "yaw_deg",
         OutputKind::SingleGimbal | OutputKind::Surface => "deflection_deg",
         OutputKind::Throttle => "fraction",
+        OutputKind::Given => "command",
     }
 }
 
@@ -203,6 +207,7 @@ fn resolve_stuck(
         ("yaw_deg", stuck.yaw_deg),
         ("deflection_deg", stuck.deflection_deg),
         ("fraction", stuck.fraction),
+        ("command", stuck.command),
     ];
     let applicable: Vec<&str> = outputs
         .iter()
@@ -232,15 +237,16 @@ fn resolve_stuck(
         if !faults.finite(|| path.clone(), value) {
             continue;
         }
-        let (scale, unit) = if output.kind == OutputKind::Throttle {
-            (output.max, "")
-        } else {
+        let in_degrees = !matches!(output.kind, OutputKind::Throttle | OutputKind::Given);
+        let (scale, unit) = if in_degrees {
             (output.max.to_degrees(), "°")
-        };
-        let normalized = if output.kind == OutputKind::Throttle {
-            value / output.max
         } else {
+            (output.max, "")
+        };
+        let normalized = if in_degrees {
             value.to_radians() / output.max
+        } else {
+            value / output.max
         };
         let bounds = output.bounds;
         // The slack lets a position stated exactly at the limit survive the degree–radian
@@ -279,6 +285,7 @@ mod tests {
             effector_name: effector.into(),
             max,
             bounds: crate::effectiveness::Bounds::SYMMETRIC,
+            unit: None,
         }
     }
 

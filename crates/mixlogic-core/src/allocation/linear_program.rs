@@ -533,9 +533,10 @@ mod tests {
     use microlp::{ComparisonOp, OptimizationDirection, Problem};
     use proptest::prelude::*;
 
-    /// Agreement of λ* with `microlp`'s, relative; both solvers meet their rows to about
-    /// 1e-9 on rows of magnitude 1.
-    const SOLVER_AGREEMENT: f64 = 1e-7;
+    /// Agreement of λ* with `microlp`'s, relative: `microlp` meets its rows and bounds only
+    /// to 1e-7 absolute (seen: u = −1.0000001), which lets its λ* exceed the exact one by
+    /// several times that where a one-sided column's bound decides it.
+    const SOLVER_AGREEMENT: f64 = 1e-5;
 
     #[test]
     fn two_unit_columns_reach_two_along_their_sum() {

@@ -7,7 +7,7 @@ use super::limits::Setting;
 use super::weights::Weights;
 use super::what_if::{FailureWhatIf, failure_what_if};
 use super::{Allocation, AllocationError, AllocationOptions, Allocator, GammaScaling, Method};
-use crate::effectiveness::{Effectiveness, effectiveness};
+use crate::effectiveness::Effectiveness;
 use crate::input_error::{Faults, FieldPath, InputErrors};
 use crate::mixing::MixingError;
 use crate::tolerances::SATURATION_SLACK;
@@ -81,7 +81,7 @@ impl AllocationProblem {
             spec.check_attainability,
         );
         let commands = problem.as_ref().ok().map(|problem| {
-            let effectiveness = effectiveness(&problem.vehicle, problem.dofs);
+            let effectiveness = problem.plant.effectiveness(problem.dofs);
             check_commands(
                 &effectiveness,
                 spec.preferred.as_deref(),
@@ -293,7 +293,7 @@ impl From<AllocationError> for AllocateError {
 
 /// The failures and weights of `problem`: its own, or none and uniform.
 fn adjustments(problem: &MixingProblem) -> (Effectiveness, Adjustments) {
-    let effectiveness = effectiveness(&problem.vehicle, problem.dofs);
+    let effectiveness = problem.plant.effectiveness(problem.dofs);
     let adjustments = problem.adjustments.clone().unwrap_or_else(|| Adjustments {
         failures: Failures::none(&effectiveness),
         weights: Weights::uniform(&effectiveness),

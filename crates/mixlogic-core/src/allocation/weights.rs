@@ -35,6 +35,8 @@ pub struct WeightsSpec {
 /// Checked weights, resolved to the outputs and DOFs of one effectiveness matrix.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Weights {
+    /// w per output (the diagonal of W), in output order, as stated.
+    pub(crate) effort: Vec<f64>,
     /// √w per output (the diagonal of W_u = W^(1/2)), in output order.
     pub(crate) effort_sqrt: Vec<f64>,
     /// w_v per DOF (the diagonal of W_v), canonical order.
@@ -45,6 +47,7 @@ impl Weights {
     /// Every weight 1: the plain pseudo-inverse of eq. 6.4.
     pub fn uniform(effectiveness: &Effectiveness) -> Self {
         Self {
+            effort: vec![1.0; effectiveness.outputs.len()],
             effort_sqrt: vec![1.0; effectiveness.outputs.len()],
             dof: vec![1.0; effectiveness.dofs.len()],
         }
@@ -82,6 +85,7 @@ impl Weights {
             }
             if check_weight(&mut faults, at, *weight) {
                 for index in outputs {
+                    weights.effort[index] = *weight;
                     weights.effort_sqrt[index] = weight.sqrt();
                 }
             }
@@ -96,9 +100,9 @@ impl Weights {
         faults.finish(|| weights)
     }
 
-    /// The weight w of each output (the diagonal of W), in output order.
-    pub fn effector_weights(&self) -> Vec<f64> {
-        self.effort_sqrt.iter().map(|root| root * root).collect()
+    /// The weight w of each output (the diagonal of W), in output order, as stated.
+    pub fn effector_weights(&self) -> &[f64] {
+        &self.effort
     }
 
     /// The weight of each DOF (the diagonal of W_v), canonical order.

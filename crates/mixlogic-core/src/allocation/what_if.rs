@@ -1,7 +1,8 @@
 //! Failure what-if: every single-effector `off` failure (and, on request, every pair), with
 //! what it does to the pseudo-inverse, sorted worst first.
 //!
-//! Only effectors with commands (a gimbal, throttle or surface) are enumerated: switching
+//! Only effectors with commands (a gimbal, throttle, surface or a stated output) are
+//! enumerated: switching
 //! off a fixed-thrust, fixed-nozzle engine changes no output. "Worst" orders by
 //!
 //! 1. rank, lowest first: a failure that leaves a DOF unreachable is worse than any that
@@ -100,6 +101,7 @@ pub fn failure_what_if(
             .map(|output| match output.effector {
                 EffectorRef::Engine(index) => (0, index),
                 EffectorRef::Surface(index) => (1, index),
+                EffectorRef::Given(index) => (2, index),
             })
     });
     let mut groups: Vec<Vec<&str>> = names.iter().map(|name| vec![*name]).collect();
