@@ -9,8 +9,9 @@
 
 use super::dof::{Dof, DofSet};
 use super::effectiveness::{Effectiveness, OutputKind};
-use super::householder::TransposedQr;
-use super::small_svd::{RightVectors, small_svd};
+use super::linalg::householder::TransposedQr;
+use super::linalg::identity_residual;
+use super::linalg::small_svd::{RightVectors, small_svd};
 use super::tolerances::{DIRECTION_COMPONENT_SHOWN, default_rank_tolerance};
 use faer::Mat;
 
@@ -269,16 +270,6 @@ pub fn mix(effectiveness: Effectiveness, options: &MixingOptions) -> Result<Mixi
         normalized,
         matrix,
     })
-}
-
-/// The open-loop check of eq. 6.5: max |A·Kn − I| over all entries.
-pub(crate) fn identity_residual(a: &Mat<f64>, normalized: &Mat<f64>) -> f64 {
-    let m = a.nrows();
-    let product = a * normalized;
-    (0..m)
-        .flat_map(|i| (0..m).map(move |j| (i, j)))
-        .map(|(i, j)| (product[(i, j)] - if i == j { 1.0 } else { 0.0 }).abs())
-        .fold(0.0, f64::max)
 }
 
 /// The per-DOF linear limits of [`saturation_limits`].

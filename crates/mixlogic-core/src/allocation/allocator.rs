@@ -3,16 +3,15 @@
 
 use super::failures::{Failures, OutputState};
 use super::limits::Setting;
-use super::linear_algebra::{norm, times_columns};
+use super::linear_algebra::times_columns;
 use super::linear_program::largest_multiple;
 use super::tolerances::{ATTAINABLE_SCALE_SLACK, BOUND_TOLERANCE};
 use super::weights::Weights;
 use super::wls::WlsWarmStart;
 use super::{AllocationError, AllocationOptions, GammaScaling, Method};
 use crate::effectiveness::Effectiveness;
-use crate::mixing::{
-    Diagnostics, MixingError, MixingOptions, identity_residual, mix, saturation_limits,
-};
+use crate::linalg::{identity_residual, norm};
+use crate::mixing::{Diagnostics, MixingError, MixingOptions, mix, saturation_limits};
 use crate::tolerances::SATURATION_SLACK;
 use faer::Mat;
 

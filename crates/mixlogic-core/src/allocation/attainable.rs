@@ -8,11 +8,11 @@
 //! shifts what the vehicle can hold but not the free effectors' authority measured here;
 //! it is reported by the reconfiguration.
 
-use super::linear_algebra::norm;
 use super::tolerances::{POLYTOPE_PLANE_SLACK, POLYTOPE_VERTEX_SLACK};
 use super::{AllocationError, Allocator};
 use crate::dof::Dof;
 use crate::effectiveness::Bounds;
+use crate::linalg::norm;
 use faer::Mat;
 
 /// The authority along one DOF axis.

@@ -1,7 +1,9 @@
-//! Small dense kernels of allocation: matrix–vector products, norms, the weighted
-//! pseudo-inverse of a column subset and the regularized least-squares step of weighted
-//! least squares.
+//! The dense kernels of allocation beyond [`crate::linalg`]: matrix–vector products over a
+//! column subset, the weighted pseudo-inverse of a column subset and the regularized
+//! least-squares step of weighted least squares (on the Householder reflector of
+//! [`crate::linalg`]).
 
+use crate::linalg::{make_reflector, reflect};
 use crate::tolerances::default_rank_tolerance;
 use faer::Mat;
 
@@ -16,11 +18,6 @@ pub(crate) fn times_columns(matrix: &Mat<f64>, columns: &[usize], x: &[f64]) -> 
                 .sum()
         })
         .collect()
-}
-
-/// ‖x‖₂.
-pub(crate) fn norm(x: &[f64]) -> f64 {
-    x.iter().map(|value| value * value).sum::<f64>().sqrt()
 }
 
 /// The command x = W_u⁻¹·pinv(W_v·A_S·W_u⁻¹)·W_v·r on the columns S of A: among the
@@ -81,10 +78,10 @@ pub(crate) fn weighted_least_squares_solve(
 /// not allocate.
 #[derive(Debug, Default)]
 pub(crate) struct StepWorkspace {
-    /// Kᵀ = [Hᵀ; I_m], (f + m) × m column-major, overwritten by its Householder vectors.
+    /// Kᵀ = [Hᵀ; I_m], (f + m) × m column-major, overwritten by R and the reflectors.
     factor: Vec<f64>,
-    /// R's diagonal.
-    diagonal: Vec<f64>,
+    /// τ of each reflector.
+    tau: Vec<f64>,
     /// The right-hand side e, then t = R⁻ᵀ·e.
     rhs: Vec<f64>,
     /// v = Q·[t; 0], (f + m) values.
@@ -104,7 +101,7 @@ pub(crate) struct StepWorkspace {
 /// stacked one.
 ///
 /// `h_column(p, j)` gives H[j, p]; `r_d` has m values, `r_u` f values; the solution z is
-/// written to `z` (f values). `None` when a Householder pivot is zero, which full row rank
+/// written to `z` (f values). `None` when a diagonal entry of R is zero, which full row rank
 /// rules out.
 pub(crate) fn regularized_step(
     m: usize,
@@ -118,7 +115,7 @@ pub(crate) fn regularized_step(
     let rows = f + m;
     let StepWorkspace {
         factor,
-        diagonal,
+        tau,
         rhs,
         solution,
     } = workspace;
@@ -135,59 +132,39 @@ pub(crate) fn regularized_step(
         }
         column[f + j] = 1.0;
     }
-    diagonal.clear();
-    diagonal.resize(m, 0.0);
+    tau.clear();
+    tau.resize(m, 0.0);
     for pivot in 0..m {
         let (done, later_columns) = factor.split_at_mut((pivot + 1) * rows);
-        let column = &mut done[pivot * rows..];
-        let length = norm(&column[pivot..]);
-        if length == 0.0 {
+        let column = &mut done[pivot * rows + pivot..];
+        tau[pivot] = make_reflector(column);
+        if column[0] == 0.0 {
             return None;
         }
-        let alpha = if column[pivot] > 0.0 { -length } else { length };
-        // Householder vector v = x − α·e₁ in place of x; R's diagonal entry is α.
-        column[pivot] -= alpha;
-        diagonal[pivot] = alpha;
-        let reflector = &column[pivot..];
-        let v_norm_squared: f64 = reflector.iter().map(|x| x * x).sum();
         for target in later_columns.chunks_exact_mut(rows) {
-            reflect(reflector, v_norm_squared, &mut target[pivot..]);
+            reflect(column, tau[pivot], &mut target[pivot..]);
         }
     }
-    // Rᵀ·t = e by forward substitution; R[i, j] (i < j) sits at factor[j·rows + i].
+    // Rᵀ·t = e by forward substitution; R[i, j] (i ≤ j) sits at factor[j·rows + i].
     for j in 0..m {
         let mut value = rhs[j];
         for i in 0..j {
             value -= factor[j * rows + i] * rhs[i];
         }
-        rhs[j] = value / diagonal[j];
+        rhs[j] = value / factor[j * rows + j];
     }
-    // v = Q·[t; 0] = P₀·P₁·…·P_(m−1)·[t; 0].
+    // v = Q·[t; 0] = H₀·H₁·…·H_(m−1)·[t; 0].
     solution.clear();
     solution.resize(rows, 0.0);
     solution[..m].copy_from_slice(&rhs[..m]);
     for pivot in (0..m).rev() {
         let reflector = &factor[pivot * rows + pivot..(pivot + 1) * rows];
-        let v_norm_squared: f64 = reflector.iter().map(|x| x * x).sum();
-        reflect(reflector, v_norm_squared, &mut solution[pivot..]);
+        reflect(reflector, tau[pivot], &mut solution[pivot..]);
     }
     for p in 0..f {
         z[p] = r_u[p] + solution[p];
     }
     Some(())
-}
-
-/// target ← (I − 2·v·vᵀ/‖v‖²)·target.
-fn reflect(reflector: &[f64], v_norm_squared: f64, target: &mut [f64]) {
-    let dot: f64 = reflector
-        .iter()
-        .zip(target.iter())
-        .map(|(v, t)| v * t)
-        .sum();
-    let factor = 2.0 * dot / v_norm_squared;
-    for (t, v) in target.iter_mut().zip(reflector) {
-        *t -= factor * v;
-    }
 }
 
 #[cfg(test)]

@@ -2,13 +2,12 @@
 //! (Hestenes) Jacobi rotations.
 //!
 //! The mixing problem's square factor is at most 6 × 6 (one row per controlled direction).
-//! faer's general SVD costs about 5 µs at that size, nearly all of it fixed overhead, which
-//! is the whole per-request budget of the service; one-sided Jacobi on a 6 × 6 matrix takes a
-//! fraction of that and computes even the smallest singular values to high relative
-//! accuracy (Demmel & Veselić, 1992), which is what rank decisions need. The tests check it
-//! against faer's SVD.
+//! At that size faer's general SVD is nearly all fixed overhead; one-sided Jacobi computes
+//! even the smallest singular values to high relative accuracy (Demmel & Veselić, 1992),
+//! which is what rank decisions need. `benches/kernels.rs` times it against faer's and
+//! nalgebra's SVD; the tests check it against faer's.
 
-use super::tolerances::{JACOBI_MAX_SWEEPS, JACOBI_ORTHOGONALITY};
+use crate::tolerances::{JACOBI_MAX_SWEEPS, JACOBI_ORTHOGONALITY};
 
 /// Beyond this |ζ|, tan θ = 1/(2ζ) to working precision and ζ² would overflow.
 const JACOBI_LARGE_ZETA: f64 = 1e150;

@@ -2,19 +2,14 @@
 //! gives.
 //!
 //! The mixing problem's A is m × n with m ≤ 6 directions and n outputs (tens at most). At that
-//! size faer's general QR, its blocked application of Q and the workspace they need cost about
-//! 2.5 µs, nearly all of it fixed overhead, which is half of the per-request budget. This kernel
-//! is the unblocked algorithm of LAPACK's `dgeqr2` on contiguous columns, a few hundred
-//! floating-point operations; the tests check it against faer.
+//! size faer's general QR, its blocked application of Q and the workspace they need are nearly
+//! all fixed overhead; this kernel is the unblocked algorithm of LAPACK's `dgeqr2` on
+//! contiguous columns, a few hundred floating-point operations, with the reflectors of
+//! [`super`]. `benches/kernels.rs` times both; the tests check it against faer.
 
 use super::small_svd::MAX_ORDER;
+use super::{make_reflector, reflect};
 use faer::{Mat, MatRef};
-
-/// Below this sum of squares a column's norm is computed with scaling, so that squaring tiny
-/// entries cannot underflow; above [`NORM_SCALING_ABOVE`] likewise for overflow.
-const NORM_SCALING_BELOW: f64 = f64::MIN_POSITIVE / f64::EPSILON;
-/// See [`NORM_SCALING_BELOW`].
-const NORM_SCALING_ABOVE: f64 = f64::MAX * f64::EPSILON;
 
 /// Aᵀ = Q·R with Q = H₀·H₁·…·H_{m−1}, Hₖ = I − τₖ·vₖ·vₖᵀ, and R m × m upper triangular.
 ///
@@ -109,56 +104,6 @@ impl TransposedQr {
     }
 }
 
-/// Turns `x` into (β, v₁, …) with H·x = β·e₀ for H = I − τ·v·vᵀ, v = (1, v₁, …), as LAPACK's
-/// `dlarfg`; returns τ (0 when x is already a multiple of e₀).
-fn make_reflector(x: &mut [f64]) -> f64 {
-    let (head, tail) = x.split_first_mut().expect("a column has an entry");
-    let tail_norm = norm(tail);
-    if tail_norm == 0.0 {
-        return 0.0;
-    }
-    let alpha = *head;
-    let beta = -alpha.signum() * alpha.hypot(tail_norm);
-    let scale = 1.0 / (alpha - beta);
-    for entry in tail.iter_mut() {
-        *entry *= scale;
-    }
-    *head = beta;
-    (beta - alpha) / beta
-}
-
-/// y ← (I − τ·v·vᵀ)·y for the reflector stored in `reflector` (v₀ = 1 implied, the stored
-/// first entry is R's diagonal and is not read).
-fn reflect(reflector: &[f64], tau: f64, y: &mut [f64]) {
-    if tau == 0.0 {
-        return;
-    }
-    let step = tau * (y[0] + dot(&reflector[1..], &y[1..]));
-    y[0] -= step;
-    for (entry, v) in y[1..].iter_mut().zip(&reflector[1..]) {
-        *entry -= step * v;
-    }
-}
-
-/// Σ xᵢ·yᵢ over the common length.
-fn dot(x: &[f64], y: &[f64]) -> f64 {
-    x.iter().zip(y).map(|(a, b)| a * b).sum()
-}
-
-/// ‖x‖₂, scaled by the largest entry only when squaring could underflow or overflow.
-fn norm(x: &[f64]) -> f64 {
-    let sum = dot(x, x);
-    if sum > NORM_SCALING_BELOW && sum < NORM_SCALING_ABOVE {
-        return sum.sqrt();
-    }
-    let largest = x.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-    if largest == 0.0 || !largest.is_finite() {
-        return largest;
-    }
-    let inverse = 1.0 / largest;
-    largest * x.iter().map(|v| (v * inverse).powi(2)).sum::<f64>().sqrt()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -228,28 +173,5 @@ mod tests {
                 assert!((x - y).abs() <= 1e-13 * reference[0]);
             }
         }
-    }
-
-    #[test]
-    fn norm_survives_extreme_magnitudes() {
-        for (x, expected) in [
-            ([3e-200, 4e-200], 5e-200),
-            ([3e200, 4e200], 5e200),
-            ([3.0, 4.0], 5.0),
-        ] {
-            assert!((norm(&x) - expected).abs() <= 4.0 * f64::EPSILON * expected);
-        }
-        assert!(norm(&[0.0, 0.0]).abs() < f64::MIN_POSITIVE);
-    }
-
-    #[test]
-    fn a_column_already_on_the_axis_needs_no_reflection() {
-        let mut x = [-2.0, 0.0, 0.0];
-        assert!(make_reflector(&mut x).abs() < f64::MIN_POSITIVE);
-        assert!(
-            x.iter()
-                .zip([-2.0, 0.0, 0.0])
-                .all(|(a, b)| (a - b).abs() < f64::MIN_POSITIVE)
-        );
     }
 }
