@@ -12,7 +12,7 @@ pub mod dof;
 pub mod effectiveness;
 pub mod format;
 pub mod input_error;
-mod linalg;
+pub mod linalg;
 pub mod mixing;
 pub mod plant;
 mod problem;

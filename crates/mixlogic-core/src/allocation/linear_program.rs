@@ -35,18 +35,18 @@ use faer::Mat;
 
 /// The optimum of the linear program.
 #[derive(Debug, Clone, PartialEq)]
-pub(crate) struct LargestMultiple {
+pub struct LargestMultiple {
     /// λ*, ≥ 0.
-    pub(crate) scale: f64,
+    pub scale: f64,
     /// An optimal x, one value per listed column, each within its bounds.
-    pub(crate) commands: Vec<f64>,
+    pub commands: Vec<f64>,
 }
 
 /// Solves the linear program for the columns `columns` of `matrix`, direction `direction`
 /// (one value per row) and bounds `lower` ≤ x ≤ `upper` (one pair per listed column, with
 /// lower ≤ 0 ≤ upper). A zero direction is unbounded in λ; it is answered λ* = +∞ with
 /// x = 0, which the callers treat as "attained by doing nothing".
-pub(crate) fn largest_multiple(
+pub fn largest_multiple(
     matrix: &Mat<f64>,
     columns: &[usize],
     direction: &[f64],

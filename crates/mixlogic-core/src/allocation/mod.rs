@@ -20,7 +20,7 @@ pub mod direct;
 pub mod failures;
 pub mod limits;
 mod linear_algebra;
-mod linear_program;
+pub mod linear_program;
 pub mod problem;
 pub mod pseudo_inverse;
 pub mod redistributed;
