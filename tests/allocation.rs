@@ -256,6 +256,11 @@ fn attainable_maximum_is_at_least_the_linear_limit() {
 
 /// A small effectiveness matrix with made-up outputs (surfaces of 10°).
 fn constructed(dofs: &[Dof], columns: &[&[f64]]) -> Effectiveness {
+    constructed_within(dofs, columns, &vec![Bounds::SYMMETRIC; columns.len()])
+}
+
+/// The same with each output's normalized bounds.
+fn constructed_within(dofs: &[Dof], columns: &[&[f64]], bounds: &[Bounds]) -> Effectiveness {
     let set = DofSet::new(dofs).unwrap();
     let outputs = (0..columns.len())
         .map(|i| Output {
@@ -263,7 +268,7 @@ fn constructed(dofs: &[Dof], columns: &[&[f64]]) -> Effectiveness {
             effector: EffectorRef::Surface(i),
             effector_name: format!("S{i}").into(),
             max: 10f64.to_radians(),
-            bounds: Bounds::SYMMETRIC,
+            bounds: bounds[i],
             unit: None,
         })
         .collect();
@@ -274,9 +279,10 @@ fn constructed(dofs: &[Dof], columns: &[&[f64]]) -> Effectiveness {
     }
 }
 
-/// max a s.t. A·u = a·e_j, |u| ≤ 1, by enumerating the vertices of the feasible polytope
-/// in (u, a): n − m + 1 of the u_i sit at ±1 and the m equations fix the other m − 1 and a.
-fn brute_force_axis_maximum(a: &Mat<f64>, j: usize) -> f64 {
+/// max a s.t. A·u = a·sign·e_j, lower ≤ u ≤ upper, by enumerating the vertices of the
+/// feasible polytope in (u, a): n − m + 1 of the u_i sit at a bound and the m equations fix
+/// the other m − 1 and a.
+fn brute_force_axis_maximum(a: &Mat<f64>, j: usize, sign: f64, bounds: &[Bounds]) -> f64 {
     let (m, n) = a.shape();
     let mut best = 0.0_f64;
     let fixed_count = n + 1 - m;
@@ -287,8 +293,16 @@ fn brute_force_axis_maximum(a: &Mat<f64>, j: usize) -> f64 {
         let fixed: Vec<usize> = (0..n).filter(|i| mask & (1 << i) != 0).collect();
         let loose: Vec<usize> = (0..n).filter(|i| mask & (1 << i) == 0).collect();
         for signs in 0u32..(1 << fixed_count) {
-            let values: Vec<f64> = (0..fixed_count)
-                .map(|k| if signs & (1 << k) != 0 { 1.0 } else { -1.0 })
+            let values: Vec<f64> = fixed
+                .iter()
+                .enumerate()
+                .map(|(k, &i)| {
+                    if signs & (1 << k) != 0 {
+                        bounds[i].upper
+                    } else {
+                        bounds[i].lower
+                    }
+                })
                 .collect();
             // Unknowns: u_loose (m − 1 of them) and a. M·x = −A_fixed·values with
             // M = [A_loose, −e_j].
@@ -296,7 +310,7 @@ fn brute_force_axis_maximum(a: &Mat<f64>, j: usize) -> f64 {
                 if c < loose.len() {
                     a[(r, loose[c])]
                 } else if r == j {
-                    -1.0
+                    -sign
                 } else {
                     0.0
                 }
@@ -318,7 +332,10 @@ fn brute_force_axis_maximum(a: &Mat<f64>, j: usize) -> f64 {
             if (0..m).any(|k| residual[(k, 0)].abs() > 1e-9) {
                 continue;
             }
-            let admissible = (0..loose.len()).all(|k| x[(k, 0)].abs() <= 1.0 + 1e-9);
+            let admissible = (0..loose.len()).all(|k| {
+                let b = bounds[loose[k]];
+                x[(k, 0)] <= b.upper + 1e-9 && x[(k, 0)] >= b.lower - 1e-9
+            });
             if admissible {
                 best = best.max(x[(m - 1, 0)]);
             }
@@ -327,28 +344,76 @@ fn brute_force_axis_maximum(a: &Mat<f64>, j: usize) -> f64 {
     best
 }
 
+const ONE_SIDED: Bounds = Bounds {
+    lower: 0.0,
+    upper: 1.0,
+};
+const MOSTLY_DOWN: Bounds = Bounds {
+    lower: -1.0,
+    upper: 0.25,
+};
+
 #[test]
-fn attainable_maximum_equals_brute_force_vertex_enumeration() {
-    let effectiveness = constructed(
-        &[Dof::Roll, Dof::Pitch, Dof::Yaw],
-        &[
-            &[1.0, 0.2, -0.3],
-            &[-0.8, 0.5, 0.1],
-            &[0.3, -1.1, 0.4],
-            &[0.05, 0.3, 0.9],
-            &[0.6, 0.6, -0.6],
-        ],
-    );
-    let a = effectiveness.matrix.clone();
-    let allocator = allocator(effectiveness);
-    for (j, authority) in allocator.attainable_maxima().unwrap().iter().enumerate() {
-        let expected = brute_force_axis_maximum(&a, j);
-        assert!(
-            (authority.attainable_positive - expected).abs() <= 1e-7 * expected,
-            "axis {j}: LP {} vs vertices {expected}",
-            authority.attainable_positive
-        );
-        assert!(authority.attainable_positive > authority.linear_limit_positive);
+fn attainable_maxima_equal_brute_force_vertex_enumeration_both_ways() {
+    let columns: [&[f64]; 5] = [
+        &[1.0, 0.2, -0.3],
+        &[-0.8, 0.5, 0.1],
+        &[0.3, -1.1, 0.4],
+        &[0.05, 0.3, 0.9],
+        &[0.6, 0.6, -0.6],
+    ];
+    let cases: [(&str, [Bounds; 5]); 3] = [
+        ("symmetric", [Bounds::SYMMETRIC; 5]),
+        (
+            "two jets",
+            [
+                ONE_SIDED,
+                Bounds::SYMMETRIC,
+                Bounds::SYMMETRIC,
+                ONE_SIDED,
+                Bounds::SYMMETRIC,
+            ],
+        ),
+        (
+            "asymmetric throttles",
+            [
+                MOSTLY_DOWN,
+                Bounds::SYMMETRIC,
+                MOSTLY_DOWN,
+                Bounds::SYMMETRIC,
+                ONE_SIDED,
+            ],
+        ),
+    ];
+    for (name, bounds) in cases {
+        let effectiveness =
+            constructed_within(&[Dof::Roll, Dof::Pitch, Dof::Yaw], &columns, &bounds);
+        let a = effectiveness.matrix.clone();
+        let allocator = allocator(effectiveness);
+        for (j, authority) in allocator.attainable_maxima().unwrap().iter().enumerate() {
+            for (sign, reached, linear) in [
+                (
+                    1.0,
+                    authority.attainable_positive,
+                    authority.linear_limit_positive,
+                ),
+                (
+                    -1.0,
+                    authority.attainable_negative,
+                    authority.linear_limit_negative,
+                ),
+            ] {
+                let expected = brute_force_axis_maximum(&a, j, sign, &bounds);
+                assert!(
+                    (reached - expected).abs() <= 1e-7 * expected.max(1e-12),
+                    "{name} axis {j} sign {sign}: LP {reached} vs vertices {expected}"
+                );
+                assert!(
+                    reached >= linear * (1.0 - 1e-9),
+                    "{name} axis {j} sign {sign}"
+                );
+            }
+        }
     }
 }
 
@@ -387,45 +452,73 @@ fn hull_area(mut points: Vec<(f64, f64)>) -> f64 {
 #[test]
 fn attainable_area_matches_the_hull_of_every_vertex_command() {
     let columns: [&[f64]; 4] = [&[1.0, 0.2], &[-0.4, 0.9], &[0.7, 0.7], &[0.1, -0.5]];
-    let effectiveness = constructed(&[Dof::Roll, Dof::Pitch], &columns);
-    let allocator = allocator(effectiveness);
-    let volume = allocator.attainable_volume().unwrap();
-    let vertices: Vec<(f64, f64)> = (0u32..16)
-        .map(|mask| {
-            (0..4).fold((0.0, 0.0), |sum, i| {
-                let sign = if mask & (1 << i) != 0 { 1.0 } else { -1.0 };
-                (sum.0 + sign * columns[i][0], sum.1 + sign * columns[i][1])
+    let cases: [(&str, [Bounds; 4]); 3] = [
+        ("symmetric", [Bounds::SYMMETRIC; 4]),
+        (
+            "one jet",
+            [
+                Bounds::SYMMETRIC,
+                ONE_SIDED,
+                Bounds::SYMMETRIC,
+                Bounds::SYMMETRIC,
+            ],
+        ),
+        (
+            "asymmetric",
+            [MOSTLY_DOWN, Bounds::SYMMETRIC, ONE_SIDED, MOSTLY_DOWN],
+        ),
+    ];
+    for (name, bounds) in cases {
+        let effectiveness = constructed_within(&[Dof::Roll, Dof::Pitch], &columns, &bounds);
+        let allocator = allocator(effectiveness);
+        let volume = allocator.attainable_volume().unwrap();
+        let vertices: Vec<(f64, f64)> = (0u32..16)
+            .map(|mask| {
+                (0..4).fold((0.0, 0.0), |sum, i| {
+                    let u = if mask & (1 << i) != 0 {
+                        bounds[i].upper
+                    } else {
+                        bounds[i].lower
+                    };
+                    (sum.0 + u * columns[i][0], sum.1 + u * columns[i][1])
+                })
             })
-        })
-        .collect();
-    let expected = hull_area(vertices);
-    assert!(
-        (volume.attainable_set - expected).abs() <= 1e-12 * expected,
-        "{volume:?} vs {expected}"
-    );
+            .collect();
+        let expected = hull_area(vertices);
+        assert!(
+            (volume.attainable_set - expected).abs() <= 1e-12 * expected,
+            "{name}: {volume:?} vs {expected}"
+        );
 
-    // Π = {d : |Kn·d|∞ ≤ 1} by counting the points of a fine grid inside it.
-    let kn = &allocator.reconfiguration().normalized;
-    let extent = 3.0;
-    let steps = 1200;
-    let cell = 2.0 * extent / steps as f64;
-    let mut inside = 0usize;
-    for ix in 0..steps {
-        for iy in 0..steps {
-            let x = -extent + (ix as f64 + 0.5) * cell;
-            let y = -extent + (iy as f64 + 0.5) * cell;
-            if (0..4).all(|i| (kn[(i, 0)] * x + kn[(i, 1)] * y).abs() <= 1.0) {
-                inside += 1;
+        // Π = {d : lower ≤ Kn·d ≤ upper} by counting the points of a fine grid inside it.
+        let kn = &allocator.reconfiguration().normalized;
+        let extent = 3.0;
+        let steps = 1200;
+        let cell = 2.0 * extent / steps as f64;
+        let mut inside = 0usize;
+        for ix in 0..steps {
+            for iy in 0..steps {
+                let x = -extent + (ix as f64 + 0.5) * cell;
+                let y = -extent + (iy as f64 + 0.5) * cell;
+                if (0..4).all(|i| {
+                    let u = kn[(i, 0)] * x + kn[(i, 1)] * y;
+                    u <= bounds[i].upper && u >= bounds[i].lower
+                }) {
+                    inside += 1;
+                }
             }
         }
+        let counted = inside as f64 * cell * cell;
+        assert!(
+            (volume.pseudo_inverse - counted).abs() <= 0.01 * counted.max(cell * cell * 100.0),
+            "{name}: {} vs grid {counted}",
+            volume.pseudo_inverse
+        );
+        assert!(
+            volume.share >= 0.0 && volume.share <= 1.0,
+            "{name}: {volume:?}"
+        );
     }
-    let counted = inside as f64 * cell * cell;
-    assert!(
-        (volume.pseudo_inverse - counted).abs() <= 0.01 * counted,
-        "{} vs grid {counted}",
-        volume.pseudo_inverse
-    );
-    assert!(volume.share > 0.0 && volume.share <= 1.0);
 }
 
 #[test]

@@ -54,6 +54,32 @@ struct Case {
     demand: Vec<f64>,
 }
 
+/// A vehicle whose roll comes from two jets that only push, beside three gimballed engines.
+fn jets_request() -> Value {
+    let engine = |name: &str, position: [f64; 3], gimbal: Value| json!({"name": name, "thrust": 10000.0, "position": position, "gimbal": gimbal});
+    let double = json!({"kind": "double", "max_pitch_deg": 5.0, "max_yaw_deg": 5.0});
+    let jet = |name: &str, y: f64| {
+        json!({"name": name, "thrust": 200.0, "position": [-5.0, y, 0.0], "elevation_deg": 90.0,
+               "throttle": {"max_fraction": 1.0, "min_fraction": 0.0}})
+    };
+    json!({
+        "dofs": ["roll", "pitch", "yaw"],
+        "vehicle": {
+            "mass": 1000.0,
+            "cg": [0.0, 0.0, 0.0],
+            "inertia": {"ixx": 1e4, "iyy": 5e4, "izz": 5e4},
+            "engines": [
+                engine("Centre-A", [-10.0, 0.0, 0.0], double.clone()),
+                engine("Centre-B", [-12.0, 0.0, 0.0], double),
+                engine("Roller", [-10.0, 5.0, 0.0],
+                       json!({"kind": "single", "max_pitch_deg": 5.0, "max_yaw_deg": 0.0})),
+                jet("Jet-L", -2.0),
+                jet("Jet-R", 2.0),
+            ]
+        }
+    })
+}
+
 /// An allocate request for fixture `fixture` with `changes` merged into it, checked.
 fn checked(fixture: &str, changes: Value) -> AllocationProblem {
     let mut request: Value = serde_json::from_slice(&fixture_bytes(fixture)).expect("json");
@@ -261,6 +287,16 @@ fn hard_cases() -> Vec<Case> {
             json!({"demands": demands, "previous": previous, "rate_limits": rates, "dt": 0.5}),
         ),
     ));
+    // Jets that only push, rate-limited gimbals: the box holds the gimbals near 0.
+    let mut jets = jets_request();
+    jets["demands"] = json!([[0.3, 0.2, 0.0], [-0.3, 0.1, 0.05], [2.0, -1.0, 0.5]]);
+    jets["previous"] = json!([0, 0, 0, 0, 0, 0, 0]);
+    jets["rate_limits"] = json!([0.05, 0.05, 0.05, 0.05, 0.05, 2.0, 2.0]);
+    jets["dt"] = json!(0.5);
+    cases.extend(cases_of(
+        "jets rate limited",
+        &parse_checked::<AllocateRequest>(jets.to_string().as_bytes()).expect("valid"),
+    ));
     // QCAT's γ as given, on an ill-conditioned B.
     for gamma in [1.0, 1e3, 1e6, 1e10] {
         let allocator = ill_conditioned(gamma, GammaScaling::AsGiven);
@@ -350,26 +386,36 @@ impl Qp {
     }
 
     /// The largest relative KKT violation of `u`: with g_i = ∂f/∂u_i / 2 =
-    /// w_i(u_i − up_i) + γ'·Σ_j a_ji·wv_j²·e_j and s_i the sum of the magnitudes of those
-    /// terms, a free output needs |g_i| ≤ τ·s_i, one at its upper bound g_i ≤ τ·s_i, one at
-    /// its lower bound g_i ≥ −τ·s_i. Primal feasibility is checked separately.
+    /// w_i(u_i − up_i) + γ'·Σ_j a_ji·wv_j²·e_j and s_i = ‖column i of the stacked matrix‖ ·
+    /// (‖stacked right-hand side‖ + ‖stacked matrix · u‖), a free output needs
+    /// |g_i| ≤ τ·s_i, one at its upper bound g_i ≤ τ·s_i, one at its lower bound
+    /// g_i ≥ −τ·s_i. Primal feasibility is checked separately.
     fn kkt_violation(&self, u: &[f64]) -> f64 {
         let e = self.residual(u);
-        let sizes: Vec<f64> = self
-            .a
-            .iter()
-            .zip(&self.r)
-            .map(|(row, r)| row.iter().zip(u).map(|(a, u)| (a * u).abs()).sum::<f64>() + r.abs())
-            .collect();
+        let k = self.k();
+        // ‖b_ls‖ and ‖A_ls·u‖ of the stacked problem [√γ'·Wv·A; Wu]·u ≈ [√γ'·Wv·r; Wu·up].
+        let weighted = |values: &[f64]| -> f64 {
+            values
+                .iter()
+                .zip(&self.wv)
+                .map(|(v, wv)| self.gamma * (wv * v).powi(2))
+                .sum()
+        };
+        let produced: Vec<f64> = e.iter().zip(&self.r).map(|(e, r)| e + r).collect();
+        let effort =
+            |values: &[f64]| -> f64 { values.iter().zip(&self.w).map(|(v, w)| w * v * v).sum() };
+        let sizes = (weighted(&self.r) + effort(&self.up)).sqrt()
+            + (weighted(&produced) + effort(u)).sqrt();
         let mut worst: f64 = 0.0;
-        for i in 0..self.k() {
+        for i in 0..k {
             let mut g = self.w[i] * (u[i] - self.up[i]);
-            let mut s = self.w[i] * (u[i].abs() + self.up[i].abs());
+            let mut column = self.w[i];
             for j in 0..self.a.len() {
                 let factor = self.gamma * self.a[j][i] * self.wv[j] * self.wv[j];
                 g += factor * e[j];
-                s += factor.abs() * sizes[j];
+                column += self.gamma * (self.wv[j] * self.a[j][i]).powi(2);
             }
+            let s = column.sqrt() * sizes;
             if s == 0.0 {
                 continue;
             }

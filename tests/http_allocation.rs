@@ -534,11 +534,9 @@ async fn the_what_if_flags_the_engine_whose_loss_makes_roll_unreachable() {
         assert_eq!(case["unreachable"], json!([]));
         let worst = case["worst_ratio"].as_f64().expect("ratio");
         assert!(worst > 0.0 && worst <= 1.0 + 1e-12, "{case}");
-        for member in [
-            "max_demand",
-            "max_demand_ratio",
-            "max_demand_negative_ratio",
-        ] {
+        // Symmetric limits: the negative members are left out.
+        assert!(case.get("max_demand_negative").is_none(), "{case}");
+        for member in ["max_demand", "max_demand_ratio"] {
             let keys: Vec<&String> = case[member].as_object().expect("per DOF").keys().collect();
             assert_eq!(keys, ["pitch", "roll", "yaw"], "{case}");
         }

@@ -242,9 +242,12 @@ pub struct FailureWhatIfResponse {
     /// in the DOF's acceleration unit.
     #[schema(schema_with = per_dof_numbers)]
     pub intact_max_demand: PerDof<f64>,
-    /// Per DOF, the same for a negative demand (its magnitude).
+    /// Per DOF, the same for a negative demand (its magnitude); present only when some
+    /// output's limits are not symmetric (else it equals `intact_max_demand`), as are the
+    /// cases' negative members.
+    #[serde(skip_serializing_if = "Option::is_none")]
     #[schema(schema_with = per_dof_numbers)]
-    pub intact_max_demand_negative: PerDof<f64>,
+    pub intact_max_demand_negative: Option<PerDof<f64>>,
     /// One case per failed effector (and per pair with `pairs`), worst first: lowest rank,
     /// then lowest worst ratio, then highest condition number.
     pub cases: Vec<FailureCaseDocument>,
@@ -265,15 +268,19 @@ pub struct FailureCaseDocument {
     /// deficient.
     #[schema(schema_with = per_dof_numbers)]
     pub max_demand: Option<PerDof<f64>>,
-    /// Per DOF, the same for a negative demand; null when rank deficient.
+    /// Per DOF, the same for a negative demand; null when rank deficient; absent when
+    /// every limit is symmetric.
+    #[serde(skip_serializing_if = "Option::is_none")]
     #[schema(schema_with = per_dof_numbers)]
-    pub max_demand_negative: Option<PerDof<f64>>,
+    pub max_demand_negative: Option<Option<PerDof<f64>>>,
     /// Per DOF, max_demand over the intact vehicle's; null when rank deficient.
     #[schema(schema_with = per_dof_numbers)]
     pub max_demand_ratio: Option<PerDof<f64>>,
-    /// Per DOF, max_demand_negative over the intact vehicle's; null when rank deficient.
+    /// Per DOF, max_demand_negative over the intact vehicle's; null when rank deficient;
+    /// absent when every limit is symmetric.
+    #[serde(skip_serializing_if = "Option::is_none")]
     #[schema(schema_with = per_dof_numbers)]
-    pub max_demand_negative_ratio: Option<PerDof<f64>>,
+    pub max_demand_negative_ratio: Option<Option<PerDof<f64>>>,
     /// The smallest ratio over every DOF and both signs; 0 when rank deficient.
     pub worst_ratio: f64,
     /// The directions no effector left reaches, in DOF terms (`roll`, `0.71 roll - 0.71
@@ -287,21 +294,19 @@ impl FailureWhatIfResponse {
         Self {
             dofs: dofs.iter().map(Dof::name).collect(),
             intact_max_demand: per_dof(dofs, what_if.intact_max_demand.iter().copied()),
-            intact_max_demand_negative: per_dof(
-                dofs,
-                what_if.intact_max_demand_negative.iter().copied(),
-            ),
+            intact_max_demand_negative: (!what_if.symmetric_limits)
+                .then(|| per_dof(dofs, what_if.intact_max_demand_negative.iter().copied())),
             cases: what_if
                 .cases
                 .iter()
-                .map(|case| FailureCaseDocument::new(dofs, case))
+                .map(|case| FailureCaseDocument::new(dofs, case, what_if.symmetric_limits))
                 .collect(),
         }
     }
 }
 
 impl FailureCaseDocument {
-    fn new(dofs: DofSet, case: &FailureCase) -> Self {
+    fn new(dofs: DofSet, case: &FailureCase, symmetric_limits: bool) -> Self {
         let each = |values: &Option<Vec<f64>>| {
             values
                 .as_ref()
@@ -312,9 +317,10 @@ impl FailureCaseDocument {
             rank: case.rank,
             condition_number: case.condition_number,
             max_demand: each(&case.max_demand),
-            max_demand_negative: each(&case.max_demand_negative),
+            max_demand_negative: (!symmetric_limits).then(|| each(&case.max_demand_negative)),
             max_demand_ratio: each(&case.max_demand_ratio),
-            max_demand_negative_ratio: each(&case.max_demand_negative_ratio),
+            max_demand_negative_ratio: (!symmetric_limits)
+                .then(|| each(&case.max_demand_negative_ratio)),
             worst_ratio: case.worst_ratio,
             unreachable: case.unreachable_described.clone(),
         }

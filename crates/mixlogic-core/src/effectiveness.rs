@@ -448,3 +448,33 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
         matrix,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Bounds;
+
+    #[test]
+    fn limits_normalize_by_the_larger_magnitude() {
+        // (min, max) → δscale and the normalized bounds.
+        let cases = [
+            ((-0.375, 0.375), 0.375, (-1.0, 1.0), true),
+            ((0.0, 1.0), 1.0, (0.0, 1.0), false),
+            ((-0.35, 0.09), 0.35, (-1.0, 0.09 / 0.35), false),
+            ((-0.1, 0.375), 0.375, (-0.1 / 0.375, 1.0), false),
+            ((0.0, 9600.0), 9600.0, (0.0, 1.0), false),
+        ];
+        for ((min, max), scale, (lower, upper), symmetric) in cases {
+            let (found, bounds) = Bounds::of_limits(min, max);
+            assert!(
+                (found - scale).abs() <= f64::EPSILON * scale,
+                "{min}..{max}: {found}"
+            );
+            assert!(
+                (bounds.lower - lower).abs() <= f64::EPSILON
+                    && (bounds.upper - upper).abs() <= f64::EPSILON,
+                "{min}..{max}: {bounds:?}"
+            );
+            assert_eq!(bounds.is_symmetric(), symmetric, "{min}..{max}");
+        }
+    }
+}

@@ -304,10 +304,11 @@ pub(crate) fn saturation_limits(
                 .filter_map(|i| {
                     let gain = sign * column[i];
                     let bounds = outputs[i].bounds;
+                    // Both quotients are ≥ 0; abs() turns 0/−g into +0.
                     if gain > 0.0 {
-                        Some((i, bounds.upper / gain))
+                        Some((i, (bounds.upper / gain).abs()))
                     } else if gain < 0.0 {
-                        Some((i, bounds.lower / gain))
+                        Some((i, (bounds.lower / gain).abs()))
                     } else {
                         None
                     }

@@ -42,8 +42,9 @@ pub const MAX_WLS_ITERATIONS: usize = 10_000;
 /// Optimality of weighted least squares (the KKT conditions of [`super::wls`]): with
 /// q = A_lsᵀ·(b_ls − A_ls·u), each free output needs |q_i| ≤ τ · s_i and each output at a
 /// bound a multiplier of the right sign, ∓q_i ≤ τ · s_i, where
-/// s_i = Σ_j |A_ls[j, i]|·(|b_ls[j]| + Σ_k |A_ls[j, k]·u_k|) is the size of the terms whose
-/// sum q_i is: computing q_i from u rounds it by a few ε·s_i. τ is this, 64·ε, unless the
+/// s_i = ‖A_ls[:, i]‖·(‖b_ls‖ + ‖A_ls·u‖) bounds |q_i|: computing u and q_i from it rounds
+/// q_i by a few ε·s_i (a normwise scale, so that an output whose column is nearly zero on
+/// the DOFs with a residual is not judged by rounding noise). τ is this, 64·ε, unless the
 /// free gradient cannot get that small (then see [`WLS_FLOOR_MARGIN`]). Far outside the
 /// attainable set with γ' near 1e10, a multiplier that matters (an effort term of order 1)
 /// is about 1e-13·s_i: well above 64·ε.

@@ -55,6 +55,9 @@ pub struct FailureWhatIf {
     pub intact_max_demand: Vec<f64>,
     /// Per DOF the intact vehicle's max_demand_negative.
     pub intact_max_demand_negative: Vec<f64>,
+    /// Whether every output's limits are symmetric (then every negative limit equals the
+    /// positive one).
+    pub symmetric_limits: bool,
     pub cases: Vec<FailureCase>,
 }
 
@@ -164,6 +167,10 @@ pub fn failure_what_if(
     Ok(FailureWhatIf {
         intact_max_demand,
         intact_max_demand_negative,
+        symmetric_limits: effectiveness
+            .outputs
+            .iter()
+            .all(|output| output.bounds.is_symmetric()),
         cases,
     })
 }

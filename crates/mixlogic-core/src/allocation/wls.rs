@@ -35,9 +35,9 @@
 //!
 //! # The termination test (the KKT conditions)
 //!
-//! With q = A_lsᵀ·(b_ls − A_ls·u) (minus half the gradient) and the scale
-//! s_i = Σ_j |A_ls[j, i]|·(|b_ls[j]| + Σ_k |A_ls[j, k]·u_k|) of the terms whose sum q_i is
-//! (computing q_i rounds it by a few ε·s_i), u is optimal when every free output has
+//! With q = A_lsᵀ·(b_ls − A_ls·u) (minus half the gradient) and its normwise scale
+//! s_i = ‖A_ls[:, i]‖·(‖b_ls‖ + ‖A_ls·u‖) (|q_i| ≤ s_i; computing q_i and the step that
+//! produced u rounds q_i by a few ε·s_i), u is optimal when every free output has
 //! |q_i| ≤ τ·s_i and every output at a bound a multiplier of the right sign: q_i ≥ −τ·s_i at
 //! its upper bound, q_i ≤ τ·s_i at its lower one.
 //!
@@ -58,6 +58,7 @@ use super::tolerances::{
     WLS_FLOOR_MARGIN, WLS_FREE_GRADIENT_LIMIT, WLS_KKT_RELATIVE, WLS_REFINEMENT_GAIN,
 };
 use super::{Allocation, AllocationError, Allocator, Method};
+use crate::linalg::norm;
 use crate::tolerances::SATURATION_SLACK;
 
 /// Which bound holds an output in the working set.
@@ -107,14 +108,21 @@ impl Stacked<'_> {
         residual_effort: &[f64],
     ) -> Kkt {
         let m = self.m;
-        // t_j = |b_d,j| + Σ_k |G_jk·u_k|, the size of residual_demand[j]'s terms.
-        let mut sizes: Vec<f64> = self.b_demand.iter().map(|b| b.abs()).collect();
+        // ‖b_ls‖ + ‖A_ls·u‖, the size of the residual's terms.
+        let mut produced = vec![0.0; m];
         for (position, value) in u.iter().enumerate() {
             let column = &self.demand_part[position * m..(position + 1) * m];
-            for (size, g) in sizes.iter_mut().zip(column) {
-                *size += (g * value).abs();
+            for (sum, g) in produced.iter_mut().zip(column) {
+                *sum += g * value;
             }
         }
+        let effort_produced: f64 = u
+            .iter()
+            .zip(self.effort)
+            .map(|(value, e)| (e * value).powi(2))
+            .sum();
+        let sizes = (norm(self.b_demand).powi(2) + norm(self.b_effort).powi(2)).sqrt()
+            + (norm(&produced).powi(2) + effort_produced).sqrt();
         let mut kkt = Kkt {
             free_violation: 0.0,
             bound_violation: 0.0,
@@ -132,12 +140,7 @@ impl Stacked<'_> {
                 .map(|(g, r)| g * r)
                 .sum::<f64>()
                 + effort * residual_effort[position];
-            let scale: f64 = column
-                .iter()
-                .zip(&sizes)
-                .map(|(g, t)| g.abs() * t)
-                .sum::<f64>()
-                + effort * (self.b_effort[position].abs() + (effort * u[position]).abs());
+            let scale = (norm(column).powi(2) + effort * effort).sqrt() * sizes;
             if scale == 0.0 {
                 continue;
             }
