@@ -702,3 +702,35 @@ async fn a_batch_applies_its_failures_at_every_point() {
         );
     }
 }
+
+#[tokio::test]
+async fn members_that_are_objects_must_be_objects() {
+    let server = Server::default().await;
+    let base = fixture("shuttle_ascent_3rot");
+    let allocate = allocate_request("shuttle_ascent_3rot", "wls", json!([[0.1, 0.0, 0.0]]));
+    let what_if = json!({"dofs": base["dofs"], "vehicle": base["vehicle"]});
+    // Each member as an array of its fields' values, which serde would otherwise take.
+    let cases = [
+        ("/v1/allocate", "vehicle", json!([1.0, [0, 0, 0]])),
+        ("/v1/allocate", "options", json!([null, null])),
+        ("/v1/allocate", "failures", json!([["SSME-1", "off"]])),
+        ("/v1/allocate", "effectiveness", json!([[[1.0]], []])),
+        ("/v1/mixing/failures", "vehicle", json!([1.0, [0, 0, 0]])),
+        ("/v1/mixing/failures", "options", json!([null, null])),
+    ];
+    for (path, member, value) in cases {
+        let mut request = if path == "/v1/allocate" {
+            allocate.clone()
+        } else {
+            what_if.clone()
+        };
+        request[member] = value;
+        let pointers = faults(&server, path, &request).await;
+        assert!(
+            pointers
+                .iter()
+                .any(|pointer| pointer.starts_with(&format!("/{member}"))),
+            "{path} {member}: {pointers:?}"
+        );
+    }
+}
