@@ -297,6 +297,30 @@ fn hard_cases() -> Vec<Case> {
         "jets rate limited",
         &parse_checked::<AllocateRequest>(jets.to_string().as_bytes()).expect("valid"),
     ));
+    // The quadrotor of Paparazzi's wls_alloc test in QCAT's form: rotor commands 0..9600,
+    // Wu = I on them, so weights 1 and γ/9600² on normalized commands.
+    let rotors: Vec<Value> = (1..=4)
+        .map(|i| json!({"name": format!("M{i}"), "min": 0.0, "max": 9600.0}))
+        .collect();
+    let quadrotor = json!({
+        "dofs": ["roll", "pitch", "yaw", "az"],
+        "effectiveness": {"matrix": [
+            [0.0200, -0.0200, -0.0200, 0.0200],
+            [0.0140, 0.0140, -0.0140, -0.0140],
+            [0.0610, -0.0610, 0.0610, -0.0610],
+            [-0.0004, -0.0004, -0.0004, -0.0004]
+        ], "outputs": rotors},
+        "demands": [[-0.001818, -2.349125, -0.110446, -0.0], [0.5, -0.3, 0.2, -2.0]],
+        "options": {
+            "dof_weights": {"roll": 1000.0, "pitch": 1000.0, "yaw": 1.0, "az": 100.0},
+            "wls_gamma": 1e4 / (9600.0 * 9600.0),
+            "wls_gamma_scaling": "as_given",
+        },
+    });
+    cases.extend(cases_of(
+        "Paparazzi quadrotor",
+        &parse_checked::<AllocateRequest>(quadrotor.to_string().as_bytes()).expect("valid"),
+    ));
     // QCAT's γ as given, on an ill-conditioned B.
     for gamma in [1.0, 1e3, 1e6, 1e10] {
         let allocator = ill_conditioned(gamma, GammaScaling::AsGiven);

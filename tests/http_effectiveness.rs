@@ -110,13 +110,14 @@ async fn kmix_of_a_stated_matrix_is_its_pseudo_inverse() {
 #[tokio::test]
 async fn the_test_demand_allocates_inside_the_rotor_limits() {
     let server = Server::default().await;
-    // The test's demand, DOF weights and γ (QCAT's form, as given).
+    // The test's demand, DOF weights and γ (QCAT's form, as given: its γ of 1e4 on rotor
+    // commands 0..9600 with Wu = I is γ/9600² on normalized commands, with weights 1).
     let body = request(json!({
         "method": "wls",
         "demands": [[-0.001818, -2.349125, -0.110446, -0.0]],
         "options": {
             "dof_weights": {"roll": 1000.0, "pitch": 1000.0, "yaw": 1.0, "az": 100.0},
-            "wls_gamma": 1e4,
+            "wls_gamma": 1e4 / (9600.0 * 9600.0),
             "wls_gamma_scaling": "as_given",
         },
     }));

@@ -344,9 +344,9 @@ pub struct AllocationOptionsDocument {
     /// Demand-error weight per DOF name, each in [1e-6, 1e6] (default 1).
     #[serde(default)]
     pub dof_weights: BTreeMap<DofName, f64>,
-    /// γ of weighted least squares, in [1, 1e12] (default 1e6): how much the demand error
-    /// outweighs the effort in min ‖Wu(u − u_p)‖² + γ'‖Wv(A·u − d)‖² (see
-    /// `wls_gamma_scaling`).
+    /// γ of weighted least squares, in [1, 1e12] (in [1e-12, 1e12] with `wls_gamma_scaling:
+    /// as_given`; default 1e6): how much the demand error outweighs the effort in
+    /// min ‖Wu(u − u_p)‖² + γ'‖Wv(A·u − d)‖² (see `wls_gamma_scaling`).
     pub wls_gamma: Option<f64>,
     /// How γ becomes the solver's γ': `dimensionless` (default), γ' = γ / (min Wv ·
     /// σmin(A·Wu⁻¹))², the same meaning on every vehicle; or `as_given`, γ' = γ, QCAT's

@@ -35,7 +35,8 @@ pub use limits::{CommandLimits, Setting};
 use crate::input_error::{Faults, FieldPath, InputErrors};
 use crate::mixing::MixingOptions;
 use tolerances::{
-    DEFAULT_WLS_GAMMA, DEFAULT_WLS_MAX_ITERATIONS, MAX_WLS_ITERATIONS, WLS_GAMMA_RANGE,
+    DEFAULT_WLS_GAMMA, DEFAULT_WLS_MAX_ITERATIONS, MAX_WLS_ITERATIONS, WLS_GAMMA_AS_GIVEN_RANGE,
+    WLS_GAMMA_RANGE,
 };
 
 /// How a demand is turned into commands.
@@ -147,13 +148,19 @@ impl AllocationOptions {
         if let Some(gamma) = wls_gamma
             && faults.finite(|| at.clone().key("wls_gamma"), gamma)
         {
-            let (low, high) = WLS_GAMMA_RANGE;
+            let (low, high) = match options.wls_gamma_scaling {
+                GammaScaling::Dimensionless => WLS_GAMMA_RANGE,
+                GammaScaling::AsGiven => WLS_GAMMA_AS_GIVEN_RANGE,
+            };
             if (low..=high).contains(&gamma) {
                 options.wls_gamma = gamma;
             } else {
                 faults.push(
                     at.clone().key("wls_gamma"),
-                    format!("must be in [{low}, {high:e}], got {gamma}"),
+                    format!(
+                        "must be in [{low:e}, {high:e}] with `wls_gamma_scaling: {}`, got {gamma}",
+                        options.wls_gamma_scaling.name()
+                    ),
                 );
             }
         }

@@ -32,6 +32,11 @@ pub const DEFAULT_WLS_GAMMA: f64 = 1e6;
 /// stacked least-squares matrix √γ·W_v·A over W_u spans more than the 16 digits of an f64.
 pub const WLS_GAMMA_RANGE: (f64, f64) = (1.0, 1e12);
 
+/// Accepted range of γ taken as given (QCAT's form): QCAT's γ on physical commands becomes
+/// γ/c² on normalized ones (c the common Wu_i·δscale_i, up to about 1e4), so it may lie well
+/// below 1; at 1e-12 the demand term is still far above rounding of the effort term's.
+pub const WLS_GAMMA_AS_GIVEN_RANGE: (f64, f64) = (1e-12, 1e12);
+
 /// Default most active-set iterations of weighted least squares. Each iteration adds or
 /// drops one bound, so 100 covers every vehicle up to 50 outputs from a cold start.
 pub const DEFAULT_WLS_MAX_ITERATIONS: usize = 100;
