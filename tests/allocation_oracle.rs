@@ -769,3 +769,27 @@ fn wls_reaches_the_optimum_far_outside_the_attainable_set() {
     assert_eq!(allocation.saturated.len(), 16, "{allocation:?}");
     assert!(allocation.converged);
 }
+
+/// An iteration limit that ends `wls` before its optimum is said so: `converged: false`,
+/// the KKT residual above the tolerance, and an admissible iterate.
+#[test]
+fn wls_cut_short_says_so() {
+    let problem = checked(
+        "multi_boost_6dof",
+        json!({"method": "wls", "demands": far_demands("multi_boost_6dof", &[3.0]), "options": {"wls_max_iterations": 2}}),
+    );
+    for case in cases_of("multi_boost_6dof cut short", &problem) {
+        let qp = Qp::of(&case);
+        let allocation = case
+            .allocator
+            .allocate_in(Method::Wls, &case.demand, &case.setting)
+            .expect("allocates");
+        assert!(!allocation.converged, "{}: {allocation:?}", case.name);
+        assert!(
+            allocation.kkt_residual.expect("reported") > WLS_KKT_RELATIVE,
+            "{}",
+            case.name
+        );
+        assert_in_box(&case, Method::Wls, &free_commands(&case, &allocation), &qp);
+    }
+}

@@ -116,7 +116,9 @@ async fn every_method_stays_within_limits_on_every_fixture() {
             .collect();
         let listed = base["dofs"].as_array().expect("dofs").clone();
         for method in METHODS {
-            let demands = axis_demands(&intact, &listed, 3.0);
+            // Just past the linear limit (often attainable) and far past it.
+            let mut demands = axis_demands(&intact, &listed, 1.05);
+            demands.extend(axis_demands(&intact, &listed, 3.0));
             let answer = ok(
                 &server,
                 "/v1/allocate",
