@@ -16,7 +16,9 @@ use mixlogic_core::allocation::weights::{Weights, WeightsSpec};
 use mixlogic_core::allocation::what_if::failure_what_if;
 use mixlogic_core::allocation::{AllocationOptions, Allocator, Method};
 use mixlogic_core::dof::{Dof, DofSet};
-use mixlogic_core::effectiveness::{Effectiveness, EffectorRef, Output, OutputKind, effectiveness};
+use mixlogic_core::effectiveness::{
+    Bounds, Effectiveness, EffectorRef, Output, OutputKind, effectiveness,
+};
 use mixlogic_core::mixing::MixingError;
 use mixlogic_core::vehicle::{EngineSpec, GimbalSpec, InertiaSpec, Vehicle, VehicleSpec};
 use proptest::prelude::*;
@@ -40,7 +42,7 @@ fn problem(name: &str) -> MixingProblem {
 
 fn fixture_effectiveness(name: &str) -> Effectiveness {
     let problem = problem(name);
-    effectiveness(&problem.vehicle, problem.dofs)
+    problem.plant.effectiveness(problem.dofs)
 }
 
 fn allocator(effectiveness: Effectiveness) -> Allocator {
@@ -121,7 +123,7 @@ fn every_method_agrees_with_the_pseudo_inverse_while_it_is_unsaturated() {
             .enumerate()
             .map(|(j, limit)| 0.8 / m as f64 * limit * if j % 2 == 0 { 1.0 } else { -1.0 })
             .collect();
-        let baseline = allocator.pseudo_inverse(&demand).unwrap();
+        let baseline = allocator.allocate(Method::PseudoInverse, &demand).unwrap();
         assert!(baseline.saturated.is_empty(), "{name}: not unsaturated");
         assert!(relative_miss(&baseline) <= MET_RELATIVE, "{name}");
         assert_eq!(baseline.attainable, Some(true), "{name}");
@@ -150,7 +152,7 @@ fn constrained_methods_reach_demands_beyond_the_linear_limit() {
         let m = allocator.effectiveness().dofs.len();
         for authority in allocator.attainable_maxima().unwrap() {
             // Only axes where Kmix leaves at least 20 % of the authority unused.
-            if authority.ratio < 1.2 {
+            if authority.ratio_positive() < 1.2 {
                 continue;
             }
             let j = allocator
@@ -158,8 +160,8 @@ fn constrained_methods_reach_demands_beyond_the_linear_limit() {
                 .dofs
                 .position(authority.dof)
                 .unwrap();
-            let demand = axis(m, j, 1.1 * authority.linear_limit);
-            let baseline = allocator.pseudo_inverse(&demand).unwrap();
+            let demand = axis(m, j, 1.1 * authority.linear_limit_positive);
+            let baseline = allocator.allocate(Method::PseudoInverse, &demand).unwrap();
             assert!(
                 relative_miss(&baseline) > 1e-3,
                 "{name} {:?}: the pseudo-inverse should miss",
@@ -182,7 +184,7 @@ fn constrained_methods_reach_demands_beyond_the_linear_limit() {
                     relative_miss(&allocation)
                 );
             }
-            let redistributed = allocator.redistributed(&demand).unwrap();
+            let redistributed = allocator.allocate(Method::Redistributed, &demand).unwrap();
             assert!(
                 relative_miss(&redistributed) < relative_miss(&baseline),
                 "{name} {:?}: redistribution does not improve on clipping",
@@ -209,7 +211,7 @@ fn direct_allocation_keeps_the_direction_of_an_unattainable_demand() {
             .enumerate()
             .map(|(j, limit)| 50.0 * limit * if j % 2 == 0 { 1.0 } else { -0.5 })
             .collect();
-        let allocation = allocator.direct(&demand).unwrap();
+        let allocation = allocator.allocate(Method::Direct, &demand).unwrap();
         let scale = allocation.demand_scale.unwrap();
         assert!(scale < 1.0 && scale > 0.0, "{name}: λ = {scale}");
         assert_eq!(allocation.attainable, Some(false), "{name}");
@@ -222,7 +224,7 @@ fn direct_allocation_keeps_the_direction_of_an_unattainable_demand() {
             );
         }
         // The pseudo-inverse, clipped, bends the direction; direct does not.
-        let clipped = allocator.pseudo_inverse(&demand).unwrap();
+        let clipped = allocator.allocate(Method::PseudoInverse, &demand).unwrap();
         let cosine = |a: &[f64]| {
             let dot: f64 = a.iter().zip(&demand).map(|(x, y)| x * y).sum();
             dot / (a.iter().map(|x| x * x).sum::<f64>().sqrt() * demand_norm)
@@ -241,19 +243,24 @@ fn attainable_maximum_is_at_least_the_linear_limit() {
         let allocator = allocator(fixture_effectiveness(&name));
         for authority in allocator.attainable_maxima().unwrap() {
             assert!(
-                authority.attainable >= authority.linear_limit * (1.0 - 1e-9),
+                authority.attainable_positive >= authority.linear_limit_positive * (1.0 - 1e-9),
                 "{name} {:?}: {} < {}",
                 authority.dof,
-                authority.attainable,
-                authority.linear_limit
+                authority.attainable_positive,
+                authority.linear_limit_positive
             );
-            assert!(authority.ratio >= 1.0 - 1e-9);
+            assert!(authority.ratio_positive() >= 1.0 - 1e-9);
         }
     }
 }
 
 /// A small effectiveness matrix with made-up outputs (surfaces of 10°).
 fn constructed(dofs: &[Dof], columns: &[&[f64]]) -> Effectiveness {
+    constructed_within(dofs, columns, &vec![Bounds::SYMMETRIC; columns.len()])
+}
+
+/// The same with each output's normalized bounds.
+fn constructed_within(dofs: &[Dof], columns: &[&[f64]], bounds: &[Bounds]) -> Effectiveness {
     let set = DofSet::new(dofs).unwrap();
     let outputs = (0..columns.len())
         .map(|i| Output {
@@ -261,6 +268,8 @@ fn constructed(dofs: &[Dof], columns: &[&[f64]]) -> Effectiveness {
             effector: EffectorRef::Surface(i),
             effector_name: format!("S{i}").into(),
             max: 10f64.to_radians(),
+            bounds: bounds[i],
+            unit: None,
         })
         .collect();
     Effectiveness {
@@ -270,9 +279,10 @@ fn constructed(dofs: &[Dof], columns: &[&[f64]]) -> Effectiveness {
     }
 }
 
-/// max a s.t. A·u = a·e_j, |u| ≤ 1, by enumerating the vertices of the feasible polytope
-/// in (u, a): n − m + 1 of the u_i sit at ±1 and the m equations fix the other m − 1 and a.
-fn brute_force_axis_maximum(a: &Mat<f64>, j: usize) -> f64 {
+/// max a s.t. A·u = a·sign·e_j, lower ≤ u ≤ upper, by enumerating the vertices of the
+/// feasible polytope in (u, a): n − m + 1 of the u_i sit at a bound and the m equations fix
+/// the other m − 1 and a.
+fn brute_force_axis_maximum(a: &Mat<f64>, j: usize, sign: f64, bounds: &[Bounds]) -> f64 {
     let (m, n) = a.shape();
     let mut best = 0.0_f64;
     let fixed_count = n + 1 - m;
@@ -283,8 +293,16 @@ fn brute_force_axis_maximum(a: &Mat<f64>, j: usize) -> f64 {
         let fixed: Vec<usize> = (0..n).filter(|i| mask & (1 << i) != 0).collect();
         let loose: Vec<usize> = (0..n).filter(|i| mask & (1 << i) == 0).collect();
         for signs in 0u32..(1 << fixed_count) {
-            let values: Vec<f64> = (0..fixed_count)
-                .map(|k| if signs & (1 << k) != 0 { 1.0 } else { -1.0 })
+            let values: Vec<f64> = fixed
+                .iter()
+                .enumerate()
+                .map(|(k, &i)| {
+                    if signs & (1 << k) != 0 {
+                        bounds[i].upper
+                    } else {
+                        bounds[i].lower
+                    }
+                })
                 .collect();
             // Unknowns: u_loose (m − 1 of them) and a. M·x = −A_fixed·values with
             // M = [A_loose, −e_j].
@@ -292,7 +310,7 @@ fn brute_force_axis_maximum(a: &Mat<f64>, j: usize) -> f64 {
                 if c < loose.len() {
                     a[(r, loose[c])]
                 } else if r == j {
-                    -1.0
+                    -sign
                 } else {
                     0.0
                 }
@@ -314,7 +332,10 @@ fn brute_force_axis_maximum(a: &Mat<f64>, j: usize) -> f64 {
             if (0..m).any(|k| residual[(k, 0)].abs() > 1e-9) {
                 continue;
             }
-            let admissible = (0..loose.len()).all(|k| x[(k, 0)].abs() <= 1.0 + 1e-9);
+            let admissible = (0..loose.len()).all(|k| {
+                let b = bounds[loose[k]];
+                x[(k, 0)] <= b.upper + 1e-9 && x[(k, 0)] >= b.lower - 1e-9
+            });
             if admissible {
                 best = best.max(x[(m - 1, 0)]);
             }
@@ -323,28 +344,76 @@ fn brute_force_axis_maximum(a: &Mat<f64>, j: usize) -> f64 {
     best
 }
 
+const ONE_SIDED: Bounds = Bounds {
+    lower: 0.0,
+    upper: 1.0,
+};
+const MOSTLY_DOWN: Bounds = Bounds {
+    lower: -1.0,
+    upper: 0.25,
+};
+
 #[test]
-fn attainable_maximum_equals_brute_force_vertex_enumeration() {
-    let effectiveness = constructed(
-        &[Dof::Roll, Dof::Pitch, Dof::Yaw],
-        &[
-            &[1.0, 0.2, -0.3],
-            &[-0.8, 0.5, 0.1],
-            &[0.3, -1.1, 0.4],
-            &[0.05, 0.3, 0.9],
-            &[0.6, 0.6, -0.6],
-        ],
-    );
-    let a = effectiveness.matrix.clone();
-    let allocator = allocator(effectiveness);
-    for (j, authority) in allocator.attainable_maxima().unwrap().iter().enumerate() {
-        let expected = brute_force_axis_maximum(&a, j);
-        assert!(
-            (authority.attainable - expected).abs() <= 1e-7 * expected,
-            "axis {j}: LP {} vs vertices {expected}",
-            authority.attainable
-        );
-        assert!(authority.attainable > authority.linear_limit);
+fn attainable_maxima_equal_brute_force_vertex_enumeration_both_ways() {
+    let columns: [&[f64]; 5] = [
+        &[1.0, 0.2, -0.3],
+        &[-0.8, 0.5, 0.1],
+        &[0.3, -1.1, 0.4],
+        &[0.05, 0.3, 0.9],
+        &[0.6, 0.6, -0.6],
+    ];
+    let cases: [(&str, [Bounds; 5]); 3] = [
+        ("symmetric", [Bounds::SYMMETRIC; 5]),
+        (
+            "two jets",
+            [
+                ONE_SIDED,
+                Bounds::SYMMETRIC,
+                Bounds::SYMMETRIC,
+                ONE_SIDED,
+                Bounds::SYMMETRIC,
+            ],
+        ),
+        (
+            "asymmetric throttles",
+            [
+                MOSTLY_DOWN,
+                Bounds::SYMMETRIC,
+                MOSTLY_DOWN,
+                Bounds::SYMMETRIC,
+                ONE_SIDED,
+            ],
+        ),
+    ];
+    for (name, bounds) in cases {
+        let effectiveness =
+            constructed_within(&[Dof::Roll, Dof::Pitch, Dof::Yaw], &columns, &bounds);
+        let a = effectiveness.matrix.clone();
+        let allocator = allocator(effectiveness);
+        for (j, authority) in allocator.attainable_maxima().unwrap().iter().enumerate() {
+            for (sign, reached, linear) in [
+                (
+                    1.0,
+                    authority.attainable_positive,
+                    authority.linear_limit_positive,
+                ),
+                (
+                    -1.0,
+                    authority.attainable_negative,
+                    authority.linear_limit_negative,
+                ),
+            ] {
+                let expected = brute_force_axis_maximum(&a, j, sign, &bounds);
+                assert!(
+                    (reached - expected).abs() <= 1e-7 * expected.max(1e-12),
+                    "{name} axis {j} sign {sign}: LP {reached} vs vertices {expected}"
+                );
+                assert!(
+                    reached >= linear * (1.0 - 1e-9),
+                    "{name} axis {j} sign {sign}"
+                );
+            }
+        }
     }
 }
 
@@ -383,45 +452,73 @@ fn hull_area(mut points: Vec<(f64, f64)>) -> f64 {
 #[test]
 fn attainable_area_matches_the_hull_of_every_vertex_command() {
     let columns: [&[f64]; 4] = [&[1.0, 0.2], &[-0.4, 0.9], &[0.7, 0.7], &[0.1, -0.5]];
-    let effectiveness = constructed(&[Dof::Roll, Dof::Pitch], &columns);
-    let allocator = allocator(effectiveness);
-    let volume = allocator.attainable_volume().unwrap();
-    let vertices: Vec<(f64, f64)> = (0u32..16)
-        .map(|mask| {
-            (0..4).fold((0.0, 0.0), |sum, i| {
-                let sign = if mask & (1 << i) != 0 { 1.0 } else { -1.0 };
-                (sum.0 + sign * columns[i][0], sum.1 + sign * columns[i][1])
+    let cases: [(&str, [Bounds; 4]); 3] = [
+        ("symmetric", [Bounds::SYMMETRIC; 4]),
+        (
+            "one jet",
+            [
+                Bounds::SYMMETRIC,
+                ONE_SIDED,
+                Bounds::SYMMETRIC,
+                Bounds::SYMMETRIC,
+            ],
+        ),
+        (
+            "asymmetric",
+            [MOSTLY_DOWN, Bounds::SYMMETRIC, ONE_SIDED, MOSTLY_DOWN],
+        ),
+    ];
+    for (name, bounds) in cases {
+        let effectiveness = constructed_within(&[Dof::Roll, Dof::Pitch], &columns, &bounds);
+        let allocator = allocator(effectiveness);
+        let volume = allocator.attainable_volume().unwrap();
+        let vertices: Vec<(f64, f64)> = (0u32..16)
+            .map(|mask| {
+                (0..4).fold((0.0, 0.0), |sum, i| {
+                    let u = if mask & (1 << i) != 0 {
+                        bounds[i].upper
+                    } else {
+                        bounds[i].lower
+                    };
+                    (sum.0 + u * columns[i][0], sum.1 + u * columns[i][1])
+                })
             })
-        })
-        .collect();
-    let expected = hull_area(vertices);
-    assert!(
-        (volume.attainable - expected).abs() <= 1e-12 * expected,
-        "{volume:?} vs {expected}"
-    );
+            .collect();
+        let expected = hull_area(vertices);
+        assert!(
+            (volume.attainable_set - expected).abs() <= 1e-12 * expected,
+            "{name}: {volume:?} vs {expected}"
+        );
 
-    // Π = {d : |Kn·d|∞ ≤ 1} by counting the points of a fine grid inside it.
-    let kn = &allocator.reconfiguration().normalized;
-    let extent = 3.0;
-    let steps = 1200;
-    let cell = 2.0 * extent / steps as f64;
-    let mut inside = 0usize;
-    for ix in 0..steps {
-        for iy in 0..steps {
-            let x = -extent + (ix as f64 + 0.5) * cell;
-            let y = -extent + (iy as f64 + 0.5) * cell;
-            if (0..4).all(|i| (kn[(i, 0)] * x + kn[(i, 1)] * y).abs() <= 1.0) {
-                inside += 1;
+        // Π = {d : lower ≤ Kn·d ≤ upper} by counting the points of a fine grid inside it.
+        let kn = &allocator.reconfiguration().normalized;
+        let extent = 3.0;
+        let steps = 1200;
+        let cell = 2.0 * extent / steps as f64;
+        let mut inside = 0usize;
+        for ix in 0..steps {
+            for iy in 0..steps {
+                let x = -extent + (ix as f64 + 0.5) * cell;
+                let y = -extent + (iy as f64 + 0.5) * cell;
+                if (0..4).all(|i| {
+                    let u = kn[(i, 0)] * x + kn[(i, 1)] * y;
+                    u <= bounds[i].upper && u >= bounds[i].lower
+                }) {
+                    inside += 1;
+                }
             }
         }
+        let counted = inside as f64 * cell * cell;
+        assert!(
+            (volume.pseudo_inverse - counted).abs() <= 0.01 * counted.max(cell * cell * 100.0),
+            "{name}: {} vs grid {counted}",
+            volume.pseudo_inverse
+        );
+        assert!(
+            volume.share >= 0.0 && volume.share <= 1.0,
+            "{name}: {volume:?}"
+        );
     }
-    let counted = inside as f64 * cell * cell;
-    assert!(
-        (volume.pseudo_inverse - counted).abs() <= 0.01 * counted,
-        "{} vs grid {counted}",
-        volume.pseudo_inverse
-    );
-    assert!(volume.share > 0.0 && volume.share <= 1.0);
 }
 
 #[test]
@@ -433,7 +530,7 @@ fn three_dof_fixtures_report_a_volume_share_within_one() {
         match allocator.attainable_volume() {
             Some(volume) => {
                 assert!((2..=3).contains(&m));
-                assert!(volume.attainable > 0.0, "{name}");
+                assert!(volume.attainable_set > 0.0, "{name}");
                 assert!(
                     volume.share > 0.0 && volume.share <= 1.0 + 1e-9,
                     "{name}: {volume:?}"
@@ -648,6 +745,7 @@ fn roll_vehicle() -> Effectiveness {
         azimuth_deg: 0.0,
         gimbal: Some(gimbal),
         throttle_max_fraction: None,
+        throttle_min_fraction: None,
     };
     let double = GimbalSpec::Double {
         max_pitch_deg: 5.0,
@@ -783,8 +881,10 @@ fn a_heavy_weight_moves_effort_off_an_effector() {
         .iter()
         .map(|limit| 0.1 * limit)
         .collect();
-    let linear = weighted.pseudo_inverse(&demand).unwrap();
-    let wls = weighted.wls(&demand, None, None).unwrap();
+    let linear = weighted.allocate(Method::PseudoInverse, &demand).unwrap();
+    let wls = weighted
+        .wls(&demand, weighted.position_setting(), None)
+        .unwrap();
     for (a, b) in linear.normalized.iter().zip(&wls.normalized) {
         assert!((a - b).abs() <= METHOD_AGREEMENT);
     }
@@ -818,10 +918,16 @@ fn warm_started_wls_repeats_its_answer_in_one_iteration() {
     let allocator = allocator(multi_boost());
     let limits = allocator.reconfiguration().diagnostics.max_demand.clone();
     let demand: Vec<f64> = limits.iter().map(|limit| 0.9 * limit).collect();
-    let cold = allocator.wls(&demand, None, None).unwrap();
+    let cold = allocator
+        .wls(&demand, allocator.position_setting(), None)
+        .unwrap();
     assert!(cold.iterations > 1, "the demand saturates something");
     let warm = allocator
-        .wls(&demand, None, cold.warm_start.as_ref())
+        .wls(
+            &demand,
+            allocator.position_setting(),
+            cold.warm_start.as_ref(),
+        )
         .unwrap();
     assert_eq!(warm.iterations, 1);
     for (a, b) in cold.normalized.iter().zip(&warm.normalized) {
@@ -848,7 +954,7 @@ proptest! {
             return Ok(());
         };
         prop_assume!(allocator.reconfiguration().diagnostics.condition_number < 1e3);
-        let direct = allocator.direct(&demand).unwrap();
+        let direct = allocator.allocate(Method::Direct, &demand).unwrap();
         for method in Method::ALL {
             let allocation = allocator.allocate(method, &demand).unwrap();
             prop_assert!(allocation.normalized.iter().all(|u| u.abs() <= 1.0));
@@ -860,7 +966,7 @@ proptest! {
             prop_assert!((achieved - scale * wanted).abs() <= 1e-6 * size);
         }
         if direct.attainable == Some(true) && direct.demand_scale.unwrap() > 1.0 + 1e-3 {
-            let wls = allocator.wls(&demand, None, None).unwrap();
+            let wls = allocator.wls(&demand, allocator.position_setting(), None).unwrap();
             prop_assert!(relative_miss(&wls) <= 1e-5, "wls misses by {}", relative_miss(&wls));
         }
     }

@@ -92,19 +92,6 @@ fn the_mixing_request_carries_the_shipped_examples() {
     );
 }
 
-/// Members the allocation branch reshapes to the conventions of `docs/api.md` (per-DOF
-/// scalars keyed by DOF, one name per concept); until then they are the known exceptions.
-const PENDING_ALLOCATION_SHAPES: [&str; 8] = [
-    "AllocateResponse.attainable",
-    "AxisAuthorityDocument.attainable",
-    "FailureWhatIfResponse.intact_max_demand",
-    "FailureCaseDocument.max_demand",
-    "FailureCaseDocument.max_demand_ratio",
-    "AllocationDocument.attainable",
-    "AllocationOptionsDocument.attainable",
-    "AttainableVolumeDocument.attainable",
-];
-
 /// The shape of a property's schema, `null` alternatives left out: `object`, `array`,
 /// `number`, ... or the name of the schema it refers to.
 fn shape(property: &Value) -> String {
@@ -134,23 +121,15 @@ fn shape(property: &Value) -> String {
 
 /// The conventions of `docs/api.md`, walked over the spec: per-DOF scalars are objects keyed
 /// by DOF name, weights are maps in requests and answers, a member name has one shape
-/// everywhere, and every request schema refuses unknown members. The pending exceptions
-/// still break them (so that the list shrinks as they are reshaped).
+/// everywhere, and every request schema refuses unknown members.
 #[test]
 fn the_spec_follows_the_conventions() {
-    let faults = convention_faults(&PENDING_ALLOCATION_SHAPES);
+    let faults = convention_faults();
     assert!(faults.is_empty(), "{faults:#?}");
-    let unexempted = convention_faults(&[]);
-    for pending in PENDING_ALLOCATION_SHAPES {
-        assert!(
-            unexempted.iter().any(|fault| fault.contains(pending)),
-            "{pending} follows the conventions now: take it off PENDING_ALLOCATION_SHAPES"
-        );
-    }
 }
 
-/// What breaks the conventions, members in `exempt` left out.
-fn convention_faults(exempt: &[&str]) -> Vec<String> {
+/// What breaks the conventions.
+fn convention_faults() -> Vec<String> {
     let spec = mixlogic::http::openapi();
     let schemas = spec["components"]["schemas"].as_object().expect("schemas");
     let dofs = ["roll", "pitch", "yaw", "ax", "ay", "az"];
@@ -162,9 +141,6 @@ fn convention_faults(exempt: &[&str]) -> Vec<String> {
         };
         for (member, property) in properties {
             let at = format!("{name}.{member}");
-            if exempt.contains(&at.as_str()) {
-                continue;
-            }
             let described = property["description"].as_str().unwrap_or("");
             let per_dof = described.starts_with("Per DOF")
                 || [

@@ -208,7 +208,7 @@ mod tests {
         // encoding or METHOD_VERSION, and then on purpose.
         assert_eq!(
             key(BASE).to_string(),
-            "fe41fe288a920f45bc5313d9b3f8175560f70c8a59fa07e708c9ef48d7499df4"
+            "4c8f294379abe65f594e370af3dbc345aa44b74d56d31631df5541897c130a58"
         );
     }
 

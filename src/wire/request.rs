@@ -3,11 +3,12 @@
 //! Every struct refuses unknown fields, so a misspelt optional field is an error rather than
 //! a silent default. Conversion into the domain applies the documented defaults.
 
-use mixlogic_core::allocation::Method;
 use mixlogic_core::allocation::failures::{FailureModeSpec, FailureSpec, StuckPositionSpec};
 use mixlogic_core::allocation::problem::{AllocationSpec, WhatIfSpec};
 use mixlogic_core::allocation::weights::WeightsSpec;
+use mixlogic_core::allocation::{GammaScaling, Method};
 use mixlogic_core::dof::Dof;
+use mixlogic_core::plant::{GivenEffectivenessSpec, GivenOutputSpec};
 use mixlogic_core::vehicle::{
     AeroSpec, EngineSpec, GimbalSpec, InertiaSpec, SurfaceSpec, VehicleSpec,
 };
@@ -57,9 +58,13 @@ pub struct MixingRequest {
     pub title: Option<String>,
     /// 1 to 6 of roll, pitch, yaw, ax, ay, az, no duplicates, any order.
     pub dofs: Vec<DofName>,
-    /// The vehicle: mass properties, effectors and flight condition.
-    #[serde(deserialize_with = "object")]
-    pub vehicle: VehicleDocument,
+    /// The vehicle: mass properties, effectors and flight condition; or, instead of it,
+    /// `effectiveness`.
+    #[serde(default, deserialize_with = "optional_object")]
+    pub vehicle: Option<VehicleDocument>,
+    /// An effectiveness matrix stated directly, instead of `vehicle`.
+    #[serde(default, deserialize_with = "optional_object")]
+    pub effectiveness: Option<EffectivenessDocument>,
     /// Numerical settings.
     #[serde(default, deserialize_with = "optional_object")]
     pub options: Option<OptionsDocument>,
@@ -79,9 +84,13 @@ pub struct MixingRequest {
 pub struct SaturationRequest {
     /// 1 to 6 of roll, pitch, yaw, ax, ay, az, no duplicates, any order.
     pub dofs: Vec<DofName>,
-    /// The vehicle: mass properties, effectors and flight condition.
-    #[serde(deserialize_with = "object")]
-    pub vehicle: VehicleDocument,
+    /// The vehicle: mass properties, effectors and flight condition; or, instead of it,
+    /// `effectiveness`.
+    #[serde(default, deserialize_with = "optional_object")]
+    pub vehicle: Option<VehicleDocument>,
+    /// An effectiveness matrix stated directly, instead of `vehicle`.
+    #[serde(default, deserialize_with = "optional_object")]
+    pub effectiveness: Option<EffectivenessDocument>,
     /// Numerical settings.
     #[serde(default, deserialize_with = "optional_object")]
     pub options: Option<OptionsDocument>,
@@ -103,21 +112,42 @@ pub struct SaturationRequest {
 pub struct AllocateRequest {
     /// 1 to 6 of roll, pitch, yaw, ax, ay, az, no duplicates, any order.
     pub dofs: Vec<DofName>,
-    /// The vehicle: mass properties, effectors and flight condition.
-    pub vehicle: VehicleDocument,
+    /// The vehicle: mass properties, effectors and flight condition; or, instead of it,
+    /// `effectiveness`.
+    #[serde(default, deserialize_with = "optional_object")]
+    pub vehicle: Option<VehicleDocument>,
+    /// An effectiveness matrix stated directly, instead of `vehicle`.
+    #[serde(default, deserialize_with = "optional_object")]
+    pub effectiveness: Option<EffectivenessDocument>,
     /// How demands become commands (default `pseudo_inverse`).
     #[serde(default)]
     pub method: MethodName,
     /// At least one demand vector, each in the order of `dofs` as listed, in each DOF's
-    /// acceleration unit (rad/s² for rotations, length/s² for translations).
+    /// acceleration unit (rad/s² for rotations, length/s² for translations). Under rate
+    /// limits they are consecutive frames `dt` apart.
     #[serde(deserialize_with = "at_least_one")]
     #[schema(min_items = 1)]
     pub demands: Vec<Vec<f64>>,
     /// Numerical, weighting and allocation settings.
+    #[serde(default, deserialize_with = "optional_object")]
     pub options: Option<AllocationOptionsDocument>,
     /// Failed effectors (default none): they leave the allocation, held at their positions.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "objects")]
     pub failures: Vec<FailureDocument>,
+    /// The preferred command per output (QCAT's `ud`), rad or fraction, in the order of the
+    /// answer's `outputs`, each within its limits (default 0): the rest point of `wls`'s
+    /// effort term, of `redistributed` and of `direct`'s exact answers.
+    pub u_preferred: Option<Vec<f64>>,
+    /// The commands before the first demand per output, rad or fraction, in the order of
+    /// `outputs`, each within its limits; with `rate_limits` and `dt`, every method keeps
+    /// each command within previous ± rate·dt (and its limits). Each later demand starts from
+    /// the answer to the one before.
+    pub previous: Option<Vec<f64>>,
+    /// The largest change per second of each output, rad/s or fraction/s, > 0, in the order
+    /// of `outputs`; with `previous` and `dt`.
+    pub rate_limits: Option<Vec<f64>>,
+    /// The time between consecutive commands, s, > 0; with `previous` and `rate_limits`.
+    pub dt: Option<f64>,
 }
 
 /// `POST /v1/mixing/failures`: a vehicle and its directions, whose every single-effector
@@ -127,9 +157,15 @@ pub struct AllocateRequest {
 pub struct FailureWhatIfRequest {
     /// 1 to 6 of roll, pitch, yaw, ax, ay, az, no duplicates, any order.
     pub dofs: Vec<DofName>,
-    /// The vehicle: mass properties, effectors and flight condition.
-    pub vehicle: VehicleDocument,
+    /// The vehicle: mass properties, effectors and flight condition; or, instead of it,
+    /// `effectiveness`.
+    #[serde(default, deserialize_with = "optional_object")]
+    pub vehicle: Option<VehicleDocument>,
+    /// An effectiveness matrix stated directly, instead of `vehicle`.
+    #[serde(default, deserialize_with = "optional_object")]
+    pub effectiveness: Option<EffectivenessDocument>,
     /// Numerical settings and weights.
+    #[serde(default, deserialize_with = "optional_object")]
     pub options: Option<OptionsDocument>,
     /// Whether every pair of effectors failing together is assessed too (default false).
     #[serde(default)]
@@ -187,6 +223,8 @@ pub enum FailureDocument {
         deflection_deg: Option<f64>,
         /// Throttle command: the thrust variation as a fraction of nominal thrust.
         fraction: Option<f64>,
+        /// The command of an output of a stated `effectiveness`, in its unit.
+        command: Option<f64>,
     },
 }
 
@@ -203,6 +241,7 @@ impl From<FailureDocument> for FailureSpec {
                 yaw_deg,
                 deflection_deg,
                 fraction,
+                command,
             } => FailureSpec {
                 effector,
                 mode: FailureModeSpec::Stuck(StuckPositionSpec {
@@ -210,6 +249,7 @@ impl From<FailureDocument> for FailureSpec {
                     yaw_deg,
                     deflection_deg,
                     fraction,
+                    command,
                 }),
             },
         }
@@ -323,15 +363,39 @@ pub struct AllocationOptionsDocument {
     /// Demand-error weight per DOF name, each in [1e-6, 1e6] (default 1).
     #[serde(default)]
     pub dof_weights: BTreeMap<DofName, f64>,
-    /// γ of weighted least squares, dimensionless, in [1, 1e12] (default 1e6): how much the
-    /// demand error outweighs the effort.
+    /// γ of weighted least squares, in [1, 1e12] (in [1e-12, 1e12] with `wls_gamma_scaling:
+    /// as_given`; default 1e6): how much the demand error outweighs the effort in
+    /// min ‖Wu(u − u_p)‖² + γ'‖Wv(A·u − d)‖² (see `wls_gamma_scaling`).
     pub wls_gamma: Option<f64>,
+    /// How γ becomes the solver's γ': `dimensionless` (default), γ' = γ / (min Wv ·
+    /// σmin(A·Wu⁻¹))², the same meaning on every vehicle; or `as_given`, γ' = γ, QCAT's
+    /// `wls_alloc` objective with B = A, the normalized effectiveness.
+    pub wls_gamma_scaling: Option<GammaScalingName>,
     /// Most active-set iterations of weighted least squares, in [1, 10000] (default 100).
     #[serde(default, deserialize_with = "optional_integer")]
     pub wls_max_iterations: Option<u64>,
-    /// Whether the attainable accelerations are computed and a missed demand is checked for
-    /// attainability by a linear program (default true; false for speed).
-    pub attainable: Option<bool>,
+    /// Whether the attainable set is described and every demand gets the attainability
+    /// verdict and λ* by a linear program (default true; false for speed).
+    pub check_attainability: Option<bool>,
+}
+
+/// How γ of weighted least squares is scaled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum GammaScalingName {
+    /// γ' = γ / (min Wv · σmin(A·Wu⁻¹))²: a pure number, the same meaning on every vehicle.
+    Dimensionless,
+    /// γ' = γ: QCAT's objective exactly.
+    AsGiven,
+}
+
+impl From<GammaScalingName> for GammaScaling {
+    fn from(name: GammaScalingName) -> Self {
+        match name {
+            GammaScalingName::Dimensionless => GammaScaling::Dimensionless,
+            GammaScalingName::AsGiven => GammaScaling::AsGiven,
+        }
+    }
 }
 
 impl OptionsDocument {
@@ -380,6 +444,52 @@ pub struct VehicleDocument {
     /// Aerodynamic control surfaces (default none).
     #[serde(default, deserialize_with = "objects")]
     pub surfaces: Vec<SurfaceDocument>,
+}
+
+/// An effectiveness matrix B stated directly (from an aircraft model, a multicopter mixer,
+/// a published test case), instead of a vehicle. Outputs are normalized by
+/// max(|min|, |max|), so that for outputs from 0 to 1 Kmix is the plain pseudo-inverse of B.
+#[derive(Debug, Clone, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct EffectivenessDocument {
+    /// B: one row per DOF in the order of the request's `dofs`, one column per output;
+    /// accelerations (rad/s² for rotations, length/s² for translations) per unit of output.
+    pub matrix: Vec<Vec<f64>>,
+    /// One per column of `matrix`, 1 to 256.
+    #[serde(deserialize_with = "objects")]
+    pub outputs: Vec<GivenOutputDocument>,
+}
+
+/// One output of a stated effectiveness matrix.
+#[derive(Debug, Clone, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GivenOutputDocument {
+    /// Unique among the outputs: the name failures and effector weights use.
+    pub name: String,
+    /// The lowest command, in `unit`, ≤ 0 (0 for a rotor or a jet that only pushes).
+    pub min: f64,
+    /// The highest command, in `unit`, ≥ 0 and > min.
+    pub max: f64,
+    /// The output's unit, free text (default `unit`).
+    pub unit: Option<String>,
+}
+
+impl From<EffectivenessDocument> for GivenEffectivenessSpec {
+    fn from(document: EffectivenessDocument) -> Self {
+        GivenEffectivenessSpec {
+            matrix: document.matrix,
+            outputs: document
+                .outputs
+                .into_iter()
+                .map(|output| GivenOutputSpec {
+                    name: output.name,
+                    min: output.min,
+                    max: output.max,
+                    unit: output.unit,
+                })
+                .collect(),
+        }
+    }
 }
 
 /// Moments (> 0) and products (default 0) of inertia about the CG, mass·length². The matrix
@@ -470,12 +580,17 @@ pub struct GimbalDocument {
     pub max_yaw_deg: f64,
 }
 
-/// Throttle authority.
+/// Throttle authority, as fractions of nominal thrust: the command runs from
+/// `min_fraction` to `max_fraction` (a jet that only pushes: 0 to 1; a throttle from 65 % to
+/// 109 % of nominal: −0.35 to 0.09).
 #[derive(Debug, Clone, Copy, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ThrottleDocument {
-    /// Thrust varies by ± this fraction of nominal, in (0, 1].
+    /// Largest thrust rise, a fraction of nominal, in (0, 1].
     pub max_fraction: f64,
+    /// Lowest command, a fraction of nominal in [−1, 0] (default −max_fraction:
+    /// symmetric; 0 for a jet that only pushes).
+    pub min_fraction: Option<f64>,
 }
 
 /// An aerosurface with per-radian control derivatives (each default 0).
@@ -486,6 +601,9 @@ pub struct SurfaceDocument {
     pub name: String,
     /// Maximum deflection, degrees, in (0, 90).
     pub max_deflection_deg: f64,
+    /// Minimum deflection, degrees, in (−90, 0] (default −max_deflection_deg: symmetric; 0
+    /// for a spoiler that deflects one way).
+    pub min_deflection_deg: Option<f64>,
     /// Roll moment derivative, per rad (moment Q̄·S·span·cl).
     #[serde(default)]
     pub cl: f64,
@@ -563,6 +681,7 @@ impl From<EngineDocument> for EngineSpec {
                 },
             }),
             throttle_max_fraction: engine.throttle.map(|throttle| throttle.max_fraction),
+            throttle_min_fraction: engine.throttle.and_then(|throttle| throttle.min_fraction),
         }
     }
 }
@@ -572,6 +691,7 @@ impl From<SurfaceDocument> for SurfaceSpec {
         SurfaceSpec {
             name: surface.name.into(),
             max_deflection_deg: surface.max_deflection_deg,
+            min_deflection_deg: surface.min_deflection_deg,
             cl: surface.cl,
             cm: surface.cm,
             cn: surface.cn,
@@ -589,7 +709,8 @@ impl From<MixingRequest> for ProblemSpec {
             name: request.name,
             title: request.title,
             dofs: request.dofs.into_iter().map(Dof::from).collect(),
-            vehicle: request.vehicle.into(),
+            vehicle: request.vehicle.map(VehicleSpec::from),
+            effectiveness: request.effectiveness.map(GivenEffectivenessSpec::from),
             options,
             demands: request.demands,
             failures: request
@@ -608,6 +729,7 @@ impl From<SaturationRequest> for ProblemSpec {
         let SaturationRequest {
             dofs,
             vehicle,
+            effectiveness,
             options,
             demands,
             failures,
@@ -617,6 +739,7 @@ impl From<SaturationRequest> for ProblemSpec {
             title: None,
             dofs,
             vehicle,
+            effectiveness,
             options,
             demands,
             failures,
@@ -632,6 +755,7 @@ impl From<FailureWhatIfRequest> for WhatIfSpec {
         let FailureWhatIfRequest {
             dofs,
             vehicle,
+            effectiveness,
             options,
             pairs,
         } = request;
@@ -640,6 +764,7 @@ impl From<FailureWhatIfRequest> for WhatIfSpec {
             title: None,
             dofs,
             vehicle,
+            effectiveness,
             options,
             demands: Vec::new(),
             failures: Vec::new(),
@@ -654,10 +779,15 @@ impl From<AllocateRequest> for AllocationSpec {
         let AllocateRequest {
             dofs,
             vehicle,
+            effectiveness,
             method,
             demands,
             options,
             failures,
+            u_preferred,
+            previous,
+            rate_limits,
+            dt,
         } = request;
         let AllocationOptionsDocument {
             rank_tolerance,
@@ -665,8 +795,9 @@ impl From<AllocateRequest> for AllocationSpec {
             effector_weights,
             dof_weights,
             wls_gamma,
+            wls_gamma_scaling,
             wls_max_iterations,
-            attainable,
+            check_attainability,
         } = options.unwrap_or_default();
         let options = OptionsDocument {
             rank_tolerance,
@@ -679,6 +810,7 @@ impl From<AllocateRequest> for AllocationSpec {
             title: None,
             dofs,
             vehicle,
+            effectiveness,
             options: Some(options),
             demands,
             failures,
@@ -688,8 +820,13 @@ impl From<AllocateRequest> for AllocationSpec {
             problem,
             method: method.into(),
             wls_gamma,
+            wls_gamma_scaling: wls_gamma_scaling.map(GammaScaling::from),
             wls_max_iterations,
-            attainable,
+            check_attainability,
+            preferred: u_preferred,
+            previous,
+            rate_limits,
+            dt,
         }
     }
 }

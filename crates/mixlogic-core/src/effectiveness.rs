@@ -1,9 +1,11 @@
 //! The normalized effectiveness matrix A of eq. 6.3 and the outputs (rows of Kmix) it
 //! stands for.
 //!
-//! Each output is one normalized effector input δ/δmax in [−1, 1]. Its column of A holds the
-//! accelerations that a full-scale input produces: I_n⁻¹·V for the rotations (eq. 6.1) and
-//! U/m_v for the translations (eq. 6.2), restricted to the selected directions.
+//! Each output is one normalized effector input u = δ/δscale, with δscale = max(|δmin|, |δmax|)
+//! the larger magnitude of its two bounds (δmax itself for symmetric limits), so that
+//! u ∈ [δmin/δscale, δmax/δscale] ⊆ [−1, 1]. Its column of A holds the accelerations that
+//! u = 1 produces: I_n⁻¹·V for the rotations (eq. 6.1) and U/m_v for the translations
+//! (eq. 6.2), restricted to the selected directions.
 
 use super::dof::DofSet;
 use super::vehicle::{EngineSpec, GimbalSpec, Vehicle};
@@ -24,6 +26,8 @@ pub enum OutputKind {
     Throttle,
     /// Deflection δcs of an aerosurface, rad.
     Surface,
+    /// An output of an effectiveness matrix stated directly, in its own unit.
+    Given,
 }
 
 impl OutputKind {
@@ -35,13 +39,16 @@ impl OutputKind {
             OutputKind::SingleGimbal => "single_gimbal",
             OutputKind::Throttle => "throttle",
             OutputKind::Surface => "surface",
+            OutputKind::Given => "given",
         }
     }
 
-    /// Unit of the command and of its limit.
+    /// Unit of the command and of its limit (a given output's own unit is on its
+    /// [`Output`]).
     pub fn unit(self) -> &'static str {
         match self {
             OutputKind::Throttle => "fraction",
+            OutputKind::Given => "unit",
             _ => "rad",
         }
     }
@@ -54,6 +61,47 @@ pub enum EffectorRef {
     Engine(usize),
     /// Index into the vehicle's surfaces.
     Surface(usize),
+    /// Index into the outputs of a stated effectiveness matrix.
+    Given(usize),
+}
+
+/// The bounds of one normalized command u = δ/δscale: lower ≤ u ≤ upper, lower < upper,
+/// both within [−1, 1] and one of them ±1.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bounds {
+    pub lower: f64,
+    pub upper: f64,
+}
+
+impl Bounds {
+    /// [−1, 1]: a symmetric limit.
+    pub const SYMMETRIC: Bounds = Bounds {
+        lower: -1.0,
+        upper: 1.0,
+    };
+
+    /// The normalized bounds of the physical limits [min, max] (min < max, not both 0),
+    /// with the scale δscale = max(|min|, |max|) they are divided by.
+    pub fn of_limits(min: f64, max: f64) -> (f64, Bounds) {
+        let scale = min.abs().max(max.abs());
+        (
+            scale,
+            Bounds {
+                lower: min / scale,
+                upper: max / scale,
+            },
+        )
+    }
+
+    /// Whether lower = −upper exactly (the command may go as far either way): the
+    /// normalized bounds of symmetric limits are exactly ∓1.
+    #[expect(
+        clippy::float_cmp,
+        reason = "symmetric limits normalize to exactly -1 and 1; any other pair is asymmetric"
+    )]
+    pub fn is_symmetric(self) -> bool {
+        -self.lower == self.upper
+    }
 }
 
 /// One row of Kmix: one effector command.
@@ -63,9 +111,31 @@ pub struct Output {
     pub effector: EffectorRef,
     /// The effector's name, shared with the vehicle.
     pub effector_name: Arc<str>,
-    /// The command's limit δmax: rad for gimbals and surfaces, a fraction for throttles.
-    /// The diagonal of D_max in eq. 6.4.
+    /// The command's normalization δscale = max(|δmin|, |δmax|): rad for gimbals and
+    /// surfaces, a fraction for throttles; for symmetric limits the limit δmax itself. The
+    /// diagonal of D_max in eq. 6.4.
     pub max: f64,
+    /// The normalized bounds [δmin/δscale, δmax/δscale].
+    pub bounds: Bounds,
+    /// The unit of an output of a stated matrix; `None`: its kind's.
+    pub unit: Option<Arc<str>>,
+}
+
+impl Output {
+    /// The command's unit.
+    pub fn unit(&self) -> &str {
+        self.unit.as_deref().unwrap_or(self.kind.unit())
+    }
+
+    /// The physical lower limit δmin, in the command's unit.
+    pub fn min_command(&self) -> f64 {
+        self.bounds.lower * self.max
+    }
+
+    /// The physical upper limit δmax, in the command's unit.
+    pub fn max_command(&self) -> f64 {
+        self.bounds.upper * self.max
+    }
 }
 
 impl Output {
@@ -74,7 +144,9 @@ impl Output {
     /// it.
     pub fn label(&self) -> OutputLabel {
         let number = match self.effector {
-            EffectorRef::Engine(index) | EffectorRef::Surface(index) => index + 1,
+            EffectorRef::Engine(index)
+            | EffectorRef::Surface(index)
+            | EffectorRef::Given(index) => index + 1,
         };
         OutputLabel {
             kind: self.kind,
@@ -107,6 +179,7 @@ impl fmt::Display for OutputLabel {
                 "Control Surface: {number} {} Deflection (radians)",
                 self.effector_name
             ),
+            OutputKind::Given => write!(f, "{}", self.effector_name),
         }
     }
 }
@@ -212,7 +285,8 @@ impl EngineFrame {
         )
     }
 
-    /// Eq. 4.1 and 4.2: F = D_Th,max·T·(cΔE·cΔZ, cΔE·sΔZ, −sΔE), the thrust direction of eq. 1.1.
+    /// Eq. 4.1 and 4.2: F = D_Th,scale·T·(cΔE·cΔZ, cΔE·sΔZ, −sΔE), the thrust direction of
+    /// eq. 1.1, with D_Th,scale = max(|D_Th,min|, D_Th,max) (D_Th,max when symmetric).
     fn throttle(&self, max_fraction: f64) -> Column {
         self.column(
             [
@@ -265,7 +339,10 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
         spec.engines
             .iter()
             .enumerate()
-            .filter_map(|(index, engine)| Some((index, engine.throttle_max_fraction?)))
+            .filter_map(|(index, engine)| {
+                let max = engine.throttle_max_fraction?;
+                Some((index, engine.throttle_min_fraction.unwrap_or(-max), max))
+            })
     };
     let surfaces = spec.aero.map_or(&[][..], |_| &spec.surfaces[..]);
     let count = 2 * double_gimbals().count()
@@ -296,41 +373,52 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
         }
         outputs.push(output);
     };
-    let engine_output = |kind, index: usize, max| Output {
+    let engine_output = |kind, index: usize, max, bounds| Output {
         kind,
         effector: EffectorRef::Engine(index),
         effector_name: Arc::clone(&spec.engines[index].name),
         max,
+        bounds,
+        unit: None,
     };
 
     for (index, max_pitch_rad, _) in double_gimbals() {
         push(
-            engine_output(OutputKind::PitchGimbal, index, max_pitch_rad),
+            engine_output(
+                OutputKind::PitchGimbal,
+                index,
+                max_pitch_rad,
+                Bounds::SYMMETRIC,
+            ),
             frames[index].pitch_gimbal(max_pitch_rad),
         );
     }
     for (index, _, max_yaw_rad) in double_gimbals() {
         push(
-            engine_output(OutputKind::YawGimbal, index, max_yaw_rad),
+            engine_output(OutputKind::YawGimbal, index, max_yaw_rad, Bounds::SYMMETRIC),
             frames[index].yaw_gimbal(max_yaw_rad),
         );
     }
     for (index, direction_rad, max_rad) in single_gimbals() {
         push(
-            engine_output(OutputKind::SingleGimbal, index, max_rad),
+            engine_output(OutputKind::SingleGimbal, index, max_rad, Bounds::SYMMETRIC),
             frames[index].single_gimbal(direction_rad, max_rad),
         );
     }
-    for (index, max_fraction) in throttles() {
+    for (index, min_fraction, max_fraction) in throttles() {
+        let (scale, bounds) = Bounds::of_limits(min_fraction, max_fraction);
         push(
-            engine_output(OutputKind::Throttle, index, max_fraction),
-            frames[index].throttle(max_fraction),
+            engine_output(OutputKind::Throttle, index, scale, bounds),
+            frames[index].throttle(scale),
         );
     }
     if let Some(aero) = spec.aero {
         let pressure_area = aero.dynamic_pressure * aero.reference_area;
         for (index, surface) in surfaces.iter().enumerate() {
-            let max_rad = surface.max_deflection_deg.to_radians();
+            let max_deg = surface.max_deflection_deg;
+            let (scale_deg, bounds) =
+                Bounds::of_limits(surface.min_deflection_deg.unwrap_or(-max_deg), max_deg);
+            let max_rad = scale_deg.to_radians();
             let scale = pressure_area * max_rad;
             // Eq. 5.1 and 5.2: moments Q̄·S·δmax·(span·Cl, chord·Cm, span·Cn),
             // forces Q̄·S·δmax·(−CA, CY, CZ).
@@ -340,6 +428,8 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
                     effector: EffectorRef::Surface(index),
                     effector_name: Arc::clone(&surface.name),
                     max: max_rad,
+                    bounds,
+                    unit: None,
                 },
                 Column {
                     moment: [
@@ -356,5 +446,35 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
         dofs,
         outputs,
         matrix,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Bounds;
+
+    #[test]
+    fn limits_normalize_by_the_larger_magnitude() {
+        // (min, max) → δscale and the normalized bounds.
+        let cases = [
+            ((-0.375, 0.375), 0.375, (-1.0, 1.0), true),
+            ((0.0, 1.0), 1.0, (0.0, 1.0), false),
+            ((-0.35, 0.09), 0.35, (-1.0, 0.09 / 0.35), false),
+            ((-0.1, 0.375), 0.375, (-0.1 / 0.375, 1.0), false),
+            ((0.0, 9600.0), 9600.0, (0.0, 1.0), false),
+        ];
+        for ((min, max), scale, (lower, upper), symmetric) in cases {
+            let (found, bounds) = Bounds::of_limits(min, max);
+            assert!(
+                (found - scale).abs() <= f64::EPSILON * scale,
+                "{min}..{max}: {found}"
+            );
+            assert!(
+                (bounds.lower - lower).abs() <= f64::EPSILON
+                    && (bounds.upper - upper).abs() <= f64::EPSILON,
+                "{min}..{max}: {bounds:?}"
+            );
+            assert_eq!(bounds.is_symmetric(), symmetric, "{min}..{max}");
+        }
     }
 }

@@ -32,6 +32,12 @@ impl HeapSize for f64 {
     }
 }
 
+impl HeapSize for bool {
+    fn heap_bytes(&self) -> usize {
+        0
+    }
+}
+
 impl HeapSize for usize {
     fn heap_bytes(&self) -> usize {
         0
@@ -116,8 +122,10 @@ impl HeapSize for Output {
             effector: _,
             effector_name,
             max: _,
+            bounds: _,
+            unit,
         } = self;
-        effector_name.len()
+        effector_name.len() + unit.as_ref().map_or(0, |unit| unit.len())
     }
 }
 
@@ -129,8 +137,14 @@ impl HeapSize for Diagnostics {
             identity_residual: _,
             max_demand,
             limiting_output,
+            max_demand_negative,
+            limiting_output_negative,
         } = self;
-        rank.heap_bytes() + max_demand.heap_bytes() + limiting_output.heap_bytes()
+        rank.heap_bytes()
+            + max_demand.heap_bytes()
+            + limiting_output.heap_bytes()
+            + max_demand_negative.heap_bytes()
+            + limiting_output_negative.heap_bytes()
     }
 }
 
@@ -153,10 +167,12 @@ impl HeapSize for SaturationCheck {
             commands,
             utilization,
             saturated,
+            saturated_low,
             scale_to_first_saturation: _,
             achieved,
         } = self;
-        demand.heap_bytes()
+        saturated_low.heap_bytes()
+            + demand.heap_bytes()
             + commands.heap_bytes()
             + utilization.heap_bytes()
             + saturated.heap_bytes()
@@ -198,8 +214,12 @@ impl HeapSize for Reconfiguration {
 
 impl HeapSize for Weights {
     fn heap_bytes(&self) -> usize {
-        let Weights { effort_sqrt, dof } = self;
-        effort_sqrt.heap_bytes() + dof.heap_bytes()
+        let Weights {
+            effort_sqrt,
+            effort,
+            dof,
+        } = self;
+        effort_sqrt.heap_bytes() + effort.heap_bytes() + dof.heap_bytes()
     }
 }
 

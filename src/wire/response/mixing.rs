@@ -85,10 +85,17 @@ pub struct OutputDocument {
     pub effector: Arc<str>,
     /// `pitch_gimbal`, `yaw_gimbal`, `single_gimbal`, `throttle` or `surface`.
     pub kind: &'static str,
-    /// The command's limit δmax, in `unit`.
+    /// The command's upper limit δmax, in `unit`.
     pub max: f64,
-    /// `rad` (gimbals, surfaces) or `fraction` (throttles, of nominal thrust).
-    pub unit: &'static str,
+    /// The command's lower limit δmin, in `unit`, when it is not −max (a jet that only
+    /// pushes: 0). Absent: the limits are ±max. Rows of `matrix` are those of
+    /// `normalized_matrix` times max(|min|, max).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min: Option<f64>,
+    /// `rad` (gimbals, surfaces), `fraction` (throttles, of nominal thrust), or a stated
+    /// output's own unit.
+    #[schema(value_type = String)]
+    pub unit: std::borrow::Cow<'static, str>,
     /// Present and true when the output's effector failed: it is out of the allocation and
     /// its row of every matrix is exactly 0.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
@@ -113,29 +120,13 @@ pub struct ReconfigurationDocument {
     /// Whether the offset stays within every limit, so that the disturbance is cancelled
     /// with the free effectors' linear authority.
     pub offset_within_limits: bool,
-    /// Per effector with commands, by name as in `options.effector_weights`, its effort
-    /// weight (1 unless weighted), in output order.
-    #[schema(value_type = std::collections::BTreeMap<String, f64>)]
-    pub effector_weights: ByEffector<f64>,
-    /// Per DOF, by name as in `options.dof_weights`, its demand-error weight (1 unless
-    /// weighted).
+    /// Effort weight per effector name (1 unless weighted), as the request's
+    /// `options.effector_weights`.
+    pub effector_weights: std::collections::BTreeMap<String, f64>,
+    /// Demand-error weight per DOF name (1 unless weighted), as the request's
+    /// `options.dof_weights`.
     #[schema(schema_with = per_dof_numbers)]
     pub dof_weights: PerDof<f64>,
-}
-
-/// One value per effector, serialized as a JSON object keyed by the effector's name, in
-/// output order.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ByEffector<T>(pub Vec<(Arc<str>, T)>);
-
-impl<T: Serialize> Serialize for ByEffector<T> {
-    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        let mut map = serializer.serialize_map(Some(self.0.len()))?;
-        for (name, value) in &self.0 {
-            map.serialize_entry(&**name, value)?;
-        }
-        map.end()
-    }
 }
 
 impl ReconfigurationDocument {
@@ -162,18 +153,11 @@ impl ReconfigurationDocument {
             disturbance: reconfiguration.disturbance.clone(),
             offset_commands: reconfiguration.offset_commands.clone(),
             offset_within_limits: reconfiguration.offset_within_limits,
-            effector_weights: {
-                let mut by_effector: Vec<(Arc<str>, f64)> = Vec::new();
-                for (output, weight) in outputs.iter().zip(weights.effector_weights()) {
-                    if !by_effector
-                        .iter()
-                        .any(|(name, _)| **name == *output.effector_name)
-                    {
-                        by_effector.push((Arc::clone(&output.effector_name), weight));
-                    }
-                }
-                ByEffector(by_effector)
-            },
+            effector_weights: outputs
+                .iter()
+                .zip(weights.effector_weights())
+                .map(|(output, weight)| (output.effector_name.to_string(), *weight))
+                .collect(),
             dof_weights: per_dof(mixing.dofs(), weights.dof_weights().iter().copied()),
         }
     }
@@ -192,10 +176,16 @@ pub struct DiagnosticsDocument {
     pub condition_number: f64,
     /// max |A·Kn − I| (eq. 6.5).
     pub identity_residual: f64,
-    /// Per DOF, the largest demand Kmix serves on that axis alone before the first effector
-    /// reaches its limit, in the DOF's acceleration unit.
+    /// Per DOF, the largest positive demand Kmix serves on that axis alone before the first
+    /// effector reaches its limit, in the DOF's acceleration unit.
     #[schema(schema_with = per_dof_numbers)]
     pub max_demand: PerDof<f64>,
+    /// Per DOF, the largest negative demand (its magnitude) Kmix serves on that axis alone;
+    /// present only when some output's limits are not symmetric (else it equals
+    /// `max_demand`). 0 where a one-sided output would have to go the way it cannot.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(schema_with = per_dof_numbers)]
+    pub max_demand_negative: Option<PerDof<f64>>,
     /// Per DOF, the effector that reaches its limit first.
     #[schema(schema_with = per_dof_names)]
     pub limiting_effector: PerDof<Arc<str>>,
@@ -211,11 +201,16 @@ pub struct SaturationDocument {
     pub demand: Vec<f64>,
     /// Kmix·demand per output, rad or fraction, unclipped.
     pub commands: Vec<f64>,
-    /// |command| / max per output.
-    pub utilization: Vec<f64>,
+    /// Per output, the command as a share of the limit on its side (command / max when
+    /// positive, command / min when negative; |command| / max for symmetric limits); null
+    /// for a command toward a limit of 0 (a jet asked to pull).
+    pub utilization: Vec<Option<f64>>,
     /// Labels of the outputs whose utilization exceeds 1.
     #[schema(value_type = Vec<String>)]
     pub saturated: Vec<Displayed<OutputLabel>>,
+    /// Per saturated output (in the order of `saturated`), the limit it passed: `min` or
+    /// `max`.
+    pub saturated_limit: Vec<&'static str>,
     /// 1 / max utilization: how far the demand scales before the first saturation; null for
     /// a zero demand.
     pub scale_to_first_saturation: Option<f64>,
@@ -313,7 +308,7 @@ pub fn rows_of(matrix: &Mat<f64>) -> Vec<Vec<f64>> {
         .collect()
 }
 
-fn per_dof<T>(dofs: DofSet, values: impl IntoIterator<Item = T>) -> PerDof<T> {
+pub(crate) fn per_dof<T>(dofs: DofSet, values: impl IntoIterator<Item = T>) -> PerDof<T> {
     PerDof(dofs.iter().zip(values).collect())
 }
 
@@ -323,11 +318,20 @@ impl SaturationDocument {
         Self {
             demand: check.demand.clone(),
             commands: check.commands.clone(),
-            utilization: check.utilization.clone(),
+            utilization: check
+                .utilization
+                .iter()
+                .map(|share| share.is_finite().then_some(*share))
+                .collect(),
             saturated: check
                 .saturated
                 .iter()
                 .map(|&i| Displayed(outputs[i].label()))
+                .collect(),
+            saturated_limit: check
+                .saturated_low
+                .iter()
+                .map(|&low| if low { "min" } else { "max" })
                 .collect(),
             scale_to_first_saturation: check.scale_to_first_saturation,
             achieved: check.achieved.clone(),
@@ -347,8 +351,12 @@ impl OutputDocument {
                 label: Displayed(output.label()),
                 effector: Arc::clone(&output.effector_name),
                 kind: output.kind.name(),
-                max: output.max,
-                unit: output.kind.unit(),
+                max: output.max_command(),
+                min: (!output.bounds.is_symmetric()).then(|| output.min_command()),
+                unit: match &output.unit {
+                    Some(unit) => unit.to_string().into(),
+                    None => output.kind.unit().into(),
+                },
                 failed: reconfiguration.is_some_and(|r| r.states[index].is_failed()),
             })
             .collect()
@@ -368,6 +376,10 @@ impl DiagnosticsDocument {
             condition_number: diagnostics.condition_number,
             identity_residual: diagnostics.identity_residual,
             max_demand: per_dof(dofs, diagnostics.max_demand.iter().copied()),
+            max_demand_negative: outputs
+                .iter()
+                .any(|output| !output.bounds.is_symmetric())
+                .then(|| per_dof(dofs, diagnostics.max_demand_negative.iter().copied())),
             limiting_effector: per_dof(
                 dofs,
                 diagnostics

@@ -15,9 +15,11 @@
 //! | `yaw_deg` | double-gimbal engine | yaw gimbal δz | yaw_deg / max_yaw_deg |
 //! | `deflection_deg` | single-gimbal engine | skewed gimbal δγ | deflection_deg / hypot(max_pitch_deg, max_yaw_deg) |
 //! | `deflection_deg` | surface | δcs | deflection_deg / max_deflection_deg |
-//! | `fraction` | throttling engine | throttle D_Th | fraction / max_fraction |
+//! | `fraction` | throttling engine | throttle D_Th | fraction / max(|min_fraction|, max_fraction) |
+//! | `command` | output of a stated matrix | the output | command / max(|min|, max) |
 //!
-//! Each |u| must be ≤ 1: an actuator cannot stick beyond its own limit.
+//! Each u must lie within its output's bounds: an actuator cannot stick beyond its own
+//! limits.
 
 use crate::effectiveness::{Effectiveness, OutputKind};
 use crate::input_error::{Faults, FieldPath, InputErrors};
@@ -34,6 +36,8 @@ pub struct StuckPositionSpec {
     pub deflection_deg: Option<f64>,
     /// Throttle command D_Th, the thrust variation as a fraction of nominal thrust.
     pub fraction: Option<f64>,
+    /// The command of an output of a stated effectiveness matrix, in its unit.
+    pub command: Option<f64>,
 }
 
 /// How an effector failed.
@@ -56,11 +60,11 @@ pub struct FailureSpec {
 /// What allocation may do with one output.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum OutputState {
-    /// Allocated: any normalized command in [−1, 1].
+    /// Allocated: any normalized command within its bounds.
     Free,
     /// Failed off: held at 0.
     Off,
-    /// Failed stuck: held at this normalized command, |u| ≤ 1.
+    /// Failed stuck: held at this normalized command, within its bounds.
     Stuck { normalized: f64 },
 }
 
@@ -186,6 +190,7 @@ fn field_of(kind: OutputKind) -> &'static str {
         OutputKind::YawGimbal => "yaw_deg",
         OutputKind::SingleGimbal | OutputKind::Surface => "deflection_deg",
         OutputKind::Throttle => "fraction",
+        OutputKind::Given => "command",
     }
 }
 
@@ -202,6 +207,7 @@ fn resolve_stuck(
         ("yaw_deg", stuck.yaw_deg),
         ("deflection_deg", stuck.deflection_deg),
         ("fraction", stuck.fraction),
+        ("command", stuck.command),
     ];
     let applicable: Vec<&str> = outputs
         .iter()
@@ -231,30 +237,36 @@ fn resolve_stuck(
         if !faults.finite(|| path.clone(), value) {
             continue;
         }
-        let (limit, unit) = if output.kind == OutputKind::Throttle {
-            (output.max, "")
-        } else {
+        let in_degrees = !matches!(output.kind, OutputKind::Throttle | OutputKind::Given);
+        let (scale, unit) = if in_degrees {
             (output.max.to_degrees(), "°")
-        };
-        let normalized = if output.kind == OutputKind::Throttle {
-            value / output.max
         } else {
-            value.to_radians() / output.max
+            (output.max, "")
         };
+        let normalized = if in_degrees {
+            value.to_radians() / output.max
+        } else {
+            value / output.max
+        };
+        let bounds = output.bounds;
         // The slack lets a position stated exactly at the limit survive the degree–radian
         // round trip.
-        if normalized.abs() > 1.0 + SATURATION_SLACK {
+        if normalized < bounds.lower - SATURATION_SLACK
+            || normalized > bounds.upper + SATURATION_SLACK
+        {
             faults.push(
                 path,
                 format!(
-                    "must be within the limit ±{limit}{unit} of `{}`, got {value}",
+                    "must be within the limits [{}{unit}, {}{unit}] of `{}`, got {value}",
+                    bounds.lower * scale,
+                    bounds.upper * scale,
                     output.label()
                 ),
             );
             continue;
         }
         states[position] = OutputState::Stuck {
-            normalized: normalized.clamp(-1.0, 1.0),
+            normalized: normalized.clamp(bounds.lower, bounds.upper),
         };
     }
 }
@@ -272,6 +284,8 @@ mod tests {
             effector: EffectorRef::Engine(0),
             effector_name: effector.into(),
             max,
+            bounds: crate::effectiveness::Bounds::SYMMETRIC,
+            unit: None,
         }
     }
 

@@ -5,25 +5,37 @@
 //! [`SATURATION_SLACK`]: crate::tolerances::SATURATION_SLACK
 //! [`default_rank_tolerance`]: crate::tolerances::default_rank_tolerance
 
-/// A demand counts as attainable when the largest multiple λ of it that admissible commands
-/// reach (the direct-allocation linear program) is at least `1 − this`: λ·d then lies within
-/// this·‖d‖ of d, the same relative miss as [`ATTAINED_RELATIVE_ERROR`]. It covers the linear
-/// program's own feasibility tolerance (about 1e-7 on scaled rows) with a margin.
-pub const ATTAINABLE_SCALE_SLACK: f64 = 1e-5;
+/// The attainability verdict, one for every method: a demand counts as attainable when the
+/// largest multiple λ* of its direction that admissible commands reach (the direct-allocation
+/// linear program, [`super::linear_program`]) is at least `1 − this`. λ* is a pure number,
+/// the same in any unit system, so the verdict does not depend on the DOFs' units. It covers
+/// the linear program's own tolerances (about 1e-9 on rows scaled to 1) with a margin; a
+/// demand outside the attainable set by more than this share of its length along its own
+/// direction is refused.
+pub const ATTAINABLE_SCALE_SLACK: f64 = 1e-7;
 
-/// A method's answer proves its demand attainable, without a linear program, when its
-/// relative demand error ‖A·u − d‖₂ / ‖d‖₂ is at most this. It admits weighted least
-/// squares' Tikhonov bias (1/γ = 1e-6 relative with every output free, a few times that
-/// once some saturate), so that a met demand never pays for the linear program.
-pub const ATTAINED_RELATIVE_ERROR: f64 = 1e-5;
+/// Every method's raw command is checked against its box before the answer is assembled:
+/// beyond a bound by more than this (in normalized commands, a share of δscale), it is a
+/// fault of the method ([`super::AllocationError::OutsideLimits`]); within it, rounding,
+/// and the command is set onto the bound. Equal to [`SATURATION_SLACK`], the slack by which
+/// redistribution decides that a command exceeds a bound.
+///
+/// [`SATURATION_SLACK`]: crate::tolerances::SATURATION_SLACK
+pub const BOUND_TOLERANCE: f64 = crate::tolerances::SATURATION_SLACK;
 
 /// Default weight γ of the demand error against the effector effort in weighted least
-/// squares (Härkegård 2002 uses 1e6). Here γ is dimensionless (see [`super::wls`]).
+/// squares (Härkegård 2002 uses 1e6). By default γ is made dimensionless (see
+/// [`super::wls`]).
 pub const DEFAULT_WLS_GAMMA: f64 = 1e6;
 
 /// Accepted range of γ: below 1 effort is not dominated by demand error; above 1e12 the
 /// stacked least-squares matrix √γ·W_v·A over W_u spans more than the 16 digits of an f64.
 pub const WLS_GAMMA_RANGE: (f64, f64) = (1.0, 1e12);
+
+/// Accepted range of γ taken as given (QCAT's form): QCAT's γ on physical commands becomes
+/// γ/c² on normalized ones (c the common Wu_i·δscale_i, up to about 1e4), so it may lie well
+/// below 1; at 1e-12 the demand term is still far above rounding of the effort term's.
+pub const WLS_GAMMA_AS_GIVEN_RANGE: (f64, f64) = (1e-12, 1e12);
 
 /// Default most active-set iterations of weighted least squares. Each iteration adds or
 /// drops one bound, so 100 covers every vehicle up to 50 outputs from a cold start.
@@ -32,10 +44,32 @@ pub const DEFAULT_WLS_MAX_ITERATIONS: usize = 100;
 /// Largest accepted iteration limit of weighted least squares.
 pub const MAX_WLS_ITERATIONS: usize = 10_000;
 
-/// A Lagrange multiplier of an active bound counts as negative (so the bound is dropped)
-/// only below `−this · ‖b‖₂ · max column norm of the stacked matrix`, the scale of A_lsᵀ·b;
-/// the slack keeps rounding from cycling a bound in and out.
-pub const WLS_MULTIPLIER_RELATIVE: f64 = 1e-12;
+/// Optimality of weighted least squares (the KKT conditions of [`super::wls`]): with
+/// q = A_lsᵀ·(b_ls − A_ls·u), each free output needs |q_i| ≤ τ · s_i and each output at a
+/// bound a multiplier of the right sign, ∓q_i ≤ τ · s_i, where
+/// s_i = ‖A_ls[:, i]‖·(‖b_ls‖ + ‖A_ls·u‖) bounds |q_i|: computing u and q_i from it rounds
+/// q_i by a few ε·s_i (a normwise scale, so that an output whose column is nearly zero on
+/// the DOFs with a residual is not judged by rounding noise). τ is this, 64·ε, unless the
+/// free gradient cannot get that small (then see [`WLS_FLOOR_MARGIN`]). Far outside the
+/// attainable set with γ' near 1e10, a multiplier that matters (an effort term of order 1)
+/// is about 1e-13·s_i: well above 64·ε.
+pub const WLS_KKT_RELATIVE: f64 = 64.0 * f64::EPSILON;
+
+/// Refinement of weighted least squares: after a full step the solver steps again on the
+/// same working set while each step shrinks the free gradient (relative to s_i) below this
+/// share of the one before; once it does not, the gradient has reached the rounding floor
+/// of this problem's conditioning.
+pub const WLS_REFINEMENT_GAIN: f64 = 0.5;
+
+/// Where the free gradient's floor g lies above [`WLS_KKT_RELATIVE`], the multipliers are
+/// known no better than g, and a multiplier counts as negative only below −this·g (so that
+/// rounding never cycles a bound in and out).
+pub const WLS_FLOOR_MARGIN: f64 = 4.0;
+
+/// The largest rounding floor of the free gradient (relative to s_i) at which weighted least
+/// squares still reports `converged: true`; above it the iterate is reported as
+/// not converged.
+pub const WLS_FREE_GRADIENT_LIMIT: f64 = 1e-8;
 
 /// Accepted range of an effector or DOF weight. A ratio of up to 1e12 between weights is
 /// more than any allocation needs and keeps the scaling A·W^(−1/2) from making A
