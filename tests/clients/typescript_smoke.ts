@@ -63,7 +63,11 @@ const precondition = await client.POST("/v1/mixing", {
 check(precondition.error?.type === "urn:mixlogic:problem:precondition-failed", "412");
 
 const deficient = fixture("multi_boost_6dof");
-deficient.vehicle.engines = (deficient.vehicle.engines ?? []).slice(0, 1);
+const vehicle = deficient.vehicle;
+check(vehicle !== undefined && vehicle !== null, "the fixture states a vehicle");
+if (vehicle) {
+  vehicle.engines = (vehicle.engines ?? []).slice(0, 1);
+}
 deficient.dofs = ["roll", "pitch", "yaw"];
 const refused = await client.POST("/v1/mixing", { body: deficient });
 const problem = refused.error;
