@@ -7,12 +7,14 @@
 //! each rule that spans members and that JSON Schema cannot state.
 
 use crate::wire::batch::MAX_BATCH_POINTS;
-use mixlogic_core::allocation::tolerances::{MAX_WLS_ITERATIONS, WEIGHT_RANGE, WLS_GAMMA_RANGE};
+use mixlogic_core::allocation::tolerances::{
+    MAX_WLS_ITERATIONS, WEIGHT_RANGE, WLS_GAMMA_AS_GIVEN_RANGE, WLS_GAMMA_RANGE,
+};
 use mixlogic_core::dof::Dof;
 use mixlogic_core::tolerances::{
     MAX_ABS_INPUT, MAX_DEFLECTION_DEG, MAX_DOMINANT_GAIN_FRACTION, MAX_EFFECTORS,
     MAX_MOUNTING_ANGLE_DEG, MAX_RANK_TOLERANCE, MAX_THROTTLE_FRACTION, MIN_CONDITION_WARNING,
-    MIN_POSITIVE_INPUT,
+    MIN_POSITIVE_INPUT, MIN_THROTTLE_FRACTION,
 };
 use serde_json::{Value, json};
 
@@ -61,6 +63,15 @@ fn demands() -> Value {
     json!({"items": {"minItems": 1, "maxItems": Dof::ALL.len(), "items": magnitude()}})
 }
 
+/// Exactly one of a `vehicle` and an `effectiveness` matrix (a `null` one is absent).
+fn vehicle_or_effectiveness() -> Value {
+    json!({
+        "if": present("vehicle", "object"),
+        "then": {"not": present("effectiveness", "object")},
+        "else": present("effectiveness", "object"),
+    })
+}
+
 /// The rules: the component schema, the JSON pointer inside it, and the keywords added
 /// there.
 fn rules() -> Vec<(&'static str, String, Value)> {
@@ -76,6 +87,14 @@ fn rules() -> Vec<(&'static str, String, Value)> {
     }
     for request in ["MixingRequest", "SaturationRequest", "AllocateRequest"] {
         rules.push((request, "/properties/demands".to_string(), demands()));
+    }
+    for request in [
+        "MixingRequest",
+        "SaturationRequest",
+        "AllocateRequest",
+        "FailureWhatIfRequest",
+    ] {
+        rules.push((request, "".to_string(), vehicle_or_effectiveness()));
     }
     rules.extend([
         ("VehicleDocument", "/properties/mass".to_string(), positive()),
@@ -162,6 +181,41 @@ fn rules() -> Vec<(&'static str, String, Value)> {
             "/properties/max_fraction".to_string(),
             json!({"exclusiveMinimum": 0.0, "maximum": MAX_THROTTLE_FRACTION}),
         ),
+        (
+            "ThrottleDocument",
+            "/properties/min_fraction".to_string(),
+            json!({"minimum": MIN_THROTTLE_FRACTION, "maximum": 0.0}),
+        ),
+        (
+            "SurfaceDocument",
+            "/properties/min_deflection_deg".to_string(),
+            json!({"exclusiveMinimum": -MAX_DEFLECTION_DEG, "maximum": 0.0}),
+        ),
+        (
+            "EffectivenessDocument",
+            "/properties/matrix".to_string(),
+            json!({
+                "minItems": 1,
+                "maxItems": Dof::ALL.len(),
+                "items": {"minItems": 1, "maxItems": MAX_EFFECTORS, "items": magnitude()},
+            }),
+        ),
+        (
+            "EffectivenessDocument",
+            "/properties/outputs".to_string(),
+            json!({"minItems": 1, "maxItems": MAX_EFFECTORS}),
+        ),
+        ("GivenOutputDocument", "/properties/name".to_string(), name()),
+        (
+            "GivenOutputDocument",
+            "/properties/min".to_string(),
+            json!({"minimum": -MAX_ABS_INPUT, "maximum": 0.0}),
+        ),
+        (
+            "GivenOutputDocument",
+            "/properties/max".to_string(),
+            json!({"minimum": 0.0, "maximum": MAX_ABS_INPUT}),
+        ),
         ("SurfaceDocument", "/properties/name".to_string(), name()),
         (
             "SurfaceDocument",
@@ -200,7 +254,54 @@ fn rules() -> Vec<(&'static str, String, Value)> {
         (
             "AllocationOptionsDocument",
             "/properties/wls_gamma".to_string(),
-            json!({"minimum": WLS_GAMMA_RANGE.0, "maximum": WLS_GAMMA_RANGE.1}),
+            json!({
+                "minimum": WLS_GAMMA_AS_GIVEN_RANGE.0.min(WLS_GAMMA_RANGE.0),
+                "maximum": WLS_GAMMA_AS_GIVEN_RANGE.1.max(WLS_GAMMA_RANGE.1),
+            }),
+        ),
+        // The range of γ depends on how it is scaled.
+        (
+            "AllocationOptionsDocument",
+            "".to_string(),
+            json!({
+                "if": {"not": {
+                    "required": ["wls_gamma_scaling"],
+                    "properties": {"wls_gamma_scaling": {"const": "as_given"}},
+                }},
+                "then": {"properties": {"wls_gamma": {
+                    "minimum": WLS_GAMMA_RANGE.0,
+                    "maximum": WLS_GAMMA_RANGE.1,
+                }}},
+            }),
+        ),
+        (
+            "AllocateRequest",
+            "/properties/u_preferred".to_string(),
+            json!({"maxItems": MAX_EFFECTORS, "items": magnitude()}),
+        ),
+        (
+            "AllocateRequest",
+            "/properties/previous".to_string(),
+            json!({"maxItems": MAX_EFFECTORS, "items": magnitude()}),
+        ),
+        (
+            "AllocateRequest",
+            "/properties/rate_limits".to_string(),
+            json!({"maxItems": MAX_EFFECTORS, "items": positive()}),
+        ),
+        ("AllocateRequest", "/properties/dt".to_string(), positive()),
+        // `previous`, `rate_limits` and `dt` come together.
+        (
+            "AllocateRequest",
+            "".to_string(),
+            json!({"allOf": [
+                {"if": present("previous", "array"),
+                 "then": {"allOf": [present("rate_limits", "array"), present("dt", "number")]}},
+                {"if": present("rate_limits", "array"),
+                 "then": {"allOf": [present("previous", "array"), present("dt", "number")]}},
+                {"if": present("dt", "number"),
+                 "then": {"allOf": [present("previous", "array"), present("rate_limits", "array")]}},
+            ]}),
         ),
         (
             "AllocationOptionsDocument",
@@ -281,7 +382,17 @@ fn unstated() -> Vec<(&'static str, String)> {
         ("SaturationRequest", demands.to_string()),
         (
             "AllocateRequest",
-            format!("{demands} The effectors left after `failures` reach every listed DOF."),
+            format!(
+                "{demands} The effectors left after `failures` reach every listed DOF. \
+                 `u_preferred`, `previous` and `rate_limits` have one value per output, \
+                 `u_preferred` and `previous` each within its output's limits."
+            ),
+        ),
+        (
+            "EffectivenessDocument",
+            "`matrix` has one row per listed DOF and one column per output; output names \
+             are unique; each output's `min` is below its `max`."
+                .to_string(),
         ),
         (
             "VehicleDocument",

@@ -21,6 +21,11 @@ pub const MAX_DEFLECTION_DEG: f64 = 90.0;
 /// (0, this].
 pub const MAX_THROTTLE_FRACTION: f64 = 1.0;
 
+/// A throttle's lower bound, the thrust's variation as a fraction of nominal, lies in
+/// [this, 0]: at −1 the engine may throttle down to no thrust, and nominal thrust (0, the
+/// point eq. 6.4 in docs/method.md linearizes about) stays admissible.
+pub const MIN_THROTTLE_FRACTION: f64 = -1.0;
+
 /// The relative rank tolerance of a request lies in (0, this), both ends open.
 pub const MAX_RANK_TOLERANCE: f64 = 1.0;
 

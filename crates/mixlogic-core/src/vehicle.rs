@@ -8,7 +8,7 @@
 use super::input_error::{Faults, FieldPath, InputErrors};
 use super::tolerances::{
     INERTIA_PIVOT_RELATIVE, MAX_DEFLECTION_DEG, MAX_EFFECTORS, MAX_MOUNTING_ANGLE_DEG,
-    MAX_THROTTLE_FRACTION,
+    MAX_THROTTLE_FRACTION, MIN_THROTTLE_FRACTION,
 };
 use std::sync::Arc;
 
@@ -379,10 +379,13 @@ fn check_engine(faults: &mut Faults, at: FieldPath, engine: &EngineSpec) {
         if let Some(low) = engine.throttle_min_fraction {
             let path = at.key("throttle").key("min_fraction");
             // u = 0, nominal thrust, is the point eq. 6.4 linearizes about: it must be admissible.
-            if faults.finite(|| path.clone(), low) && !(-1.0..=0.0).contains(&low) {
+            if faults.finite(|| path.clone(), low) && !(MIN_THROTTLE_FRACTION..=0.0).contains(&low)
+            {
                 faults.push(
                     path,
-                    format!("must be in [-1, 0] (nominal thrust must be admissible), got {low}"),
+                    format!(
+                        "must be in [{MIN_THROTTLE_FRACTION}, 0] (nominal thrust must be admissible), got {low}"
+                    ),
                 );
             }
         }
@@ -402,10 +405,12 @@ fn check_surface(faults: &mut Faults, at: FieldPath, surface: &SurfaceSpec) {
     if let Some(low) = surface.min_deflection_deg {
         let path = at.clone().key("min_deflection_deg");
         // Zero deflection, the point eq. 6.4 linearizes about, must be admissible.
-        if faults.finite(|| path.clone(), low) && !(low > -90.0 && low <= 0.0) {
+        if faults.finite(|| path.clone(), low) && !(low > -MAX_DEFLECTION_DEG && low <= 0.0) {
             faults.push(
                 path,
-                format!("must be in (-90, 0] (zero deflection must be admissible), got {low}"),
+                format!(
+                    "must be in (-{MAX_DEFLECTION_DEG}, 0] (zero deflection must be admissible), got {low}"
+                ),
             );
         }
     }
