@@ -180,21 +180,30 @@ impl AllocationOptions {
 }
 
 /// Why an allocation could not be computed.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum AllocationError {
     /// The demand does not have one value per DOF.
+    #[error("the demand has {actual} values; it has one per DOF ({expected})")]
     DemandLength { expected: usize, actual: usize },
     /// A demand value is NaN or infinite (its index, canonical DOF order).
+    #[error("demand value {index} is not a finite number")]
     NonFiniteDemand { index: usize },
     /// A warm start or preferred command does not have one finite value per output, or
     /// one active bound per output.
+    #[error("the {what} must have one finite value per output, each within its bounds")]
     BadStart { what: &'static str },
     /// A singular value decomposition did not converge.
+    #[error("the singular value decomposition did not converge")]
     NoConvergence,
     /// The linear-program solver failed; its message.
+    #[error("the linear program failed: {0}")]
     LinearProgram(String),
     /// A method's command left its box by more than [`tolerances::BOUND_TOLERANCE`]: a
     /// fault of the method, never clipped away.
+    #[error(
+        "`{}` commanded output {output} to {value} (normalized), outside its bounds [{lower}, {upper}]",
+        method.name()
+    )]
     OutsideLimits {
         method: Method,
         /// The output (index into the effectiveness outputs).
@@ -205,40 +214,3 @@ pub enum AllocationError {
         upper: f64,
     },
 }
-
-impl std::fmt::Display for AllocationError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            AllocationError::DemandLength { expected, actual } => write!(
-                f,
-                "the demand has {actual} values; it has one per DOF ({expected})"
-            ),
-            AllocationError::NonFiniteDemand { index } => {
-                write!(f, "demand value {index} is not a finite number")
-            }
-            AllocationError::BadStart { what } => write!(
-                f,
-                "the {what} must have one finite value per output, each within its bounds"
-            ),
-            AllocationError::NoConvergence => {
-                write!(f, "the singular value decomposition did not converge")
-            }
-            AllocationError::LinearProgram(message) => {
-                write!(f, "the linear program failed: {message}")
-            }
-            AllocationError::OutsideLimits {
-                method,
-                output,
-                value,
-                lower,
-                upper,
-            } => write!(
-                f,
-                "`{}` commanded output {output} to {value} (normalized), outside its bounds [{lower}, {upper}]",
-                method.name()
-            ),
-        }
-    }
-}
-
-impl std::error::Error for AllocationError {}

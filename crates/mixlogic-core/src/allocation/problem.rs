@@ -271,24 +271,14 @@ pub struct AllocationReport {
 }
 
 /// Why an allocation request has no answer.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum AllocateError {
     /// The effectors left do not span the DOFs, or the decomposition failed.
-    Mixing(MixingError),
+    #[error(transparent)]
+    Mixing(#[from] MixingError),
     /// A solver failed.
-    Allocation(AllocationError),
-}
-
-impl From<MixingError> for AllocateError {
-    fn from(error: MixingError) -> Self {
-        AllocateError::Mixing(error)
-    }
-}
-
-impl From<AllocationError> for AllocateError {
-    fn from(error: AllocationError) -> Self {
-        AllocateError::Allocation(error)
-    }
+    #[error(transparent)]
+    Allocation(#[from] AllocationError),
 }
 
 /// The failures and weights of `problem`: its own, or none and uniform.
