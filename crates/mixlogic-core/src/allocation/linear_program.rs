@@ -139,24 +139,15 @@ pub(crate) struct BoundedProgram<'a> {
 }
 
 /// Why [`bounded_simplex`] gave no optimum.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub(crate) enum SimplexFailure {
     /// The objective grows without bound along a feasible ray.
+    #[error("the linear program is unbounded")]
     Unbounded,
     /// More than [`LP_PIVOTS_PER_VARIABLE`] pivots per variable: not expected with the
     /// anti-cycling rule, kept as a guard against a numerical breakdown.
+    #[error("the simplex reached its pivot limit without an optimum")]
     PivotLimit,
-}
-
-impl std::fmt::Display for SimplexFailure {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            SimplexFailure::Unbounded => write!(f, "the linear program is unbounded"),
-            SimplexFailure::PivotLimit => {
-                write!(f, "the simplex reached its pivot limit without an optimum")
-            }
-        }
-    }
 }
 
 /// What occupies a row of the basis.
