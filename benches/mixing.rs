@@ -10,6 +10,7 @@ use mixlogic::wire::parse::{Checkable, parse_problem, parse_well_formed};
 use mixlogic::wire::request::MixingRequest;
 use mixlogic::wire::response::writer::write_result_document;
 use mixlogic_core::effectiveness::effectiveness;
+use mixlogic_core::format::Heading;
 use mixlogic_core::mixing::mix;
 use mixlogic_core::{MixingProblem, ProblemSpec, compute};
 use std::hint::black_box;
@@ -81,10 +82,12 @@ fn bytes_to_json(c: &mut Criterion) {
             b.iter(|| {
                 let document: MixingRequest = parse_well_formed(black_box(&bytes)).expect("parses");
                 let problem = document.check().expect("valid");
-                let result = CachedResult::new(compute(&problem).expect("full rank"));
+                let report = compute(&problem).expect("full rank");
+                let result = CachedResult::new(report, Heading::of(&problem));
                 result
                     .document(write_result_document)
                     .expect("serializes")
+                    .bytes
                     .len()
             })
         });
@@ -104,11 +107,12 @@ fn result_document(c: &mut Criterion) {
         let report = compute(&problem).expect("full rank");
         group.bench_function(&name, |b| {
             b.iter_batched(
-                || CachedResult::new(report.clone()),
+                || CachedResult::new(report.clone(), Heading::of(&problem)),
                 |result| {
                     result
                         .document(write_result_document)
                         .expect("serializes")
+                        .bytes
                         .len()
                 },
                 BatchSize::SmallInput,

@@ -4,7 +4,7 @@ use crate::wire::parse::{RequestError, parse_problem};
 use crate::wire::request::MixingRequest;
 use crate::wire::response::mixing::MixingDocument;
 use mixlogic_core::compute;
-use mixlogic_core::format::TextFormat;
+use mixlogic_core::format::{Heading, TextFormat};
 use mixlogic_core::mixing::MixingError;
 
 /// Output formats of `mixlogic compute`.
@@ -38,14 +38,16 @@ pub enum ComputeFailure {
 pub fn compute_text(bytes: &[u8], format: ComputeFormat) -> Result<String, ComputeFailure> {
     let problem = parse_problem::<MixingRequest>(bytes)?;
     let report = compute(&problem)?;
+    let heading = Heading::of(&problem);
     Ok(match format {
         ComputeFormat::Json => {
-            let mut text = serde_json::to_string_pretty(&MixingDocument::new(&report))?;
+            let document = MixingDocument::new(&report, &heading);
+            let mut text = serde_json::to_string_pretty(&document)?;
             text.push('\n');
             text
         }
-        ComputeFormat::Flixan => TextFormat::Flixan.render(&report),
-        ComputeFormat::Csv => TextFormat::Csv.render(&report),
-        ComputeFormat::Matlab => TextFormat::Matlab.render(&report),
+        ComputeFormat::Flixan => TextFormat::Flixan.render(&report, &heading),
+        ComputeFormat::Csv => TextFormat::Csv.render(&report, &heading),
+        ComputeFormat::Matlab => TextFormat::Matlab.render(&report, &heading),
     })
 }

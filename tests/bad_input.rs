@@ -152,15 +152,30 @@ fn mass_must_be_positive() {
     }
 }
 
+/// A thrust of 0 is an engine that is off; a negative one is refused on any engine.
 #[test]
-fn thrust_must_be_positive_on_an_engine_that_moves() {
+fn thrust_must_not_be_negative() {
+    for engine in [2, 0] {
+        let mut request = fixture("shuttle_ascent_3rot");
+        request["vehicle"]["engines"][engine]["thrust"] = json!(-1.0);
+        assert_fault(
+            &request,
+            &format!("/vehicle/engines/{engine}/thrust"),
+            "must be >= 0, got -1",
+        );
+    }
     let mut request = fixture("shuttle_ascent_3rot");
     request["vehicle"]["engines"][2]["thrust"] = json!(0.0);
-    assert_fault(
-        &request,
-        "/vehicle/engines/2/thrust",
-        "must be > 0 on an engine that gimbals or throttles",
-    );
+    assert!(parse(&request).is_ok(), "an engine at zero thrust is off");
+}
+
+#[test]
+fn a_moment_reference_must_be_finite_and_three_long() {
+    let mut request = fixture("rocket_plane_surfaces");
+    request["vehicle"]["aero"]["moment_reference"] = json!([1.0, 2.0]);
+    assert_fault(&request, "/vehicle/aero/moment_reference", "");
+    request["vehicle"]["aero"]["moment_reference"] = json!([1.0, 2.0, 1e300]);
+    assert_fault(&request, "/vehicle/aero/moment_reference/2", "beyond");
 }
 
 #[test]

@@ -9,6 +9,7 @@ use mixlogic::wire::parse::parse_problem;
 use mixlogic::wire::request::MixingRequest;
 use mixlogic::wire::response::mixing::MixingDocument;
 use mixlogic_core::compute;
+use mixlogic_core::format::Heading;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
@@ -67,7 +68,8 @@ fn computed(name: &str) -> (Value, Value) {
     let problem =
         parse_problem::<MixingRequest>(&bytes).unwrap_or_else(|e| panic!("{name}: {e:?}"));
     let report = compute(&problem).unwrap_or_else(|e| panic!("{name}: {e:?}"));
-    let document = serde_json::to_value(MixingDocument::new(&report)).unwrap();
+    let heading = Heading::of(&problem);
+    let document = serde_json::to_value(MixingDocument::new(&report, &heading)).unwrap();
     (document, expected)
 }
 

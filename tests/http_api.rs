@@ -9,7 +9,7 @@ use mixlogic::wire::parse::parse_problem;
 use mixlogic::wire::request::MixingRequest;
 use mixlogic::wire::response::mixing::MixingDocument;
 use mixlogic_core::compute;
-use mixlogic_core::format::TextFormat;
+use mixlogic_core::format::{Heading, TextFormat};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 use std::net::SocketAddr;
@@ -64,13 +64,15 @@ async fn problem(response: reqwest::Response, status: StatusCode) -> Value {
     body
 }
 
-/// The engine's own result document for `bytes`.
-fn engine_document(bytes: &[u8]) -> (Value, mixlogic_core::MixingReport) {
+/// The engine's own result document for `bytes`, its report and its heading.
+fn engine_document(bytes: &[u8]) -> (Value, mixlogic_core::MixingReport, Heading) {
     let problem = parse_problem::<MixingRequest>(bytes).expect("valid");
     let report = compute(&problem).expect("computes");
+    let heading = Heading::of(&problem);
     (
-        serde_json::to_value(MixingDocument::new(&report)).expect("serializes"),
+        serde_json::to_value(MixingDocument::new(&report, &heading)).expect("serializes"),
         report,
+        heading,
     )
 }
 
@@ -185,7 +187,7 @@ async fn every_fixture_through_http_equals_the_engine() {
     let server = Server::default().await;
     for name in fixture_names() {
         let bytes = fixture(&name);
-        let (expected, _) = engine_document(&bytes);
+        let (expected, _, _) = engine_document(&bytes);
         let response = server.post_json("/v1/mixing", bytes).await;
         assert_eq!(response.status(), StatusCode::OK, "{name}");
         assert_eq!(header(&response, "content-type"), "application/json");
@@ -206,7 +208,7 @@ async fn every_fixture_through_http_equals_the_engine() {
 async fn text_formats_by_accept_and_by_query() {
     let server = Server::default().await;
     let bytes = fixture("shuttle_ascent_3rot");
-    let (_, report) = engine_document(&bytes);
+    let (_, report, heading) = engine_document(&bytes);
     let cases = [
         ("text/csv", "", TextFormat::Csv, "text/csv; charset=utf-8"),
         (
@@ -260,7 +262,10 @@ async fn text_formats_by_accept_and_by_query() {
                 TextFormat::Flixan => "flixan",
             }
         )));
-        assert_eq!(response.text().await.expect("text"), format.render(&report));
+        assert_eq!(
+            response.text().await.expect("text"),
+            format.render(&report, &heading)
+        );
     }
     let json = server
         .client
@@ -419,7 +424,7 @@ async fn saturation_checks_every_demand() {
     let mut mixing = vehicle.clone();
     mixing["demands"] = demands;
     mixing.as_object_mut().expect("object").remove("name");
-    let (expected, _) = engine_document(&serde_json::to_vec(&mixing).expect("JSON"));
+    let (expected, _, _) = engine_document(&serde_json::to_vec(&mixing).expect("JSON"));
     assert_eq!(body["saturation"], expected["saturation"]);
     assert_eq!(body["outputs"], expected["outputs"]);
     assert_eq!(body["dofs"], expected["dofs"]);
@@ -693,7 +698,7 @@ async fn the_cache_stays_within_its_entries() {
     // An evicted body again: it is computed anew, and right.
     let again = server.post_json("/v1/mixing", evicted[0].clone()).await;
     assert_eq!(header(&again, "x-cache"), "miss");
-    let (expected, _) = engine_document(&evicted[0]);
+    let (expected, _, _) = engine_document(&evicted[0]);
     let mut body = json_of(again).await;
     let object = body.as_object_mut().expect("object");
     object.remove("cache_key");

@@ -147,10 +147,15 @@ async fn a_faulty_batch_is_refused_whole() {
     let response = post(
         &server,
         &batch_of("shuttle_ascent_3rot", vec![]),
-        "text/csv",
+        "text/x-matlab",
     )
     .await;
     assert_eq!(response.status(), StatusCode::NOT_ACCEPTABLE);
+    let detail = json_of(response).await["detail"].to_string();
+    for own in ["application/json", "application/x-ndjson", "text/csv"] {
+        assert!(detail.contains(own), "{detail}");
+    }
+    assert!(!detail.contains("matlab"), "{detail}");
 }
 
 #[tokio::test]

@@ -170,7 +170,7 @@ fn flags_along(request: &Value) -> Vec<Vec<ContinuityFlag>> {
         let dofs = problem.dofs;
         let summary = summary.get_or_insert_with(|| SummaryBuilder::new(dofs));
         let state = match compute(&problem) {
-            Ok(report) => PointState::of(&report.mixing),
+            Ok(report) => PointState::of(&report),
             Err(MixingError::RankDeficient { report, .. }) => {
                 PointState::RankDeficient { rank: report.rank }
             }

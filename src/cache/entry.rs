@@ -1,9 +1,12 @@
-//! What the service caches per flight condition: the computed report, and the JSON result
-//! document that a writer given by the caller makes of it on first use.
+//! What the service caches per flight condition: the computed report, the heading of the
+//! request that computed it, and the members of the JSON result document that a writer
+//! given by the caller makes of it on first use.
 
 use super::Weigh;
+use crate::wire::response::writer::Span;
 use bytes::Bytes;
 use mixlogic_core::MixingReport;
+use mixlogic_core::format::Heading;
 use mixlogic_core::heap_size::HeapSize;
 use std::sync::OnceLock;
 
@@ -12,9 +15,22 @@ use std::sync::OnceLock;
 pub struct CachedResult {
     /// The computed report: the source of every representation.
     pub report: MixingReport,
-    /// The JSON result document, written the first time a response needs it, since a batch
-    /// point (or a text rendering) never does.
-    document: OnceLock<Bytes>,
+    /// The name and title of the request that computed it: those of an answer to
+    /// `GET /v1/mixing/{cache_key}`, which names no heading of its own. Every other answer
+    /// carries its own request's.
+    pub heading: Heading,
+    /// The members of the JSON result document that depend on the flight condition alone,
+    /// written the first time a response needs them, since a batch point (or a text
+    /// rendering) never does.
+    document: OnceLock<Members>,
+}
+
+/// The written members of a result document: comma-separated `"name":value` members, and
+/// where each lies, so that an answer can carry any selection of them without copying.
+#[derive(Debug)]
+pub struct Members {
+    pub bytes: Bytes,
+    pub spans: Vec<Span>,
 }
 
 /// Bytes a serialized number takes in a result document, about (shortest round-trip form
@@ -24,30 +40,43 @@ const DOCUMENT_BYTES_PER_NUMBER: usize = 22;
 const DOCUMENT_BYTES_PER_OUTPUT: usize = 160;
 /// Bytes of a result document beyond its matrices and outputs, about.
 const DOCUMENT_BYTES_OTHER: usize = 1536;
+/// The members of a result document, at most.
+const SPANS: usize = 12;
 
 impl CachedResult {
-    /// The entry of `report`; its document is written on first use.
-    pub fn new(report: MixingReport) -> Self {
+    /// The entry of `report`, computed for a request headed `heading`; its document is
+    /// written on first use.
+    pub fn new(report: MixingReport, heading: Heading) -> Self {
         Self {
             report,
+            heading,
             document: OnceLock::new(),
         }
     }
 
-    /// The JSON result document, written now by `write` (into a buffer of the estimated
-    /// size) if this is its first use.
+    /// The document's members, written now by `write` (into a buffer of the estimated size,
+    /// with their spans) if this is their first use.
     pub fn document<E>(
         &self,
-        write: impl FnOnce(&MixingReport, &mut Vec<u8>) -> Result<(), E>,
-    ) -> Result<&Bytes, E> {
+        write: impl FnOnce(&MixingReport, &mut Vec<u8>, &mut Vec<Span>) -> Result<(), E>,
+    ) -> Result<&Members, E> {
         if let Some(document) = self.document.get() {
             return Ok(document);
         }
         // A buffer of the estimated size is usually large enough: growing one by doubling
         // from empty copies the document several times over.
         let mut written = Vec::with_capacity(self.document_estimate());
-        write(&self.report, &mut written)?;
-        Ok(self.document.get_or_init(|| Bytes::from(written)))
+        let mut spans = Vec::with_capacity(SPANS);
+        write(&self.report, &mut written, &mut spans)?;
+        Ok(self.document.get_or_init(|| Members {
+            bytes: Bytes::from(written),
+            spans,
+        }))
+    }
+
+    /// The document's members if they are written already.
+    pub fn written(&self) -> Option<&Members> {
+        self.document.get()
     }
 
     /// The size of the JSON result document, estimated from the report's sizes, bytes.
@@ -72,8 +101,12 @@ impl CachedResult {
 /// estimate (the capacity it is written into).
 impl Weigh for CachedResult {
     fn weight_bytes(&self) -> u64 {
-        let total =
-            std::mem::size_of::<Self>() + self.report.heap_bytes() + self.document_estimate();
+        let total = std::mem::size_of::<Self>()
+            + self.report.heap_bytes()
+            + self.heading.name.len()
+            + self.heading.title.len()
+            + self.document_estimate()
+            + SPANS * std::mem::size_of::<Span>();
         total as u64
     }
 }

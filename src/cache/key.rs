@@ -15,7 +15,7 @@ use std::str::FromStr;
 /// The version of the method and of the result document. Bump it whenever the maths or the
 /// document changes for the same problem, so that no replica serves a result computed the
 /// old way under a new key's name.
-pub const METHOD_VERSION: &str = "mixlogic effector-combination-logic v1";
+pub const METHOD_VERSION: &str = "mixlogic effector-combination-logic v2";
 
 /// Bytes the canonical encoding of a typical problem takes (a few engines and surfaces), so
 /// that it is written into one allocation.
@@ -180,7 +180,6 @@ mod tests {
         let changes = [
             (r#""thrust": 1000"#, r#""thrust": 1000.0000001"#),
             (r#""mass": 100"#, r#""mass": 101"#),
-            (r#""title": "T""#, r#""title": "U""#),
             (
                 r#""dofs": ["roll", "pitch", "yaw"]"#,
                 r#""dofs": ["roll", "pitch"]"#,
@@ -192,7 +191,7 @@ mod tests {
                 r#"{"dofs""#,
                 r#"{"options": {"rank_tolerance": 1e-9}, "dofs""#,
             ),
-            (r#"{"dofs""#, r#"{"name": "K2", "dofs""#),
+            (r#""thrust": 1000,"#, r#""thrust": 0,"#),
             (r#"{"dofs""#, r#"{"demands": [[0.1, 0, 0]], "dofs""#),
         ];
         for (from, to) in changes {
@@ -202,13 +201,50 @@ mod tests {
         }
     }
 
+    /// The key is the flight condition: the labels of the answer (its name and title, the
+    /// vehicle's title) do not enter it.
+    #[test]
+    fn names_and_titles_do_not_change_the_key() {
+        let base = key(BASE);
+        for (from, to) in [
+            (r#""title": "T""#, r#""title": "U""#),
+            (r#"{"dofs""#, r#"{"name": "K2", "dofs""#),
+            (r#"{"dofs""#, r#"{"title": "Another title", "dofs""#),
+        ] {
+            let relabelled = BASE.replacen(from, to, 1);
+            assert_ne!(relabelled, BASE, "{from} not found");
+            assert_eq!(base, key(&relabelled), "{from} -> {to} changed the key");
+        }
+    }
+
+    #[test]
+    fn a_moment_reference_changes_the_key() {
+        let aero = r#""izz": 30},"#;
+        let with = |reference: &str| {
+            key(&BASE.replacen(
+                aero,
+                &format!(
+                    r#""izz": 30}}, "aero": {{"dynamic_pressure": 1, "reference_area": 2, "chord": 3, "span": 4{reference}}},"#
+                ),
+                1,
+            ))
+        };
+        let (without, at_origin, elsewhere) = (
+            with(""),
+            with(r#", "moment_reference": [0, 0, 0]"#),
+            with(r#", "moment_reference": [1, 0, 0]"#),
+        );
+        assert_ne!(without, at_origin);
+        assert_ne!(at_origin, elsewhere);
+    }
+
     #[test]
     fn the_key_is_stable_across_releases() {
         // Replicas and restarts must agree on keys: this value changes only with the
         // encoding or METHOD_VERSION, and then on purpose.
         assert_eq!(
             key(BASE).to_string(),
-            "fe41fe288a920f45bc5313d9b3f8175560f70c8a59fa07e708c9ef48d7499df4"
+            "76af48ff4e8ec41a261fea3c3c3d9f35e85cf781c99a54f2f8058d7ab757b8a8"
         );
     }
 

@@ -8,7 +8,7 @@
 mod entry;
 pub mod key;
 
-pub use entry::CachedResult;
+pub use entry::{CachedResult, Members};
 pub use key::{BodyDigest, CacheKey};
 
 use lru::LruCache;
@@ -174,14 +174,18 @@ impl<V: Weigh> Contents<V> {
 /// One mutex guards the whole cache. What it guards takes a hash lookup and a relink of the
 /// recency list, tens of nanoseconds against the tens of microseconds a request takes, so
 /// workers rarely meet at it; evicted values are freed after it is released.
+///
+/// Beside the values it remembers what a request body seen before names, an `R` given by
+/// the caller (its key, and whatever else answering it needs), so that the body need not be
+/// parsed again.
 #[derive(Debug)]
-pub struct ResultCache<V> {
+pub struct ResultCache<V, R = CacheKey> {
     limits: CacheLimits,
     contents: Mutex<Contents<V>>,
-    /// The key each body digest names, least recently used first, at most
-    /// `limits.max_entries` of them. A key outlives its value harmlessly: a hit then finds
-    /// no value and the body is parsed.
-    bodies: Mutex<LruCache<BodyDigest, CacheKey>>,
+    /// What each body digest names, least recently used first, at most `limits.max_entries`
+    /// of them. A key outlives its value harmlessly: a hit then finds no value and the body
+    /// is parsed.
+    bodies: Mutex<LruCache<BodyDigest, R>>,
     stats: CacheStats,
 }
 
@@ -191,7 +195,7 @@ fn lock<T>(mutex: &Mutex<T>) -> MutexGuard<'_, T> {
     mutex.lock().unwrap_or_else(PoisonError::into_inner)
 }
 
-impl<V: Weigh> ResultCache<V> {
+impl<V: Weigh, R: Clone> ResultCache<V, R> {
     /// An empty cache within `limits` (each limit at least 1).
     pub fn new(limits: CacheLimits) -> Self {
         let limits = CacheLimits {
@@ -223,18 +227,27 @@ impl<V: Weigh> ResultCache<V> {
         lock(&self.contents).get(key, now)
     }
 
-    /// The key a body with digest `body` was found to have, if remembered.
-    pub fn key_of_body(&self, body: &BodyDigest) -> Option<CacheKey> {
-        lock(&self.bodies).get(body).copied()
+    /// What a body with digest `body` was found to name, if remembered.
+    pub fn remembered_body(&self, body: &BodyDigest) -> Option<R> {
+        lock(&self.bodies).get(body).cloned()
     }
 
-    /// Remembers that a body with digest `body` has the key `key`.
-    pub fn remember_body(&self, body: BodyDigest, key: CacheKey) {
+    /// Remembers that a body with digest `body` names `named`.
+    pub fn remember_body(&self, body: BodyDigest, named: R) {
         let mut bodies = lock(&self.bodies);
-        bodies.put(body, key);
+        bodies.put(body, named);
         while bodies.len() as u64 > self.limits.max_entries {
             bodies.pop_lru();
         }
+    }
+
+    /// Whether a value is cached under `key` (not counted, its recency unchanged).
+    pub fn contains(&self, key: &CacheKey) -> bool {
+        let now = self.now();
+        lock(&self.contents)
+            .values
+            .peek(key)
+            .is_some_and(|held| held.expires_at.zip(now).is_none_or(|(at, now)| now < at))
     }
 
     /// The cached value under `key`, counted as a hit when found.

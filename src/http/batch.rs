@@ -6,8 +6,12 @@
 //! written to the response in order as soon as it and its predecessors are done, through a
 //! channel of the same bound: memory stays bounded by the chunks in flight whatever the
 //! batch size, and a client that reads slowly slows the computation down rather than
-//! piling results up. Each chunk also recomputes (from the cache) the point just before it,
-//! so that it can check the continuity of its first point on its own.
+//! piling results up. A chunk writes every point but its first, whose continuity with the
+//! point before (the last of the chunk before) is checked and written in order by the
+//! writer: no point is looked up twice, so no lookup changes another's accounting.
+//!
+//! A point is `cached` when its result was in the cache before this batch first asked for
+//! its flight condition; a batch of distinct points on a cold cache has no hit.
 
 use super::error::AppError;
 use super::extract::Framing;
@@ -15,19 +19,21 @@ use super::service::MixingService;
 use crate::cache::{CacheKey, CachedResult};
 use crate::wire::batch::Batch;
 use crate::wire::response::batch::{BatchSummaryDocument, ContinuityReport, PointDocument};
+use crate::wire::response::fields::{Fields, PointMember};
 use crate::wire::response::mixing::{DiagnosticsDocument, Displayed, OutputDocument, Rows};
-use axum::body::Bytes;
+use axum::body::{Body, Bytes};
 use axum::http::{HeaderValue, header};
-use axum::response::{IntoResponse, Response};
-use http_body::{Body, Frame};
+use axum::response::Response;
+use mixlogic_core::dof::DofSet;
 use mixlogic_core::mixing::MixingError;
 use mixlogic_core::trajectory::{Continuity, PointState, SummaryBuilder, continuity};
-use std::collections::VecDeque;
+use std::collections::{HashMap, VecDeque};
 use std::convert::Infallible;
-use std::pin::Pin;
-use std::sync::Arc;
-use std::task::{Context, Poll};
+use std::fmt::Write as _;
+use std::sync::{Arc, Mutex, PoisonError};
 use tokio::sync::mpsc;
+use tokio_stream::StreamExt;
+use tokio_stream::wrappers::ReceiverStream;
 
 /// Points per unit of parallel work: large enough that a chunk's scheduling costs little
 /// beside its computation (a point takes tens of microseconds), small enough that the first
@@ -40,26 +46,39 @@ pub fn chunks_in_flight() -> usize {
     2 * std::thread::available_parallelism().map_or(2, usize::from)
 }
 
-/// What a chunk hands back to the writer: its points, written, and what the summary needs.
+/// Bytes a chunk's buffer is first given per point of a whole document: a
+/// `multi_boost_6dof` point (24 outputs, 6 DOFs) takes about 4 kB, so that the buffer is
+/// seldom grown.
+const POINT_BYTES: usize = 4608;
+
+/// Bytes a chunk's buffer is first given per point of a selection or of CSV.
+const POINT_BYTES_SELECTED: usize = 2048;
+
+/// For each flight condition this batch asked for, whether its result was in the cache
+/// before the batch first asked: the one answer of `cached` for every point of it.
+type Asked = Mutex<HashMap<CacheKey, bool>>;
+
+/// What a chunk hands back to the writer.
 struct ChunkOutcome {
-    /// The points' documents, each with the framing's separator (JSON: a comma before
-    /// every point but the batch's first; NDJSON: a newline after every point).
+    /// Its first point, computed but not written: its continuity depends on the chunk
+    /// before.
+    first: Point,
+    /// The other points' documents, each with the framing's separator (JSON: a comma
+    /// before the point; NDJSON and CSV: a line break after it).
     written: Vec<u8>,
-    /// Per point: its time, its state and its continuity with the point before.
+    /// Per point after the first: its time, its state and its continuity with the point
+    /// before.
     states: Vec<(f64, PointState, Continuity)>,
     cache_hits: usize,
     cache_misses: usize,
 }
 
-/// Bytes a chunk's buffer is first given per point: a `multi_boost_6dof` point (24 outputs,
-/// 6 DOFs) takes about 4 kB, so that the buffer is seldom grown.
-const POINT_BYTES: usize = 4608;
-
 /// The answer to a checked batch: a streamed body in `framing`.
 pub fn respond(service: MixingService, batch: Batch, framing: Framing) -> Response {
     let (sender, receiver) = mpsc::channel(chunks_in_flight());
     tokio::spawn(write_batch(service, Arc::new(batch), framing, sender));
-    let mut response = ChannelBody { receiver }.into_response();
+    let stream = ReceiverStream::new(receiver).map(Ok::<Bytes, Infallible>);
+    let mut response = Response::new(Body::from_stream(stream));
     response.headers_mut().insert(
         header::CONTENT_TYPE,
         HeaderValue::from_static(framing.content_type()),
@@ -78,24 +97,28 @@ async fn write_batch(
     let dofs = batch.dofs();
     let mut summary = SummaryBuilder::new(dofs);
     let (mut hits, mut misses) = (0, 0);
-    if framing == Framing::Json
-        && sender
-            .send(Bytes::from_static(b"{\"results\":["))
-            .await
-            .is_err()
+    let asked: Arc<Asked> = Arc::default();
+    let opening = match framing {
+        Framing::Json(_) => Some(Bytes::from_static(b"{\"results\":[")),
+        Framing::NdJson(_) => None,
+        Framing::Csv => Some(Bytes::from(csv_header(dofs))),
+    };
+    if let Some(opening) = opening
+        && sender.send(opening).await.is_err()
     {
         return;
     }
     let mut in_flight = VecDeque::new();
     let mut next = 0;
+    let mut last: Option<PointState> = None;
     loop {
         while in_flight.len() < chunks_in_flight() && next < batch.len() {
             let range = next..(next + CHUNK_POINTS).min(batch.len());
             next = range.end;
-            let (service, batch) = (service.clone(), Arc::clone(&batch));
+            let (service, batch, asked) = (service.clone(), Arc::clone(&batch), Arc::clone(&asked));
             let handle = tokio::runtime::Handle::current();
             in_flight.push_back(tokio::task::spawn_blocking(move || {
-                compute_chunk(&service, &batch, range, framing, &handle)
+                compute_chunk(&service, &batch, &asked, range, framing, &handle)
             }));
         }
         let Some(job) = in_flight.pop_front() else {
@@ -105,23 +128,44 @@ async fn write_batch(
             tracing::error!("a batch chunk panicked; the batch is cut short");
             return;
         };
-        for (t, state, checks) in &chunk.states {
-            summary.add(*t, state, checks);
+        let ChunkOutcome {
+            first,
+            written,
+            states,
+            cache_hits,
+            cache_misses,
+        } = chunk;
+        let checks = last
+            .as_ref()
+            .map(|before| continuity(before, &first.state, dofs, &batch.continuity))
+            .unwrap_or_default();
+        let mut head = Vec::with_capacity(POINT_BYTES);
+        write_point(&mut head, framing, dofs, &first, last.as_ref(), &checks);
+        summary.add(first.t, &first.state, &checks);
+        let mut chunk_last = first.state;
+        for (t, state, checks) in states {
+            summary.add(t, &state, &checks);
+            chunk_last = state;
         }
-        hits += chunk.cache_hits;
-        misses += chunk.cache_misses;
-        if sender.send(Bytes::from(chunk.written)).await.is_err() {
+        last = Some(chunk_last);
+        hits += cache_hits + first.cached.map_or(0, usize::from);
+        misses += cache_misses + first.cached.map_or(0, |cached| usize::from(!cached));
+        if sender.send(Bytes::from(head)).await.is_err()
+            || sender.send(Bytes::from(written)).await.is_err()
+        {
             return;
         }
     }
     let summary = BatchSummaryDocument::new(&summary.finish(), hits, misses);
     let tail = match framing {
-        Framing::Json => serde_json::to_vec(&summary)
+        Framing::Json(_) => serde_json::to_vec(&summary)
             .map(|json| [b"],\"summary\":".as_slice(), &json, b"}"].concat()),
-        Framing::NdJson => serde_json::to_vec(&SummaryLine { summary: &summary })
+        Framing::NdJson(_) => serde_json::to_vec(&SummaryLine { summary: &summary })
             .map(|json| [json.as_slice(), b"\n"].concat()),
+        Framing::Csv => Ok(Vec::new()),
     };
     match tail {
+        Ok(tail) if tail.is_empty() => {}
         Ok(tail) => {
             let _ = sender.send(Bytes::from(tail)).await;
         }
@@ -135,108 +179,69 @@ struct SummaryLine<'a> {
     summary: &'a BatchSummaryDocument,
 }
 
-/// Computes the points of `range` (on a blocking thread) and writes their documents.
+/// Computes the points of `range` (on a blocking thread) and writes all but the first.
 fn compute_chunk(
     service: &MixingService,
     batch: &Batch,
+    asked: &Asked,
     range: std::ops::Range<usize>,
     framing: Framing,
     handle: &tokio::runtime::Handle,
 ) -> ChunkOutcome {
-    let mut outcome = ChunkOutcome {
-        written: Vec::with_capacity(range.len() * POINT_BYTES),
-        states: Vec::with_capacity(range.len()),
-        cache_hits: 0,
-        cache_misses: 0,
+    let per_point = if framing.fields().is_all() && framing != Framing::Csv {
+        POINT_BYTES
+    } else {
+        POINT_BYTES_SELECTED
     };
-    let before_chunk = range
-        .start
-        .checked_sub(1)
-        .map(|before| point(service, batch, before, handle).state);
-    for index in range {
-        let Point { t, found, state } = point(service, batch, index, handle);
-        let previous = outcome
-            .states
-            .last()
-            .map(|(_, state, _)| state)
-            .or(before_chunk.as_ref());
-        let checks = previous
-            .map(|before| continuity(before, &state, batch.dofs(), &batch.continuity))
-            .unwrap_or_default();
-        // The outputs are the same from point to point unless a patch changes the effectors:
-        // they are written on the first point and wherever they change, not 24 times over.
-        let outputs_unchanged = previous
-            .and_then(PointState::outputs)
-            .is_some_and(|before| Some(before) == state.outputs());
-        if framing == Framing::Json && index > 0 {
-            outcome.written.push(b',');
+    let first = point(service, batch, asked, range.start, handle);
+    let mut written = Vec::with_capacity(range.len() * per_point);
+    let mut states = Vec::with_capacity(range.len());
+    let (mut cache_hits, mut cache_misses) = (0, 0);
+    let dofs = batch.dofs();
+    let mut previous: Option<Point> = None;
+    for index in range.start + 1..range.end {
+        let point = point(service, batch, asked, index, handle);
+        let before = previous.as_ref().unwrap_or(&first);
+        let checks = continuity(&before.state, &point.state, dofs, &batch.continuity);
+        write_point(
+            &mut written,
+            framing,
+            dofs,
+            &point,
+            Some(&before.state),
+            &checks,
+        );
+        match point.cached {
+            Some(true) => cache_hits += 1,
+            Some(false) => cache_misses += 1,
+            None => {}
         }
-        let written = match &found {
-            Ok(Found {
-                key,
-                result,
-                cached,
-            }) => {
-                if *cached {
-                    outcome.cache_hits += 1;
-                } else {
-                    outcome.cache_misses += 1;
-                }
-                let outputs = &result.report.mixing.effectiveness.outputs;
-                let continuity = (index > 0).then(|| {
-                    ContinuityReport::new(&checks, |i| {
-                        outputs.get(i).map(|output| output.label().to_string())
-                    })
-                });
-                let point = MixedPoint {
-                    t,
-                    key,
-                    result,
-                    cached: *cached,
-                    outputs: !outputs_unchanged,
-                    continuity: continuity.as_ref(),
-                };
-                point.write(&mut outcome.written)
-            }
-            Err(Refused { key, error }) => {
-                let document = PointDocument {
-                    t,
-                    cache_key: key.as_ref().map(CacheKey::to_string),
-                    cached: None,
-                    dofs: None,
-                    outputs: None,
-                    matrix: None,
-                    diagnostics: None,
-                    warnings: None,
-                    continuity: (index > 0).then(|| ContinuityReport::new(&checks, |_| None)),
-                    error: Some(error.document()),
-                };
-                serde_json::to_writer(&mut outcome.written, &document)
-            }
-        };
-        if let Err(error) = written {
-            tracing::error!(%error, "cannot write a batch point");
-        }
-        if framing == Framing::NdJson {
-            outcome.written.push(b'\n');
-        }
-        outcome.states.push((t, state, checks));
+        states.push((point.t, point.state.clone(), checks));
+        previous = Some(point);
     }
-    outcome
+    ChunkOutcome {
+        first,
+        written,
+        states,
+        cache_hits,
+        cache_misses,
+    }
 }
 
-/// A point computed or fetched: its time, its result or why it has none, and its state.
+/// A point computed or fetched: its place, time, result or why it has none, state, and
+/// whether it counts as a hit (`None` for a point without a result).
 struct Point {
+    index: usize,
     t: f64,
     found: Result<Found, Refused>,
     state: PointState,
+    cached: Option<bool>,
 }
 
-/// A point's result: its key, the cache entry, and whether it came from the cache.
+/// A point's result: its key and the cache entry.
 struct Found {
     key: CacheKey,
     result: Arc<CachedResult>,
-    cached: bool,
 }
 
 /// Why a point has no result, with its key when it was keyed.
@@ -249,6 +254,7 @@ struct Refused {
 fn point(
     service: &MixingService,
     batch: &Batch,
+    asked: &Asked,
     index: usize,
     handle: &tokio::runtime::Handle,
 ) -> Point {
@@ -257,30 +263,36 @@ fn point(
         Ok(problem) => problem,
         Err(errors) => {
             return Point {
+                index,
                 t,
                 found: Err(Refused {
                     key: None,
                     error: AppError::Invalid(errors),
                 }),
                 state: PointState::Invalid,
+                cached: None,
             };
         }
     };
-    match handle.block_on(service.lookup(&problem)) {
-        Ok((key, lookup)) => {
-            let (result, cached) = lookup.into_parts();
-            let state = PointState::of(&result.report.mixing);
+    let key = CacheKey::of(&problem);
+    let cached_before = *asked
+        .lock()
+        .unwrap_or_else(PoisonError::into_inner)
+        .entry(key)
+        .or_insert_with(|| service.is_cached(&key));
+    match handle.block_on(service.lookup(key, &problem)) {
+        Ok(lookup) => {
+            let (result, _) = lookup.into_parts();
+            let state = PointState::of(&result.report);
             Point {
+                index,
                 t,
-                found: Ok(Found {
-                    key,
-                    result,
-                    cached,
-                }),
+                found: Ok(Found { key, result }),
                 state,
+                cached: Some(cached_before),
             }
         }
-        Err((key, error)) => {
+        Err(error) => {
             let state = match &error {
                 MixingError::RankDeficient { report, .. } => {
                     PointState::RankDeficient { rank: report.rank }
@@ -288,19 +300,159 @@ fn point(
                 MixingError::NoConvergence => PointState::Invalid,
             };
             Point {
+                index,
                 t,
                 found: Err(Refused {
                     key: Some(key),
                     error: AppError::from(error),
                 }),
                 state,
+                cached: None,
             }
         }
     }
 }
 
+/// Appends `point` to `out` in `framing`, with its continuity `checks` with the point
+/// before, whose state is `before` (none for the batch's first point).
+fn write_point(
+    out: &mut Vec<u8>,
+    framing: Framing,
+    dofs: DofSet,
+    point: &Point,
+    before: Option<&PointState>,
+    checks: &Continuity,
+) {
+    if let Framing::Csv = framing {
+        write_csv_rows(out, dofs, point);
+        return;
+    }
+    let fields = framing.fields();
+    if matches!(framing, Framing::Json(_)) && point.index > 0 {
+        out.push(b',');
+    }
+    let continuity =
+        (point.index > 0 && fields.contains(PointMember::Continuity)).then_some(checks);
+    let written = match &point.found {
+        Ok(Found { key, result }) => {
+            let outputs = &result.report.mixing.effectiveness.outputs;
+            // The outputs are the same from point to point unless a patch changes the
+            // effectors (or an engine goes off or on): they are written on the first point
+            // and wherever they change, not at every point.
+            let outputs_unchanged = before
+                .and_then(PointState::outputs)
+                .is_some_and(|known| Some(known) == point.state.outputs())
+                && before.is_some_and(|known| off_of(known) == off_of(&point.state));
+            let continuity = continuity.map(|checks| ContinuityReport::new(checks, outputs));
+            MixedPoint {
+                t: point.t,
+                key,
+                result,
+                cached: point.cached.unwrap_or(false),
+                outputs: !outputs_unchanged,
+                continuity: continuity.as_ref(),
+                fields,
+            }
+            .write(out)
+        }
+        Err(Refused { key, error }) => {
+            let document = PointDocument {
+                t: point.t,
+                cache_key: key.as_ref().map(CacheKey::to_string),
+                cached: None,
+                dofs: None,
+                outputs: None,
+                matrix: None,
+                diagnostics: None,
+                warnings: None,
+                continuity: continuity.map(|checks| ContinuityReport::new(checks, &[])),
+                error: Some(error.document()),
+            };
+            serde_json::to_writer(&mut *out, &document)
+        }
+    };
+    if let Err(error) = written {
+        tracing::error!(%error, "cannot write a batch point");
+    }
+    if let Framing::NdJson(_) = framing {
+        out.push(b'\n');
+    }
+}
+
+/// Per output row of a mixed point, whether its engine is off.
+fn off_of(state: &PointState) -> Option<&[bool]> {
+    match state {
+        PointState::Mixed { off, .. } => Some(off),
+        _ => None,
+    }
+}
+
+/// The CSV header: `t,output,<dofs>,error`.
+fn csv_header(dofs: DofSet) -> Vec<u8> {
+    let mut header = String::from("t,output");
+    for dof in dofs.iter() {
+        header.push(',');
+        header.push_str(dof.name());
+    }
+    header.push_str(",error\n");
+    header.into_bytes()
+}
+
+/// The CSV rows of `point`: one per output (`t`, the output's label, its gains, an empty
+/// error), or one for a refused point (`t`, no output, no gains, the problem in words).
+/// Numbers are written in their shortest round-trip form.
+fn write_csv_rows(out: &mut Vec<u8>, dofs: DofSet, point: &Point) {
+    let mut text = String::new();
+    let t = point.t;
+    match &point.found {
+        Ok(Found { result, .. }) => {
+            let mixing = &result.report.mixing;
+            let mut label = String::new();
+            for (i, output) in mixing.effectiveness.outputs.iter().enumerate() {
+                label.clear();
+                let _ = write!(label, "{}", output.label());
+                let _ = write!(text, "{t:?},{}", csv_field(&label));
+                for j in 0..mixing.matrix.ncols() {
+                    let _ = write!(text, ",{:?}", mixing.matrix[(i, j)]);
+                }
+                text.push_str(",\n");
+            }
+        }
+        Err(Refused { error, .. }) => {
+            let _ = write!(text, "{t:?},");
+            for _ in dofs.iter() {
+                text.push(',');
+            }
+            text.push(',');
+            text.push_str(&csv_field(&refusal(error)));
+            text.push('\n');
+        }
+    }
+    out.extend_from_slice(text.as_bytes());
+}
+
+/// A refusal in one line: status, title, detail and each fault at its pointer.
+fn refusal(error: &AppError) -> String {
+    let document = error.document();
+    let problem = document.problem();
+    let mut text = format!("{} {}: {}", problem.status, problem.title, problem.detail);
+    for fault in &problem.errors {
+        let _ = write!(text, "; {}: {}", fault.pointer, fault.message);
+    }
+    text
+}
+
+/// Quotes a CSV field when it holds a comma, quote or line break (RFC 4180).
+fn csv_field(text: &str) -> std::borrow::Cow<'_, str> {
+    if text.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", text.replace('"', "\"\"")).into()
+    } else {
+        text.into()
+    }
+}
+
 /// The document of a point with a matrix, written straight from its cache entry: the
-/// members of a [`PointDocument`] in its order, without building one.
+/// members of a [`PointDocument`] in its order that `fields` selects, without building one.
 struct MixedPoint<'a> {
     t: f64,
     key: &'a CacheKey,
@@ -309,6 +461,7 @@ struct MixedPoint<'a> {
     /// Whether `outputs` is written (the first point, or the effectors changed).
     outputs: bool,
     continuity: Option<&'a ContinuityReport>,
+    fields: Fields<PointMember>,
 }
 
 impl MixedPoint<'_> {
@@ -317,54 +470,39 @@ impl MixedPoint<'_> {
         use serde::ser::{SerializeMap, Serializer};
         let report = &self.result.report;
         let mixing = &report.mixing;
+        let fields = self.fields;
         let mut serializer = serde_json::Serializer::new(out);
         let mut map = serializer.serialize_map(None)?;
         map.serialize_entry("t", &self.t)?;
         map.serialize_entry("cache_key", &Displayed(self.key))?;
-        map.serialize_entry("cached", &self.cached)?;
-        let dofs: Vec<&str> = mixing.dofs().iter().map(|dof| dof.name()).collect();
-        map.serialize_entry("dofs", &dofs)?;
-        if self.outputs {
+        if fields.contains(PointMember::Cached) {
+            map.serialize_entry("cached", &self.cached)?;
+        }
+        if fields.contains(PointMember::Dofs) {
+            let dofs: Vec<&str> = mixing.dofs().iter().map(|dof| dof.name()).collect();
+            map.serialize_entry("dofs", &dofs)?;
+        }
+        if self.outputs && fields.contains(PointMember::Outputs) {
             let reconfiguration = report
                 .reconfiguration
                 .as_ref()
                 .map(|reconfigured| &reconfigured.reconfiguration);
-            map.serialize_entry("outputs", &OutputDocument::all(mixing, reconfiguration))?;
+            let outputs = OutputDocument::all(mixing, reconfiguration, &report.off);
+            map.serialize_entry("outputs", &outputs)?;
         }
-        map.serialize_entry("matrix", &Rows(&mixing.matrix))?;
-        map.serialize_entry("diagnostics", &DiagnosticsDocument::new(mixing))?;
-        map.serialize_entry("warnings", &report.warnings)?;
+        if fields.contains(PointMember::Matrix) {
+            map.serialize_entry("matrix", &Rows(&mixing.matrix))?;
+        }
+        if fields.contains(PointMember::Diagnostics) {
+            map.serialize_entry("diagnostics", &DiagnosticsDocument::new(mixing))?;
+        }
+        if fields.contains(PointMember::Warnings) {
+            map.serialize_entry("warnings", &report.warnings)?;
+        }
         if let Some(continuity) = self.continuity {
             map.serialize_entry("continuity", continuity)?;
         }
         map.end()
-    }
-}
-
-/// A response body fed by a channel, one frame per message, ending when the sender is
-/// dropped.
-struct ChannelBody {
-    receiver: mpsc::Receiver<Bytes>,
-}
-
-impl Body for ChannelBody {
-    type Data = Bytes;
-    type Error = Infallible;
-
-    fn poll_frame(
-        self: Pin<&mut Self>,
-        context: &mut Context<'_>,
-    ) -> Poll<Option<Result<Frame<Bytes>, Infallible>>> {
-        self.get_mut()
-            .receiver
-            .poll_recv(context)
-            .map(|message| message.map(|bytes| Ok(Frame::data(bytes))))
-    }
-}
-
-impl IntoResponse for ChannelBody {
-    fn into_response(self) -> Response {
-        Response::new(axum::body::Body::new(self))
     }
 }
 
@@ -376,13 +514,15 @@ mod tests {
     use crate::wire::parse::parse_problem;
     use crate::wire::request::MixingRequest;
     use crate::wire::response::batch::ContinuityReport;
+    use crate::wire::response::fields::{Fields, PointMember};
     use crate::wire::response::mixing::{DiagnosticsDocument, OutputDocument, rows_of};
     use mixlogic_core::compute;
     use mixlogic_core::dof::Dof;
+    use mixlogic_core::format::Heading;
     use mixlogic_core::trajectory::{Continuity, ContinuityFlag};
 
     /// A point written straight from its entry is the serialized [`PointDocument`], byte for
-    /// byte, with and without its outputs and continuity.
+    /// byte, with and without its outputs and continuity, whole or as a selection.
     #[test]
     fn a_written_point_is_its_point_document() {
         let with_a_failure = REQUEST_EXAMPLES.iter().map(|(name, request)| {
@@ -401,14 +541,8 @@ mod tests {
             let Ok(report) = compute(&problem) else {
                 continue;
             };
-            let result = CachedResult::new(report);
+            let result = CachedResult::new(report, Heading::of(&problem));
             let mixing = &result.report.mixing;
-            let labels: Vec<String> = mixing
-                .effectiveness
-                .outputs
-                .iter()
-                .map(|output| output.label().to_string())
-                .collect();
             let checks = Continuity {
                 relative_change: Some(0.5),
                 flags: vec![
@@ -427,8 +561,13 @@ mod tests {
                     },
                 ],
             };
-            let continuity = ContinuityReport::new(&checks, |i| labels.get(i).cloned());
-            for (outputs, continuity) in [(true, None), (false, Some(&continuity))] {
+            let continuity = ContinuityReport::new(&checks, &mixing.effectiveness.outputs);
+            let selection = Fields::<PointMember>::parse("matrix,cached").expect("members");
+            for (outputs, continuity, fields) in [
+                (true, None, Fields::all()),
+                (false, Some(&continuity), Fields::all()),
+                (true, Some(&continuity), selection),
+            ] {
                 let mut written = Vec::new();
                 MixedPoint {
                     t: 1.5,
@@ -437,21 +576,30 @@ mod tests {
                     cached: outputs,
                     outputs,
                     continuity,
+                    fields,
                 }
                 .write(&mut written)
                 .expect("written");
+                let selected = |member| fields.contains(member);
                 let document = PointDocument {
                     t: 1.5,
                     cache_key: Some(key.to_string()),
-                    cached: Some(outputs),
-                    dofs: Some(mixing.dofs().iter().map(|dof| dof.name()).collect()),
-                    outputs: outputs.then(|| {
+                    cached: selected(PointMember::Cached).then_some(outputs),
+                    dofs: selected(PointMember::Dofs)
+                        .then(|| mixing.dofs().iter().map(|dof| dof.name()).collect()),
+                    outputs: (outputs && selected(PointMember::Outputs)).then(|| {
                         let reconfigured = result.report.reconfiguration.as_ref();
-                        OutputDocument::all(mixing, reconfigured.map(|r| &r.reconfiguration))
+                        OutputDocument::all(
+                            mixing,
+                            reconfigured.map(|r| &r.reconfiguration),
+                            &result.report.off,
+                        )
                     }),
                     matrix: Some(rows_of(&mixing.matrix)),
-                    diagnostics: Some(DiagnosticsDocument::new(mixing)),
-                    warnings: Some(result.report.warnings.clone()),
+                    diagnostics: selected(PointMember::Diagnostics)
+                        .then(|| DiagnosticsDocument::new(mixing)),
+                    warnings: selected(PointMember::Warnings)
+                        .then(|| result.report.warnings.clone()),
                     continuity: continuity.cloned(),
                     error: None,
                 };

@@ -41,12 +41,10 @@ pub enum AppError {
     /// 405: the route exists, the method does not.
     #[error("this route does not answer this method; see the Allow header")]
     MethodNotAllowed,
-    /// 406: none of the `Accept`ed media types can be produced.
-    #[error(
-        "the result is available as application/json, text/csv, text/x-matlab or text/plain \
-         (Flixan listing)"
-    )]
-    NotAcceptable,
+    /// 406: none of the `Accept`ed media types can be produced; `media_types` are those
+    /// that can.
+    #[error("the answer is available as {media_types}")]
+    NotAcceptable { media_types: &'static str },
     /// 408: the request took longer than the request timeout.
     #[error("the request was not complete within the request timeout")]
     Timeout,
@@ -129,7 +127,7 @@ impl AppError {
             }
             AppError::NotFound(_) => StatusCode::NOT_FOUND,
             AppError::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
-            AppError::NotAcceptable => StatusCode::NOT_ACCEPTABLE,
+            AppError::NotAcceptable { .. } => StatusCode::NOT_ACCEPTABLE,
             AppError::Timeout => StatusCode::REQUEST_TIMEOUT,
             AppError::PayloadTooLarge { .. } => StatusCode::PAYLOAD_TOO_LARGE,
             AppError::UnsupportedMediaType { .. } => StatusCode::UNSUPPORTED_MEDIA_TYPE,
@@ -153,7 +151,9 @@ impl AppError {
                 "urn:mixlogic:problem:method-not-allowed",
                 "Method not allowed",
             ),
-            AppError::NotAcceptable => ("urn:mixlogic:problem:not-acceptable", "Not acceptable"),
+            AppError::NotAcceptable { .. } => {
+                ("urn:mixlogic:problem:not-acceptable", "Not acceptable")
+            }
             AppError::Timeout => ("urn:mixlogic:problem:timeout", "Request timeout"),
             AppError::PayloadTooLarge { .. } => (
                 "urn:mixlogic:problem:payload-too-large",
@@ -280,7 +280,7 @@ mod tests {
             AppError::BodyUnreadable,
             AppError::NotFound(String::new()),
             AppError::MethodNotAllowed,
-            AppError::NotAcceptable,
+            AppError::NotAcceptable { media_types: "" },
             AppError::Timeout,
             AppError::PayloadTooLarge { limit: 1 },
             AppError::UnsupportedMediaType { found: None },

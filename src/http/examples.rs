@@ -3,7 +3,7 @@
 use serde_json::Value;
 
 /// The shipped example requests, by name: the request examples of `POST /v1/mixing`.
-pub const REQUEST_EXAMPLES: [(&str, &str); 9] = [
+pub const REQUEST_EXAMPLES: [(&str, &str); 11] = [
     (
         "multi_boost_6dof",
         include_str!("../../fixtures/multi_boost_6dof.request.json"),
@@ -29,8 +29,16 @@ pub const REQUEST_EXAMPLES: [(&str, &str); 9] = [
         include_str!("../../fixtures/reentry_6dof.request.json"),
     ),
     (
+        "multi_boost_6dof_engine_off",
+        include_str!("../../fixtures/multi_boost_6dof_engine_off.request.json"),
+    ),
+    (
         "rocket_plane_surfaces",
         include_str!("../../fixtures/rocket_plane_surfaces.request.json"),
+    ),
+    (
+        "rocket_plane_surfaces_moment_ref",
+        include_str!("../../fixtures/rocket_plane_surfaces_moment_ref.request.json"),
     ),
     (
         "rocket_plane_throttle_ax_az",

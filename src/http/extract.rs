@@ -1,17 +1,29 @@
-//! Extractors: the request's body as a checked problem, its wanted representation, its
-//! cache-key path segment and its `If-None-Match`. Each rejects with an [`AppError`], so
-//! that axum's own rejections never reach a client in their plain-text form.
+//! Extractors: the request's body as a checked problem, its wanted representation (from
+//! the query string and `Accept`), its cache-key path segment and its `If-None-Match`. Each
+//! rejects with an [`AppError`], so that axum's own rejections never reach a client in their
+//! plain-text form.
+//!
+//! The query string is percent-decoded and read by serde (axum's `Query`): every parameter
+//! but those an endpoint names is refused with 400, and so is every value it does not know.
+//! `Accept` is read with its quality values by `headers-accept`; `?format=` wins over it.
 
 use super::AppState;
 use super::error::AppError;
 use crate::cache::CacheKey;
 use crate::wire::batch::{Batch, BatchRequest};
 use crate::wire::parse::{Checkable, parse_checked, parse_document};
+use crate::wire::response::fields::{Fields, Members, PointMember, ResultMember};
 use axum::body::Bytes;
-use axum::extract::{FromRequest, FromRequestParts, Path, Request};
-use axum::http::{HeaderMap, header, request::Parts};
+use axum::extract::{FromRequest, FromRequestParts, Path, Query, Request};
+use axum::http::{HeaderMap, Uri, header, request::Parts};
+use headers_accept::Accept;
 use http_body_util::{BodyExt, LengthLimitError, Limited};
+use mediatype::{MediaType, ReadParams as _, names};
 use mixlogic_core::format::TextFormat;
+use serde::Deserialize;
+use serde::de::DeserializeOwned;
+use std::str::FromStr;
+use std::sync::LazyLock;
 
 /// The body of a request declared JSON, read within the body limit.
 #[derive(Debug)]
@@ -70,49 +82,197 @@ impl FromRequest<AppState> for CheckedBatch {
     }
 }
 
-/// How a batch answer is framed.
+/// How a batch answer is written.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Framing {
-    /// One JSON document `{"results": [...], "summary": {...}}`.
-    Json,
-    /// One JSON document per line: the points in order, then `{"summary": {...}}`.
-    NdJson,
+    /// One JSON document `{"results": [...], "summary": {...}}`, each point carrying the
+    /// selected members.
+    Json(Fields<PointMember>),
+    /// One JSON document per line: the points in order (the selected members), then
+    /// `{"summary": {...}}`.
+    NdJson(Fields<PointMember>),
+    /// CSV: `t,output,<dofs>,error`, one row per point and output.
+    Csv,
 }
 
 impl Framing {
+    /// Every framing, in order of preference when a client accepts several equally.
+    const NAMES: [&'static str; 3] = ["json", "ndjson", "csv"];
+
+    /// The media types of the framings, in the order of `NAMES`.
+    const MEDIA_TYPES: [&'static str; 3] = ["application/json", "application/x-ndjson", "text/csv"];
+
+    /// `Content-Type` of the answer.
     pub fn content_type(self) -> &'static str {
         match self {
-            Framing::Json => "application/json",
-            Framing::NdJson => "application/x-ndjson",
+            Framing::Json(_) => "application/json",
+            Framing::NdJson(_) => "application/x-ndjson",
+            Framing::Csv => "text/csv; charset=utf-8",
+        }
+    }
+
+    /// The members each point carries (every one in CSV, which has its own columns).
+    pub fn fields(self) -> Fields<PointMember> {
+        match self {
+            Framing::Json(fields) | Framing::NdJson(fields) => fields,
+            Framing::Csv => Fields::all(),
+        }
+    }
+
+    /// The framing `?format=` names, else the one `Accept` prefers, else JSON; with the
+    /// members `?fields=` selects.
+    fn negotiate(query: BatchQuery, accept: Option<&str>) -> Result<Self, AppError> {
+        let BatchQuery { format, fields } = query;
+        let position = match format {
+            Some(name) => Self::NAMES
+                .iter()
+                .position(|known| *known == name)
+                .ok_or_else(|| unknown_format(&name, &Self::NAMES))?,
+            None => preferred(accept, &BATCH_TYPES, BATCH_MEDIA_TYPES)?,
+        };
+        let fields = selection::<PointMember>(fields.as_deref())?;
+        match position {
+            0 => Ok(Framing::Json(fields.unwrap_or_default())),
+            1 => Ok(Framing::NdJson(fields.unwrap_or_default())),
+            _ if fields.is_some() => Err(fields_without_members("csv")),
+            _ => Ok(Framing::Csv),
         }
     }
 }
 
-/// How the client wants a batch framed, from `Accept`: `application/x-ndjson` streams one
-/// point per line; `application/json`, `*/*` or no `Accept` give one document.
+/// How the client wants a batch written, from `?format=` (`json`, `ndjson`, `csv`), else
+/// from `Accept`, and which members of each point `?fields=` selects.
 impl<S: Send + Sync> FromRequestParts<S> for Framing {
     type Rejection = AppError;
 
     async fn from_request_parts(parts: &mut Parts, _state: &S) -> Result<Self, AppError> {
-        let Some(accept) = parts.headers.get(header::ACCEPT) else {
-            return Ok(Framing::Json);
-        };
-        let accept = String::from_utf8_lossy(accept.as_bytes()).to_ascii_lowercase();
-        let ranges: Vec<&str> = accept
-            .split(',')
-            .map(|range| range.split(';').next().unwrap_or("").trim())
-            .collect();
-        if ranges.contains(&"application/x-ndjson") {
-            Ok(Framing::NdJson)
-        } else if ranges
-            .iter()
-            .any(|range| matches!(*range, "application/json" | "application/*" | "*/*"))
-        {
-            Ok(Framing::Json)
-        } else {
-            Err(AppError::NotAcceptable)
-        }
+        Framing::negotiate(query(&parts.uri)?, accept(&parts.headers))
     }
+}
+
+/// The media types of a batch, for a 406.
+const BATCH_MEDIA_TYPES: &str = "application/json, application/x-ndjson or text/csv";
+
+/// The media types of a result, for a 406.
+const RESULT_MEDIA_TYPES: &str =
+    "application/json, text/csv, text/x-matlab or text/plain (Flixan listing)";
+
+/// The media types `Accept` is matched against, each with the position of its
+/// representation.
+type Available = LazyLock<Vec<(MediaType<'static>, usize)>>;
+
+/// The media types of a result, with positions in [`Representation::ALL`].
+static RESULT_TYPES: Available = LazyLock::new(|| available(&Representation::MEDIA_TYPES));
+
+/// The media types of a batch, with positions in [`Framing::NAMES`].
+static BATCH_TYPES: Available = LazyLock::new(|| available(&Framing::MEDIA_TYPES));
+
+/// The parsed media types of `listed`, with their positions.
+fn available(listed: &[&'static str]) -> Vec<(MediaType<'static>, usize)> {
+    listed
+        .iter()
+        .enumerate()
+        .filter_map(|(position, text)| Some((MediaType::parse(text).ok()?, position)))
+        .collect()
+}
+
+/// The query string of the result endpoints.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ResultQuery {
+    format: Option<String>,
+    fields: Option<String>,
+}
+
+/// The query string of the batch endpoint.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BatchQuery {
+    format: Option<String>,
+    fields: Option<String>,
+}
+
+/// The query string of `uri`, percent-decoded and read as a `T` (400 naming an unknown or
+/// repeated parameter).
+fn query<T: DeserializeOwned>(uri: &Uri) -> Result<T, AppError> {
+    Query::<T>::try_from_uri(uri)
+        .map(|Query(query)| query)
+        .map_err(|rejection| {
+            let text = rejection.body_text();
+            let reason = text
+                .strip_prefix("Failed to deserialize query string: ")
+                .unwrap_or(&text);
+            AppError::BadQuery(format!("the query string is refused: {reason}"))
+        })
+}
+
+/// The `Accept` header, when it is text.
+fn accept(headers: &HeaderMap) -> Option<&str> {
+    headers
+        .get(header::ACCEPT)
+        .and_then(|value| value.to_str().ok())
+}
+
+/// The position of the representation whose media type `accept` prefers among
+/// `available` (quality first, then the more specific range, then the order of
+/// `available`); 0 without `Accept`. 406 naming `media_types` when none is acceptable or the
+/// header cannot be read.
+fn preferred(
+    accept: Option<&str>,
+    available: &Available,
+    media_types: &'static str,
+) -> Result<usize, AppError> {
+    let Some(accept) = accept.filter(|accept| !accept.trim().is_empty()) else {
+        return Ok(0);
+    };
+    let not_acceptable = || AppError::NotAcceptable { media_types };
+    let accept = Accept::from_str(accept)
+        .ok()
+        .and_then(|accept| only_quality(&accept))
+        .ok_or_else(not_acceptable)?;
+    let chosen = accept
+        .negotiate(available.iter().map(|(media_type, _)| media_type))
+        .ok_or_else(not_acceptable)?;
+    available
+        .iter()
+        .find(|(media_type, _)| std::ptr::eq(media_type, chosen))
+        .map(|(_, position)| *position)
+        .ok_or_else(not_acceptable)
+}
+
+/// `accept` with every parameter of its ranges but the quality left out. Every answer is
+/// UTF-8 whatever `charset` a range names, and a range with parameters matches only a media
+/// type with the same ones, so `text/plain; charset=utf-8` would match nothing.
+fn only_quality(accept: &Accept) -> Option<Accept> {
+    let ranges: Vec<String> = accept
+        .media_types()
+        .map(|range| match range.get_param(names::Q) {
+            Some(quality) => format!("{}; q={}", range.essence(), quality.as_str()),
+            None => range.essence().to_string(),
+        })
+        .collect();
+    Accept::from_str(&ranges.join(", ")).ok()
+}
+
+/// The selection `?fields=` makes, if any (400 naming an unknown member).
+fn selection<M: Members>(fields: Option<&str>) -> Result<Option<Fields<M>>, AppError> {
+    fields
+        .map(Fields::parse)
+        .transpose()
+        .map_err(AppError::BadQuery)
+}
+
+fn unknown_format(name: &str, known: &[&str]) -> AppError {
+    AppError::BadQuery(format!(
+        "unknown format `{name}` in `format`; expected one of {}",
+        known.join(", ")
+    ))
+}
+
+fn fields_without_members(format: &str) -> AppError {
+    AppError::BadQuery(format!(
+        "`fields` selects members of a JSON document; the {format} format has none"
+    ))
 }
 
 /// The body parsed as a `T` document and checked into its domain request.
@@ -134,16 +294,10 @@ fn require_json(headers: &HeaderMap) -> Result<(), AppError> {
         return Err(AppError::UnsupportedMediaType { found: None });
     };
     let text = String::from_utf8_lossy(value.as_bytes());
-    let essence = text
-        .split(';')
-        .next()
-        .unwrap_or("")
-        .trim()
-        .to_ascii_lowercase();
-    let json = essence == "application/json"
-        || essence
-            .strip_prefix("application/")
-            .is_some_and(|subtype| subtype.ends_with("+json"));
+    let json = MediaType::parse(&text).is_ok_and(|media_type| {
+        media_type.ty == names::APPLICATION
+            && (media_type.subty == names::JSON || media_type.suffix == Some(names::JSON))
+    });
     if json {
         Ok(())
     } else {
@@ -153,7 +307,7 @@ fn require_json(headers: &HeaderMap) -> Result<(), AppError> {
     }
 }
 
-/// The values of `?format=`, for the spec: any other is refused with 400.
+/// The values of `?format=` of a result, for the spec: any other is refused with 400.
 #[derive(Debug, Clone, Copy, serde::Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum FormatName {
@@ -167,113 +321,73 @@ pub enum FormatName {
     Flixan,
 }
 
+/// The values of `?format=` of a batch, for the spec: any other is refused with 400.
+#[derive(Debug, Clone, Copy, serde::Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum BatchFormatName {
+    /// One JSON document `{"results": [...], "summary": {...}}`.
+    Json,
+    /// One JSON document per line: the points, then the summary.
+    Ndjson,
+    /// `t,output,<dofs>,error`: one row per point and output.
+    Csv,
+}
+
 /// How a result is written.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Representation {
-    /// The JSON result document.
-    Json,
+    /// The JSON result document, the members `?fields=` selects.
+    Json(Fields<ResultMember>),
     /// A text rendering.
     Text(TextFormat),
 }
 
 impl Representation {
-    /// Every representation, in order of preference when a client accepts several equally.
+    /// Every representation but the selection, in order of preference when a client
+    /// accepts several equally; each appears twice in [`Representation::MEDIA_TYPES`].
     const ALL: [Representation; 4] = [
-        Representation::Json,
+        Representation::Json(Fields::ALL),
         Representation::Text(TextFormat::Csv),
         Representation::Text(TextFormat::Matlab),
         Representation::Text(TextFormat::Flixan),
     ];
 
-    /// The media type, without parameters.
-    pub fn media_type(self) -> &'static str {
-        match self {
-            Representation::Json => "application/json",
-            Representation::Text(TextFormat::Csv) => "text/csv",
-            Representation::Text(TextFormat::Matlab) => "text/x-matlab",
-            Representation::Text(TextFormat::Flixan) => "text/plain",
-        }
-    }
+    /// The media types of [`Representation::ALL`], in its order.
+    const MEDIA_TYPES: [&'static str; 4] = [
+        "application/json",
+        "text/csv",
+        "text/x-matlab",
+        "text/plain",
+    ];
 
     /// The `?format=` value.
     pub fn name(self) -> &'static str {
         match self {
-            Representation::Json => "json",
+            Representation::Json(_) => "json",
             Representation::Text(TextFormat::Csv) => "csv",
             Representation::Text(TextFormat::Matlab) => "matlab",
             Representation::Text(TextFormat::Flixan) => "flixan",
         }
     }
 
-    /// The quality the `Accept` header gives this representation: that of the most specific
-    /// matching media range (exact, then `type/*`, then `*/*`); 0 when none matches.
-    fn quality(self, accept: &str) -> f64 {
-        let media_type = self.media_type();
-        let (kind, _) = media_type.split_once('/').unwrap_or((media_type, ""));
-        let mut best: Option<(u8, f64)> = None;
-        for range in accept.split(',') {
-            let mut parts = range.split(';');
-            let name = parts.next().unwrap_or("").trim().to_ascii_lowercase();
-            let specificity = if name == media_type {
-                3
-            } else if name.strip_suffix("/*") == Some(kind) {
-                2
-            } else if name == "*/*" {
-                1
-            } else {
-                continue;
-            };
-            let quality = parts
-                .filter_map(|parameter| parameter.trim().strip_prefix("q="))
-                .find_map(|q| q.trim().parse::<f64>().ok())
-                .unwrap_or(1.0);
-            if best.is_none_or(|(known, _)| specificity > known) {
-                best = Some((specificity, quality));
-            }
-        }
-        best.map_or(0.0, |(_, quality)| quality)
-    }
-
-    /// The representation `?format=` names, else the one `Accept` prefers, else JSON.
-    fn negotiate(query: Option<&str>, accept: Option<&str>) -> Result<Self, AppError> {
-        let mut named = None;
-        for pair in query
-            .unwrap_or("")
-            .split('&')
-            .filter(|pair| !pair.is_empty())
-        {
-            let (name, value) = pair.split_once('=').unwrap_or((pair, ""));
-            if name != "format" {
-                return Err(AppError::BadQuery(format!(
-                    "unknown query parameter `{name}`; the only one is `format`"
-                )));
-            }
-            named = Some(
-                Self::ALL
-                    .into_iter()
-                    .find(|representation| representation.name() == value)
-                    .ok_or_else(|| {
-                        AppError::BadQuery(format!(
-                            "unknown format `{value}`; expected json, csv, matlab or flixan"
-                        ))
-                    })?,
-            );
-        }
-        if let Some(representation) = named {
-            return Ok(representation);
-        }
-        let Some(accept) = accept.filter(|accept| !accept.trim().is_empty()) else {
-            return Ok(Representation::Json);
+    /// The representation `?format=` names, else the one `Accept` prefers, else JSON; JSON
+    /// with the members `?fields=` selects.
+    fn negotiate(query: ResultQuery, accept: Option<&str>) -> Result<Self, AppError> {
+        let ResultQuery { format, fields } = query;
+        let names = Self::ALL.map(Representation::name);
+        let chosen = match format {
+            Some(name) => names
+                .iter()
+                .position(|known| *known == name)
+                .map(|position| Self::ALL[position])
+                .ok_or_else(|| unknown_format(&name, &names))?,
+            None => Self::ALL[preferred(accept, &RESULT_TYPES, RESULT_MEDIA_TYPES)?],
         };
-        let mut best = None;
-        for representation in Self::ALL {
-            let quality = representation.quality(accept);
-            if quality > 0.0 && best.is_none_or(|(_, known)| quality > known) {
-                best = Some((representation, quality));
-            }
+        match (chosen, selection::<ResultMember>(fields.as_deref())?) {
+            (Representation::Json(_), Some(fields)) => Ok(Representation::Json(fields)),
+            (Representation::Text(_), Some(_)) => Err(fields_without_members(chosen.name())),
+            (chosen, None) => Ok(chosen),
         }
-        best.map(|(representation, _)| representation)
-            .ok_or(AppError::NotAcceptable)
     }
 }
 
@@ -281,11 +395,7 @@ impl<S: Send + Sync> FromRequestParts<S> for Representation {
     type Rejection = AppError;
 
     async fn from_request_parts(parts: &mut Parts, _state: &S) -> Result<Self, AppError> {
-        let accept = parts
-            .headers
-            .get(header::ACCEPT)
-            .and_then(|value| value.to_str().ok());
-        Representation::negotiate(parts.uri.query(), accept)
+        Representation::negotiate(query(&parts.uri)?, accept(&parts.headers))
     }
 }
 
@@ -340,43 +450,112 @@ impl<S: Send + Sync> FromRequestParts<S> for IfNoneMatch {
 mod tests {
     use super::*;
 
-    fn negotiate(query: Option<&str>, accept: Option<&str>) -> Option<&'static str> {
-        Representation::negotiate(query, accept)
-            .ok()
-            .map(Representation::name)
+    fn uri(query: &str) -> Uri {
+        format!("/v1/mixing?{query}").parse().expect("a URI")
+    }
+
+    fn negotiate(query: &str, accept: Option<&str>) -> Result<Representation, AppError> {
+        Representation::negotiate(super::query(&uri(query))?, accept)
+    }
+
+    fn named(query: &str, accept: Option<&str>) -> Option<&'static str> {
+        negotiate(query, accept).ok().map(Representation::name)
+    }
+
+    fn framing(query: &str, accept: Option<&str>) -> Result<Framing, AppError> {
+        Framing::negotiate(super::query(&uri(query))?, accept)
     }
 
     #[test]
-    fn the_query_wins_over_accept() {
-        assert_eq!(
-            negotiate(Some("format=csv"), Some("application/json")),
-            Some("csv")
-        );
-        assert_eq!(negotiate(Some("format=flixan"), None), Some("flixan"));
-        assert_eq!(negotiate(Some("format=xml"), None), None);
-        assert_eq!(negotiate(Some("page=2"), None), None);
+    fn the_query_wins_over_accept_and_is_percent_decoded() {
+        assert_eq!(named("format=csv", Some("application/json")), Some("csv"));
+        assert_eq!(named("format=flixan", None), Some("flixan"));
+        assert_eq!(named("format=%63sv", None), Some("csv"));
+        assert_eq!(named("%66ormat=csv", None), Some("csv"));
+        assert_eq!(named("", None), Some("json"));
+        for refused in [
+            "format=xml",
+            "page=2",
+            "format=",
+            "format=csv&format=json",
+            "bogus",
+        ] {
+            assert!(
+                matches!(negotiate(refused, None), Err(AppError::BadQuery(_))),
+                "{refused}"
+            );
+        }
     }
 
     #[test]
     fn accept_picks_the_best_quality() {
-        assert_eq!(negotiate(None, None), Some("json"));
-        assert_eq!(negotiate(None, Some("*/*")), Some("json"));
-        assert_eq!(negotiate(None, Some("text/csv")), Some("csv"));
-        assert_eq!(negotiate(None, Some("text/x-matlab")), Some("matlab"));
+        assert_eq!(named("", Some("*/*")), Some("json"));
+        assert_eq!(named("", Some("text/csv")), Some("csv"));
+        assert_eq!(named("", Some("text/x-matlab")), Some("matlab"));
+        assert_eq!(named("", Some("text/plain; charset=utf-8")), Some("flixan"));
         assert_eq!(
-            negotiate(None, Some("text/plain; charset=utf-8")),
-            Some("flixan")
-        );
-        assert_eq!(
-            negotiate(None, Some("application/json;q=0.5, text/csv;q=0.9")),
+            named("", Some("application/json;q=0.5, text/csv;q=0.9")),
             Some("csv")
         );
-        assert_eq!(negotiate(None, Some("text/*")), Some("csv"));
+        assert_eq!(named("", Some("text/*")), Some("csv"));
+        assert_eq!(named("", Some("*/*, application/json;q=0")), Some("csv"));
+        assert!(matches!(
+            negotiate("", Some("image/png")),
+            Err(AppError::NotAcceptable { .. })
+        ));
+    }
+
+    #[test]
+    fn fields_select_json_members_only() {
+        let Ok(Representation::Json(fields)) = negotiate("fields=matrix,diagnostics", None) else {
+            panic!("a JSON selection");
+        };
+        assert!(fields.contains(ResultMember::Matrix));
+        assert!(fields.contains(ResultMember::CacheKey), "always kept");
+        assert!(!fields.contains(ResultMember::Outputs));
+        for refused in ["fields=matrix,bogus", "fields=matrix&format=csv"] {
+            assert!(
+                matches!(negotiate(refused, None), Err(AppError::BadQuery(_))),
+                "{refused}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_batch_has_its_own_formats_and_query() {
+        assert_eq!(framing("", None).ok(), Some(Framing::Json(Fields::ALL)));
+        assert_eq!(framing("format=csv", None).ok(), Some(Framing::Csv));
+        assert_eq!(framing("format=%63sv", None).ok(), Some(Framing::Csv));
         assert_eq!(
-            negotiate(None, Some("*/*, application/json;q=0")),
-            Some("csv")
+            framing("", Some("application/x-ndjson")).ok(),
+            Some(Framing::NdJson(Fields::ALL))
         );
-        assert_eq!(negotiate(None, Some("image/png")), None);
+        assert_eq!(framing("", Some("text/csv")).ok(), Some(Framing::Csv));
+        let Ok(Framing::NdJson(fields)) = framing("format=ndjson&fields=matrix", None) else {
+            panic!("NDJSON with a selection");
+        };
+        assert!(fields.contains(PointMember::T) && !fields.contains(PointMember::Warnings));
+        for refused in [
+            "format=nonsense",
+            "bogus=1",
+            "format=matlab",
+            "format=csv&fields=t",
+        ] {
+            assert!(
+                matches!(framing(refused, None), Err(AppError::BadQuery(_))),
+                "{refused}"
+            );
+        }
+        match framing("", Some("text/x-matlab")) {
+            Err(error @ AppError::NotAcceptable { .. }) => {
+                let detail = error.to_string();
+                assert!(
+                    detail.contains("x-ndjson") && !detail.contains("matlab"),
+                    "{detail}"
+                );
+            }
+            other => panic!("{other:?}"),
+        }
     }
 
     #[test]

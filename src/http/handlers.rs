@@ -5,7 +5,8 @@ use super::AppState;
 use super::batch;
 use super::error::AppError;
 use super::extract::{
-    Checked, CheckedBatch, FormatName, Framing, IfNoneMatch, JsonBody, KeyPath, Representation,
+    BatchFormatName, Checked, CheckedBatch, FormatName, Framing, IfNoneMatch, JsonBody, KeyPath,
+    Representation,
 };
 use crate::wire::batch::BatchRequest;
 use crate::wire::request::{
@@ -24,9 +25,11 @@ use axum::response::{IntoResponse, Response};
 /// Computes the mixing logic Kmix of a vehicle for the requested directions.
 ///
 /// The result is cached by flight condition: the same validated request (whatever its key
-/// order, spelling of numbers or omitted defaults) gets the same `cache_key`, and is
-/// computed once however many clients ask at the same time. `?format=` or `Accept`
-/// choose JSON or a text rendering (CSV, MATLAB, Flixan listing).
+/// order, spelling of numbers, omitted defaults, name or titles) gets the same `cache_key`,
+/// and is computed once however many clients ask at the same time; the answer carries the
+/// request's own `name` and `title`. `?format=` or `Accept` choose JSON or a text rendering
+/// (CSV, MATLAB, Flixan listing); `?fields=` the members of the JSON result. Unknown query
+/// parameters and values are refused (400).
 #[utoipa::path(
     post,
     path = "/v1/mixing",
@@ -34,6 +37,8 @@ use axum::response::{IntoResponse, Response};
     params(
         ("format" = Option<FormatName>, Query,
          description = "`json`, `csv`, `matlab` or `flixan`; overrides `Accept`."),
+        ("fields" = Option<String>, Query,
+         description = "Comma-separated top-level members of the JSON result to send, e.g. `matrix,diagnostics` (`cache_key` is always sent): name, title, dofs, inputs, outputs, matrix, normalized_matrix, effectiveness, diagnostics, warnings, saturation, reconfiguration, cached. An unknown member is a 400 naming it; not with a text format."),
         ("If-None-Match" = Option<String>, Header,
          description = "An `ETag` of this result received before: answered with 304 and no body."),
     ),
@@ -52,8 +57,8 @@ use axum::response::{IntoResponse, Response};
              ("X-Cache" = String, description = "`hit` when the result came from the cache, `miss` when it was computed for this request."),
          )),
         (status = 304, description = "The result named by `If-None-Match` is unchanged."),
-        (status = 400, description = "The body is not JSON, or the query string is faulty.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 406, description = "No acceptable representation.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 400, description = "The body is not JSON, or the query string is faulty (an unknown parameter, format or member of `fields`).", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 406, description = "None of JSON, CSV, MATLAB or the Flixan listing is acceptable.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 413, description = "The body exceeds the body limit.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 415, description = "The body is not declared `application/json`.", body = ProblemDocument, content_type = "application/problem+json"),
@@ -73,7 +78,8 @@ pub async fn post_mixing(
         .await
 }
 
-/// Fetches a cached result again by its `cache_key`.
+/// Fetches a cached result again by its `cache_key`, under the name and title of the request
+/// that computed it.
 #[utoipa::path(
     get,
     path = "/v1/mixing/{cache_key}",
@@ -82,6 +88,8 @@ pub async fn post_mixing(
         ("cache_key" = String, Path, description = "The `cache_key` of an earlier result: 64 hex digits."),
         ("format" = Option<FormatName>, Query,
          description = "`json`, `csv`, `matlab` or `flixan`; overrides `Accept`."),
+        ("fields" = Option<String>, Query,
+         description = "Comma-separated top-level members of the JSON result to send, e.g. `matrix,diagnostics` (`cache_key` is always sent): name, title, dofs, inputs, outputs, matrix, normalized_matrix, effectiveness, diagnostics, warnings, saturation, reconfiguration, cached. An unknown member is a 400 naming it; not with a text format."),
         ("If-None-Match" = Option<String>, Header,
          description = "An `ETag` of this result received before: answered with 304 and no body."),
     ),
@@ -98,9 +106,9 @@ pub async fn post_mixing(
              ("X-Cache" = String, description = "Always `hit`."),
          )),
         (status = 304, description = "The result named by `If-None-Match` is unchanged."),
-        (status = 400, description = "The query string is faulty.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 400, description = "The query string is faulty (an unknown parameter, format or member of `fields`).", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 404, description = "No result is cached under this key (or no longer).", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 406, description = "No acceptable representation.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 406, description = "None of JSON, CSV, MATLAB or the Flixan listing is acceptable.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]
 pub async fn get_mixing(
@@ -203,18 +211,30 @@ pub async fn post_failures(
 
 /// Computes the mixing logic at every point of a trajectory, in one request.
 ///
-/// The points are RFC 7386 merge patches of a base vehicle (`points`) or full vehicles
-/// (`vehicles`). Each goes through the same flight-condition cache as a single request, in
+/// The points are RFC 7386 merge patches of a base vehicle (`points`, each with its own
+/// `failures` if it states them) or full vehicles (`vehicles`), in strictly increasing
+/// time. Each goes through the same flight-condition cache as a single request, in
 /// parallel across cores; the answer comes in request order, streamed: one JSON document by
-/// default, or one line per point with `Accept: application/x-ndjson` (memory stays bounded
-/// whatever the batch size). A refused point carries its problem (pointers inside that
-/// point) and spares the others. Each point after the first carries its continuity with the
-/// one before; the summary gives per DOF the least authority over the trajectory and the
-/// worst conditioning.
+/// default, one line per point with `?format=ndjson` or `Accept: application/x-ndjson`, or
+/// CSV (`t,output,<dofs>,error`, one row per point and output, a refused point as one row
+/// with its problem in `error`) with `?format=csv` or `Accept: text/csv`. Memory stays
+/// bounded whatever the batch size. `?fields=` selects the members of each point (`t` and
+/// `cache_key` always stay, `error` always appears on a refused point). A refused point
+/// carries its problem (pointers inside that point) and spares the others. Each point
+/// after the first carries its continuity with the one before; the summary gives per DOF
+/// the least authority over the trajectory, the worst conditioning, the points flagged per
+/// kind and the cache accounting (hits + misses + refused = points). At most 100,000
+/// points: a longer body is refused as soon as its 100,001st point is read.
 #[utoipa::path(
     post,
     path = "/v1/mixing/batch",
     tag = "mixing",
+    params(
+        ("format" = Option<BatchFormatName>, Query,
+         description = "`json`, `ndjson` or `csv`; overrides `Accept`."),
+        ("fields" = Option<String>, Query,
+         description = "Comma-separated members of each point to send, e.g. `matrix,diagnostics` (`t` and `cache_key` always, `error` on a refused point): t, cache_key, cached, dofs, outputs, matrix, diagnostics, warnings, continuity, error. An unknown member is a 400 naming it; not with `csv`."),
+    ),
     request_body(content = BatchRequest, content_type = "application/json",
                  description = "A base request and its trajectory."),
     responses(
@@ -222,13 +242,14 @@ pub async fn post_failures(
          content(
              (BatchResponse = "application/json"),
              (String = "application/x-ndjson"),
+             (String = "text/csv"),
          )),
-        (status = 400, description = "The body is not JSON.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 406, description = "Neither JSON nor NDJSON is acceptable.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 400, description = "The body is not JSON, or the query string is faulty (an unknown parameter, format or member of `fields`).", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 406, description = "None of JSON, NDJSON or CSV is acceptable.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 413, description = "The body exceeds the batch body limit.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 415, description = "The body is not declared `application/json`.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 422, description = "The batch breaks the schema or its own rules (a single faulty point does not: it is answered in place).", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 422, description = "The batch breaks the schema or its own rules: more than 100,000 points, times not strictly increasing (a single faulty point does not: it is answered in place).", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]

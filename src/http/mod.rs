@@ -67,7 +67,7 @@ pub struct AppState {
                        nominal thrust in results. Every error is an RFC 9457 \
                        `application/problem+json` document."
     ),
-    components(schemas(extract::FormatName)),
+    components(schemas(extract::FormatName, extract::BatchFormatName)),
     tags(
         (name = "mixing", description = "Mixing-logic matrices and saturation checks."),
         (name = "allocation", description = "Constrained allocation inside every limit, attainable accelerations and failure what-ifs."),

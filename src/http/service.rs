@@ -7,8 +7,9 @@ use crate::cache::{BodyDigest, CacheKey, CachedResult, Lookup, ResultCache};
 use crate::wire::parse::parse_checked;
 use crate::wire::request::MixingRequest;
 use crate::wire::response::allocation::{AllocateResponse, FailureWhatIfResponse};
+use crate::wire::response::fields::{Fields, Members as _, ResultMember};
 use crate::wire::response::mixing::SaturationResponse;
-use crate::wire::response::writer::write_result_document;
+use crate::wire::response::writer::{string, write_members, write_result_document};
 use axum::Json;
 use axum::body::Body;
 use axum::http::{HeaderName, HeaderValue, StatusCode, header};
@@ -18,6 +19,7 @@ use http_body::{Frame, SizeHint};
 use mixlogic_core::allocation::problem::{
     AllocateError, AllocationProblem, WhatIfProblem, allocate, what_if,
 };
+use mixlogic_core::format::Heading;
 use mixlogic_core::mixing::MixingError;
 use mixlogic_core::{MixingProblem, compute};
 use std::convert::Infallible;
@@ -35,30 +37,31 @@ pub const X_CACHE: HeaderName = HeaderName::from_static("x-cache");
 /// `Arc`, one.
 #[derive(Debug, Clone)]
 pub struct MixingService {
-    cache: Arc<ResultCache<CachedResult>>,
+    cache: Arc<ResultCache<CachedResult, Remembered>>,
 }
 
 impl MixingService {
     /// A service over `cache`.
-    pub fn new(cache: ResultCache<CachedResult>) -> Self {
+    pub fn new(cache: ResultCache<CachedResult, Remembered>) -> Self {
         Self {
             cache: Arc::new(cache),
         }
     }
 
     /// The cache, for its metrics.
-    pub fn cache(&self) -> &ResultCache<CachedResult> {
+    pub fn cache(&self) -> &ResultCache<CachedResult, Remembered> {
         &self.cache
     }
 
     /// The result of the mixing request `body` in `representation`: 304 when
     /// `if_none_match` names it already (without computing anything), else from the cache
-    /// or computed once.
+    /// or computed once, under the request's own name and title.
     ///
     /// A body whose result was served from the cache before (byte for byte the same body) is
-    /// not parsed again: its digest names its key. A body is remembered from its second
-    /// request on, when its result is a hit: most bodies are new flight conditions sent once,
-    /// and remembering each of those would evict a remembered body per request.
+    /// not parsed again: its digest names its key and its heading. A body is remembered from
+    /// its second request on, when its result is a hit: most bodies are new flight
+    /// conditions sent once, and remembering each of those would evict a remembered body per
+    /// request.
     pub async fn mixing(
         &self,
         body: &[u8],
@@ -66,13 +69,13 @@ impl MixingService {
         if_none_match: &IfNoneMatch,
     ) -> Result<Response, AppError> {
         let digest = BodyDigest::of(body);
-        if let Some(key) = self.cache.key_of_body(&digest) {
+        if let Some(Remembered { key, heading }) = self.cache.remembered_body(&digest) {
             let etag = entity_tag(&key, representation);
             if if_none_match.matches(&etag) {
                 return Ok(not_modified(&etag));
             }
             if let Some(result) = self.cache.hit(&key) {
-                return represent(&key, &result, true, representation, etag);
+                return represent(&key, &result, &heading, true, representation, etag);
             }
         }
         let problem = parse_checked::<MixingRequest>(body)?;
@@ -86,13 +89,18 @@ impl MixingService {
             .get_or_compute(key, || compute_entry(&problem))
             .await?;
         let (result, cached) = lookup.into_parts();
+        let heading = Heading::of(&problem);
+        let response = represent(&key, &result, &heading, cached, representation, etag);
         if cached {
-            self.cache.remember_body(digest, key);
+            let heading = Arc::new(heading);
+            self.cache
+                .remember_body(digest, Remembered { key, heading });
         }
-        represent(&key, &result, cached, representation, etag)
+        response
     }
 
-    /// The cached result under `key` in `representation`, or 404.
+    /// The cached result under `key` in `representation`, or 404; under the name and title
+    /// of the request that computed it.
     pub async fn cached(
         &self,
         key: CacheKey,
@@ -106,24 +114,24 @@ impl MixingService {
         if if_none_match.matches(&etag) {
             return Ok(not_modified(&etag));
         }
-        represent(&key, &result, true, representation, etag)
+        represent(&key, &result, &result.heading, true, representation, etag)
     }
 
-    /// The cached result of `problem`, or the one computed for it now (once, however many
-    /// ask at the same time), with its key. A refusal (rank deficiency) comes with the key.
+    /// Whether a result is cached under `key` now (not counted as a hit).
+    pub fn is_cached(&self, key: &CacheKey) -> bool {
+        self.cache.contains(key)
+    }
+
+    /// The cached result of `problem`, whose key is `key`, or the one computed for it now
+    /// (once, however many ask at the same time).
     pub async fn lookup(
         &self,
+        key: CacheKey,
         problem: &MixingProblem,
-    ) -> Result<(CacheKey, Lookup<CachedResult>), (CacheKey, MixingError)> {
-        let key = CacheKey::of(problem);
-        match self
-            .cache
+    ) -> Result<Lookup<CachedResult>, MixingError> {
+        self.cache
             .get_or_compute(key, || compute_entry(problem))
             .await
-        {
-            Ok(lookup) => Ok((key, lookup)),
-            Err(error) => Err((key, error)),
-        }
     }
 
     /// The saturation checks of `problem`'s demands; not cached, as a saturation request is
@@ -162,17 +170,26 @@ impl MixingService {
     }
 }
 
+/// What a request body seen before names: its key and its heading.
+#[derive(Debug, Clone)]
+pub struct Remembered {
+    key: CacheKey,
+    heading: Arc<Heading>,
+}
+
 /// The cache entry of `problem`. A computation takes microseconds, less than handing it to a
 /// blocking thread would cost, so it runs inline on the async worker without stalling it.
 fn compute_entry(problem: &MixingProblem) -> Result<CachedResult, MixingError> {
-    compute(problem).map(CachedResult::new)
+    compute(problem).map(|report| CachedResult::new(report, Heading::of(problem)))
 }
 
-/// The entity tag of a result's representation: the cache key for JSON, the key and the
-/// format's name for a text rendering.
+/// The entity tag of a result's representation: the cache key for the JSON document, the
+/// key and the selected members for a selection of it, the key and the format's name for a
+/// text rendering.
 fn entity_tag(key: &CacheKey, representation: Representation) -> String {
     match representation {
-        Representation::Json => format!("\"{key}\""),
+        Representation::Json(fields) if fields.is_all() => format!("\"{key}\""),
+        Representation::Json(fields) => format!("\"{key}-fields-{}\"", fields.names('.')),
         Representation::Text(_) => format!("\"{key}-{}\"", representation.name()),
     }
 }
@@ -194,27 +211,23 @@ fn set_entity_headers(response: &mut Response, etag: &str) {
 fn represent(
     key: &CacheKey,
     result: &Arc<CachedResult>,
+    heading: &Heading,
     cached: bool,
     representation: Representation,
     etag: String,
 ) -> Result<Response, AppError> {
     let (content_type, body) = match representation {
-        Representation::Json => {
-            let document = result
-                .document(write_result_document)
-                .map_err(|error| AppError::Internal(format!("result document: {error}")))?;
-            (
-                "application/json",
-                Body::new(with_cache_fields(document, key, cached)),
-            )
-        }
+        Representation::Json(fields) => (
+            "application/json",
+            Body::new(document_body(result, heading, key, cached, fields)?),
+        ),
         Representation::Text(format) => (
             match format {
                 mixlogic_core::format::TextFormat::Csv => "text/csv; charset=utf-8",
                 mixlogic_core::format::TextFormat::Matlab => "text/x-matlab; charset=utf-8",
                 mixlogic_core::format::TextFormat::Flixan => "text/plain; charset=utf-8",
             },
-            Body::from(format.render(&result.report)),
+            Body::from(format.render(&result.report, heading)),
         ),
     };
     let mut response = ([(header::CONTENT_TYPE, content_type)], body).into_response();
@@ -226,21 +239,82 @@ fn represent(
     Ok(response)
 }
 
-/// The response body of a stored result `document` (a JSON object, as `serde_json`
-/// writes it): the document with `cache_key` and `cached` appended as its last members,
-/// sent as two chunks so that the stored document is not copied.
-pub fn with_cache_fields(document: &Bytes, key: &CacheKey, cached: bool) -> DocumentBody {
-    let members = document.slice(..document.len().saturating_sub(1));
-    let tail = format!(",\"cache_key\":\"{key}\",\"cached\":{cached}}}");
-    DocumentBody {
-        parts: [Some(members), Some(Bytes::from(tail))],
+/// The JSON answer of `result`: the members `fields` selects, `name` and `title` from
+/// `heading`, then `cache_key` and `cached`. The document's stored members are sent as they
+/// are (the whole document, or slices of it for a selection), without copying; a selection
+/// of an entry whose document is not written yet is written alone, and the document is left
+/// for a request that wants it whole.
+pub fn document_body(
+    result: &CachedResult,
+    heading: &Heading,
+    key: &CacheKey,
+    cached: bool,
+    fields: Fields<ResultMember>,
+) -> Result<DocumentBody, AppError> {
+    let failed = |error: serde_json::Error| AppError::Internal(format!("result document: {error}"));
+    let mut head = Vec::with_capacity(32 + heading.name.len() + heading.title.len());
+    head.push(b'{');
+    let mut first = true;
+    for (member, text) in [
+        (ResultMember::Name, &heading.name),
+        (ResultMember::Title, &heading.title),
+    ] {
+        if fields.contains(member) {
+            if !first {
+                head.push(b',');
+            }
+            first = false;
+            head.push(b'"');
+            head.extend_from_slice(member.name().as_bytes());
+            head.extend_from_slice(b"\":");
+            string(&mut head, text).map_err(failed)?;
+        }
     }
+    let mut parts = vec![Bytes::from(head)];
+    let mut members = |bytes: Bytes| {
+        if !bytes.is_empty() {
+            if !first {
+                parts.push(Bytes::from_static(b","));
+            }
+            first = false;
+            parts.push(bytes);
+        }
+    };
+    if fields.is_all() {
+        members(
+            result
+                .document(write_result_document)
+                .map_err(failed)?
+                .bytes
+                .clone(),
+        );
+    } else if let Some(written) = result.written() {
+        for (member, span) in &written.spans {
+            if fields.contains(*member) {
+                members(written.bytes.slice(span.clone()));
+            }
+        }
+    } else {
+        let mut out = Vec::with_capacity(result.document_estimate());
+        write_members(&result.report, fields, &mut out, &mut Vec::new()).map_err(failed)?;
+        members(Bytes::from(out));
+    }
+    let comma = if first { "" } else { "," };
+    let tail = if fields.contains(ResultMember::Cached) {
+        format!("{comma}\"cache_key\":\"{key}\",\"cached\":{cached}}}")
+    } else {
+        format!("{comma}\"cache_key\":\"{key}\"}}")
+    };
+    parts.push(Bytes::from(tail));
+    Ok(DocumentBody { parts, next: 0 })
 }
 
-/// A response body in two parts of known length.
+/// A response body of parts of known length, sent in order.
 #[derive(Debug)]
 pub struct DocumentBody {
-    parts: [Option<Bytes>; 2],
+    parts: Vec<Bytes>,
+    /// The part to send next.
+    next: usize,
 }
 
 impl http_body::Body for DocumentBody {
@@ -251,16 +325,21 @@ impl http_body::Body for DocumentBody {
         self: Pin<&mut Self>,
         _context: &mut Context<'_>,
     ) -> Poll<Option<Result<Frame<Bytes>, Infallible>>> {
-        let next = self.get_mut().parts.iter_mut().find_map(Option::take);
-        Poll::Ready(next.map(|part| Ok(Frame::data(part))))
+        let this = self.get_mut();
+        let part = this.parts.get_mut(this.next).map(std::mem::take);
+        this.next += 1;
+        Poll::Ready(part.map(|part| Ok(Frame::data(part))))
     }
 
     fn is_end_stream(&self) -> bool {
-        self.parts.iter().all(Option::is_none)
+        self.next >= self.parts.len()
     }
 
     fn size_hint(&self) -> SizeHint {
-        let length = self.parts.iter().flatten().map(Bytes::len).sum::<usize>();
+        let length = self.parts[self.next.min(self.parts.len())..]
+            .iter()
+            .map(Bytes::len)
+            .sum::<usize>();
         SizeHint::with_exact(length as u64)
     }
 }
@@ -274,26 +353,64 @@ mod tests {
     use http_body_util::BodyExt;
     use serde_json::Value;
 
+    async fn collected(body: DocumentBody) -> Value {
+        let length = http_body::Body::size_hint(&body).exact();
+        let bytes = body.collect().await.unwrap().to_bytes();
+        assert_eq!(length, Some(bytes.len() as u64));
+        serde_json::from_slice(&bytes).unwrap_or_else(|e| panic!("{e}: {bytes:?}"))
+    }
+
+    /// The answer is the response schema's JSON under the asking request's heading (not the
+    /// heading of the request that computed the entry), whole or as any selection, whether
+    /// the entry's document was written before or not.
     #[tokio::test]
-    async fn the_stored_body_equals_the_response_schema() {
+    async fn the_answer_equals_the_response_schema_under_its_own_heading() {
         for (name, request) in REQUEST_EXAMPLES {
             let problem = parse_problem::<MixingRequest>(request.as_bytes()).expect(name);
             let report = compute(&problem).expect(name);
             let key = CacheKey::of(&problem);
-            let document = Bytes::from(serde_json::to_vec(&MixingDocument::new(&report)).unwrap());
-            for cached in [false, true] {
-                let body = with_cache_fields(&document, &key, cached);
-                let length = http_body::Body::size_hint(&body).exact();
-                let bytes = body.collect().await.unwrap().to_bytes();
-                assert_eq!(length, Some(bytes.len() as u64));
-                let spliced: Value = serde_json::from_slice(&bytes).unwrap();
-                let typed = serde_json::to_value(MixingResponse {
-                    document: MixingDocument::new(&report),
+            let asking = Heading {
+                name: "K\"2".to_string(),
+                title: "another title".to_string(),
+            };
+            let typed = |cached| {
+                serde_json::to_value(MixingResponse {
+                    document: MixingDocument::new(&report, &asking),
                     cache_key: key.to_string(),
                     cached,
                 })
-                .unwrap();
-                assert_eq!(spliced, typed, "{name}");
+                .unwrap()
+            };
+            for selection in [
+                "matrix",
+                "name,diagnostics,cached",
+                "title,warnings",
+                "cached",
+            ] {
+                let fields = Fields::<ResultMember>::parse(selection).unwrap();
+                let expected: serde_json::Map<String, Value> = typed(true)
+                    .as_object()
+                    .unwrap()
+                    .iter()
+                    .filter(|(member, _)| {
+                        ResultMember::ALL
+                            .iter()
+                            .any(|m| fields.contains(*m) && m.name() == member.as_str())
+                    })
+                    .map(|(member, value)| (member.clone(), value.clone()))
+                    .collect();
+                let entry = CachedResult::new(report.clone(), Heading::of(&problem));
+                let unwritten = document_body(&entry, &asking, &key, true, fields).unwrap();
+                assert_eq!(collected(unwritten).await, Value::Object(expected.clone()));
+                assert!(entry.written().is_none(), "a selection writes no document");
+                document_body(&entry, &asking, &key, true, Fields::all()).unwrap();
+                let sliced = document_body(&entry, &asking, &key, true, fields).unwrap();
+                assert_eq!(collected(sliced).await, Value::Object(expected), "{name}");
+            }
+            let entry = CachedResult::new(report.clone(), Heading::of(&problem));
+            for cached in [false, true] {
+                let body = document_body(&entry, &asking, &key, cached, Fields::all()).unwrap();
+                assert_eq!(collected(body).await, typed(cached), "{name}");
             }
         }
     }

@@ -4,7 +4,7 @@ use super::merge_patch::merge_patch;
 use super::parse::{RequestError, data_fault};
 use super::request::{
     AeroDocument, DofName, EngineDocument, FailureDocument, InertiaDocument, MixingRequest, Object,
-    OptionsDocument, SurfaceDocument, VehicleDocument, objects, optional_object,
+    OptionsDocument, SurfaceDocument, VehicleDocument, optional_object,
 };
 use mixlogic_core::dof::{Dof, DofSet};
 use mixlogic_core::input_error::{FieldPath, InputError, InputErrors, PathSegment};
@@ -14,7 +14,8 @@ use serde::{Deserialize, Deserializer};
 use serde_json::Value;
 use utoipa::ToSchema;
 
-/// Most points in one batch.
+/// Most points in one batch. A body with more is refused as soon as its parser has read one
+/// point more than this, before the rest of it is built.
 pub const MAX_BATCH_POINTS: usize = 100_000;
 
 /// `POST /v1/mixing/batch`: a base request and its trajectory, either as merge patches of the
@@ -34,20 +35,26 @@ pub struct BatchRequest {
     /// Numerical settings and weights for every point.
     #[serde(default, deserialize_with = "optional_object")]
     pub options: Option<OptionsDocument>,
-    /// Failed effectors at every point (default none), as in a single request.
+    /// Failed effectors at every point (default none), as in a single request; a point's
+    /// own `failures` replace them at that point.
     #[serde(default)]
     pub failures: Vec<FailureDocument>,
     /// Thresholds of the continuity checks between consecutive points.
     #[serde(default, deserialize_with = "optional_object")]
     pub continuity: Option<ContinuityDocument>,
-    /// The trajectory as patches of `vehicle`, in time order.
+    /// The trajectory as patches of `vehicle`, `t` strictly increasing; at most
+    /// `MAX_BATCH_POINTS` (100,000).
     #[serde(default, deserialize_with = "optional_objects")]
+    #[schema(max_items = 100_000)]
     pub points: Option<Vec<BatchPoint>>,
     /// The trajectory as full vehicles, in time order; point k has `t` = k unless `times`
-    /// gives the times.
-    #[schema(value_type = Option<Vec<super::request::VehicleDocument>>)]
+    /// gives the times. At most `MAX_BATCH_POINTS` (100,000).
+    #[serde(default, deserialize_with = "at_most_points")]
+    #[schema(value_type = Option<Vec<super::request::VehicleDocument>>, max_items = 100_000)]
     pub vehicles: Option<Vec<Value>>,
-    /// Times of the `vehicles`, one each.
+    /// Times of the `vehicles`, s, one each, strictly increasing.
+    #[serde(default, deserialize_with = "at_most_points")]
+    #[schema(max_items = 100_000)]
     pub times: Option<Vec<f64>>,
 }
 
@@ -63,14 +70,58 @@ pub struct BatchPoint {
     #[serde(default = "empty_patch")]
     #[schema(value_type = Object)]
     pub patch: Value,
+    /// Failed effectors at this point, as in a single request; they replace the batch's
+    /// `failures` at this point only (`[]`: none fails here). Absent: the batch's hold.
+    #[serde(default)]
+    pub failures: Option<Vec<FailureDocument>>,
 }
 
 fn optional_objects<'de, D: serde::Deserializer<'de>>(
     deserializer: D,
 ) -> Result<Option<Vec<BatchPoint>>, D::Error> {
-    #[derive(Deserialize)]
-    struct Points(#[serde(deserialize_with = "objects")] Vec<BatchPoint>);
-    Option::<Points>::deserialize(deserializer).map(|points| points.map(|Points(list)| list))
+    Option::<AtMostPoints<Object<BatchPoint>>>::deserialize(deserializer).map(|points| {
+        points.map(|AtMostPoints(list)| list.into_iter().map(|Object(point)| point).collect())
+    })
+}
+
+fn at_most_points<'de, D: serde::Deserializer<'de>, T: Deserialize<'de>>(
+    deserializer: D,
+) -> Result<Option<Vec<T>>, D::Error> {
+    Option::<AtMostPoints<T>>::deserialize(deserializer)
+        .map(|points| points.map(|AtMostPoints(list)| list))
+}
+
+/// A list of at most [`MAX_BATCH_POINTS`] items, refused as soon as one more is read: a body
+/// of 600,000 points is not built whole to be refused.
+struct AtMostPoints<T>(Vec<T>);
+
+impl<'de, T: Deserialize<'de>> Deserialize<'de> for AtMostPoints<T> {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Items<T>(std::marker::PhantomData<T>);
+        impl<'de, T: Deserialize<'de>> serde::de::Visitor<'de> for Items<T> {
+            type Value = AtMostPoints<T>;
+            fn expecting(&self, formatter: &mut std::fmt::Formatter) -> std::fmt::Result {
+                write!(formatter, "an array of at most {MAX_BATCH_POINTS} points")
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut items: A,
+            ) -> Result<Self::Value, A::Error> {
+                let expected = items.size_hint().unwrap_or(0).min(MAX_BATCH_POINTS);
+                let mut list = Vec::with_capacity(expected);
+                while let Some(item) = items.next_element()? {
+                    if list.len() == MAX_BATCH_POINTS {
+                        return Err(serde::de::Error::custom(format!(
+                            "has more than {MAX_BATCH_POINTS} points; at most {MAX_BATCH_POINTS} are accepted in one batch (split the trajectory)"
+                        )));
+                    }
+                    list.push(item);
+                }
+                Ok(AtMostPoints(list))
+            }
+        }
+        deserializer.deserialize_seq(Items(std::marker::PhantomData))
+    }
 }
 
 fn empty_patch() -> Value {
@@ -92,8 +143,13 @@ pub struct ContinuityDocument {
 /// Where a point's vehicle came from, to place its faults inside the request.
 #[derive(Debug, Clone)]
 enum Source<'a> {
-    /// `points[index]`, patching the base vehicle.
-    Patch { index: usize, patch: &'a Value },
+    /// `points[index]`, patching the base vehicle; `own_failures` when the point states its
+    /// own failures.
+    Patch {
+        index: usize,
+        patch: &'a Value,
+        own_failures: bool,
+    },
     /// `vehicles[index]`.
     Full { index: usize },
 }
@@ -126,28 +182,27 @@ impl Batch {
                         "is required with `points` (they patch it)",
                     ));
                 }
-                for (index, point) in points.iter().enumerate() {
-                    if !point.t.is_finite() {
-                        faults.push(InputError::new(
-                            root.clone().key("points").index(index).key("t"),
-                            "must be finite",
-                        ));
-                    }
-                }
+                let times: Vec<f64> = points.iter().map(|point| point.t).collect();
+                check_times(&mut faults, &times, |index| {
+                    root.clone().key("points").index(index).key("t")
+                });
                 points.len()
             }
             (None, Some(vehicles)) => {
-                if let Some(times) = &request.times
-                    && times.len() != vehicles.len()
-                {
-                    faults.push(InputError::new(
-                        root.clone().key("times"),
-                        format!(
-                            "has {} entries for {} vehicles",
-                            times.len(),
-                            vehicles.len()
-                        ),
-                    ));
+                if let Some(times) = &request.times {
+                    if times.len() != vehicles.len() {
+                        faults.push(InputError::new(
+                            root.clone().key("times"),
+                            format!(
+                                "has {} entries for {} vehicles",
+                                times.len(),
+                                vehicles.len()
+                            ),
+                        ));
+                    }
+                    check_times(&mut faults, times, |index| {
+                        root.clone().key("times").index(index)
+                    });
                 }
                 vehicles.len()
             }
@@ -243,7 +298,11 @@ impl Batch {
         let (vehicle, source) = match (&self.request.points, &self.request.vehicles) {
             (Some(points), _) => {
                 let patch = &points[index].patch;
-                let source = Source::Patch { index, patch };
+                let source = Source::Patch {
+                    index,
+                    patch,
+                    own_failures: points[index].failures.is_some(),
+                };
                 let typed = self.base.as_ref().and_then(|base| {
                     Object::<VehiclePatch>::deserialize(patch)
                         .ok()
@@ -270,6 +329,12 @@ impl Batch {
                 )]);
             }
         };
+        let failures = self
+            .request
+            .points
+            .as_ref()
+            .and_then(|points| points[index].failures.as_ref())
+            .unwrap_or(&self.request.failures);
         let request = MixingRequest {
             name: self.request.name.clone(),
             title: self.request.title.clone(),
@@ -277,9 +342,29 @@ impl Batch {
             vehicle: vehicle.map_err(|errors| relocate(errors, &source))?,
             options: self.request.options.clone(),
             demands: Vec::new(),
-            failures: self.request.failures.clone(),
+            failures: failures.clone(),
         };
         MixingProblem::new(ProblemSpec::from(request)).map_err(|errors| relocate(errors, &source))
+    }
+}
+
+/// Checks that the times are finite and strictly increasing: continuity is computed from
+/// each point to the next, so the points must be in time order. The first time that is not
+/// finite, and the first that does not exceed the one before, are reported at `path(index)`.
+fn check_times(faults: &mut InputErrors, times: &[f64], path: impl Fn(usize) -> FieldPath) {
+    if let Some(index) = times.iter().position(|t| !t.is_finite()) {
+        faults.push(InputError::new(path(index), "must be finite"));
+        return;
+    }
+    if let Some(index) = times.windows(2).position(|pair| pair[1] <= pair[0]) {
+        let (before, after) = (times[index], times[index + 1]);
+        faults.push(InputError::new(
+            path(index + 1),
+            format!(
+                "must be greater than the time before it ({before} at {}): times must increase strictly, got {after}",
+                path(index)
+            ),
+        ));
     }
 }
 
@@ -382,6 +467,8 @@ struct AeroPatch {
     chord: Member<f64>,
     #[serde(default, deserialize_with = "member")]
     span: Member<f64>,
+    #[serde(default, deserialize_with = "member")]
+    moment_reference: Member<[f64; 3]>,
 }
 
 impl VehiclePatch {
@@ -454,29 +541,44 @@ impl AeroPatch {
             reference_area: merged(self.reference_area, base.map(|a| a.reference_area))?,
             chord: merged(self.chord, base.map(|a| a.chord))?,
             span: merged(self.span, base.map(|a| a.span))?,
+            moment_reference: merged(self.moment_reference, base.and_then(|a| a.moment_reference)),
         })
     }
 }
 
 /// Moves faults found under `/vehicle` of a point's own request to where the value came from
-/// in the batch request.
+/// in the batch request, and those under `/failures` to the point's own failures when it
+/// states them.
 fn relocate(errors: InputErrors, source: &Source<'_>) -> InputErrors {
     errors
         .into_iter()
         .map(|error| {
             let segments = error.path.segments();
-            let under_vehicle =
-                matches!(segments.first(), Some(PathSegment::Key(key)) if key == "vehicle");
-            if !under_vehicle {
-                return error;
-            }
+            let first = match segments.first() {
+                Some(PathSegment::Key(key)) => key.as_ref(),
+                _ => return error,
+            };
             let inner = &segments[1..];
-            let prefix = match source {
-                Source::Patch { index, patch } if supplied_by(patch, inner) => {
-                    FieldPath::root().key("points").index(*index).key("patch")
-                }
-                Source::Patch { .. } => FieldPath::root().key("vehicle"),
-                Source::Full { index } => FieldPath::root().key("vehicles").index(*index),
+            let prefix = match (first, source) {
+                (
+                    "failures",
+                    Source::Patch {
+                        index,
+                        own_failures: true,
+                        ..
+                    },
+                ) => FieldPath::root()
+                    .key("points")
+                    .index(*index)
+                    .key("failures"),
+                ("vehicle", _) => match source {
+                    Source::Patch { index, patch, .. } if supplied_by(patch, inner) => {
+                        FieldPath::root().key("points").index(*index).key("patch")
+                    }
+                    Source::Patch { .. } => FieldPath::root().key("vehicle"),
+                    Source::Full { index } => FieldPath::root().key("vehicles").index(*index),
+                },
+                _ => return error,
             };
             let path = inner.iter().fold(prefix, |path, segment| match segment {
                 PathSegment::Key(key) => path.key(key.clone()),

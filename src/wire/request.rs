@@ -354,11 +354,15 @@ pub struct VehicleDocument {
     /// Aerodynamic reference data; required when there are surfaces.
     #[serde(default, deserialize_with = "optional_object")]
     pub aero: Option<AeroDocument>,
-    /// Engines and RCS jets (default none).
+    /// Engines and RCS jets (default none); engines and surfaces together at most
+    /// `MAX_EFFECTORS` (256).
     #[serde(default, deserialize_with = "objects")]
+    #[schema(max_items = 256)]
     pub engines: Vec<EngineDocument>,
-    /// Aerodynamic control surfaces (default none).
+    /// Aerodynamic control surfaces (default none); engines and surfaces together at most
+    /// `MAX_EFFECTORS` (256).
     #[serde(default, deserialize_with = "objects")]
+    #[schema(max_items = 256)]
     pub surfaces: Vec<SurfaceDocument>,
 }
 
@@ -396,6 +400,14 @@ pub struct AeroDocument {
     pub chord: f64,
     /// Span, length, > 0 (scales roll and yaw moments).
     pub span: f64,
+    /// The point [x, y, z] the surfaces' `cl`, `cm` and `cn` are taken about, length, in the
+    /// frame of `cg` and the engine positions (default: the CG). With it the service
+    /// transfers each surface's moments to the current CG, V_cg = V_ref + (r_ref − r_cg) × U
+    /// with U the surface's force (eq. 5.2 in docs/method.md), so that a trajectory patches
+    /// only `cg`, mass, inertia, dynamic pressure and thrusts.
+    #[serde(default)]
+    #[schema(min_items = 3, max_items = 3)]
+    pub moment_reference: Option<[f64; 3]>,
 }
 
 /// An engine or RCS jet (a jet: a throttle and no gimbal).
@@ -404,7 +416,9 @@ pub struct AeroDocument {
 pub struct EngineDocument {
     /// Unique among all effectors.
     pub name: String,
-    /// Nominal thrust, force; > 0 when the engine gimbals or throttles.
+    /// Nominal thrust, force, >= 0. At 0 an engine that gimbals or throttles is off at this
+    /// flight condition (burnout, shutdown): its rows stay in place as exact zeros, marked
+    /// `off` in `outputs`, and the other effectors are solved without it.
     pub thrust: f64,
     /// Gimbal position [x, y, z], body axes.
     #[schema(min_items = 3, max_items = 3)]
@@ -513,6 +527,7 @@ impl From<VehicleDocument> for VehicleSpec {
                 reference_area: aero.reference_area,
                 chord: aero.chord,
                 span: aero.span,
+                moment_reference: aero.moment_reference,
             }),
             engines: vehicle.engines.into_iter().map(EngineSpec::from).collect(),
             surfaces: vehicle

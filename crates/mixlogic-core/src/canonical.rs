@@ -3,7 +3,8 @@
 //! The encoding sees the problem after every default was applied and after the DOFs became
 //! a canonical set (and the demands were reordered to match), so key order, white space,
 //! number spelling (`1`, `1.0`, `1e0`), omitted defaults and the order of `dofs` never change
-//! it, while any value that changes the result does. Floats enter by their bit pattern with
+//! it, while any value that changes the result does. The labels of the answer (the matrix's
+//! name and title, the vehicle's title) are not encoded: they change no number. Floats enter by their bit pattern with
 //! −0.0 folded into 0.0. Every struct is destructured without `..`, so a field added to the
 //! model fails to compile here until the encoding takes it in. It lives beside the types it
 //! encodes, whose checked invariants keep their fields private.
@@ -66,16 +67,16 @@ impl Encoder<'_> {
 
     fn problem(&mut self, problem: &MixingProblem) {
         let MixingProblem {
-            name,
-            title,
+            // The matrix's name and title label the answer, they change no number: the
+            // same flight condition under another name is the same result.
+            name: _,
+            title: _,
             dofs,
             vehicle,
             options,
             demands,
             adjustments,
         } = problem;
-        self.text(name);
-        self.text(title);
         self.dofs(*dofs);
         self.vehicle(vehicle.spec());
         self.options(options);
@@ -138,7 +139,8 @@ impl Encoder<'_> {
 
     fn vehicle(&mut self, vehicle: &VehicleSpec) {
         let VehicleSpec {
-            title,
+            // Free text: it enters the answer only through the default title.
+            title: _,
             mass,
             cg,
             inertia,
@@ -146,7 +148,6 @@ impl Encoder<'_> {
             engines,
             surfaces,
         } = vehicle;
-        self.text(title);
         self.number(*mass);
         self.numbers(cg);
         let InertiaSpec {
@@ -165,9 +166,17 @@ impl Encoder<'_> {
                 reference_area,
                 chord,
                 span,
+                moment_reference,
             }) => {
                 self.tag(1);
                 self.numbers(&[*dynamic_pressure, *reference_area, *chord, *span]);
+                match moment_reference {
+                    None => self.tag(0),
+                    Some(reference) => {
+                        self.tag(1);
+                        self.numbers(reference);
+                    }
+                }
             }
         }
         self.length(engines.len());

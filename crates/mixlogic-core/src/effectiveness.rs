@@ -329,11 +329,38 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
     }
     if let Some(aero) = spec.aero {
         let pressure_area = aero.dynamic_pressure * aero.reference_area;
+        // The lever from the CG to the moment reference point, when the coefficients are
+        // taken about one.
+        let transfer = aero.moment_reference.map(|reference| {
+            [
+                reference[0] - spec.cg[0],
+                reference[1] - spec.cg[1],
+                reference[2] - spec.cg[2],
+            ]
+        });
         for (index, surface) in surfaces.iter().enumerate() {
             let max_rad = surface.max_deflection_deg.to_radians();
             let scale = pressure_area * max_rad;
-            // Eq. 5.1 and 5.2: moments Q̄·S·δmax·(span·Cl, chord·Cm, span·Cn),
-            // forces Q̄·S·δmax·(−CA, CY, CZ).
+            // Eq. 5.1 and 5.2: moments V = Q̄·S·δmax·(span·Cl, chord·Cm, span·Cn) about the
+            // point the coefficients are taken about, forces U = Q̄·S·δmax·(−CA, CY, CZ).
+            let force = [-scale * surface.ca, scale * surface.cy, scale * surface.cz];
+            let about_reference = [
+                scale * aero.span * surface.cl,
+                scale * aero.chord * surface.cm,
+                scale * aero.span * surface.cn,
+            ];
+            // About the CG: V_cg = V_ref + (r_ref − r_cg) × U.
+            let moment = match transfer {
+                None => about_reference,
+                Some(lever) => {
+                    let arm = moment_of(lever, force);
+                    [
+                        about_reference[0] + arm[0],
+                        about_reference[1] + arm[1],
+                        about_reference[2] + arm[2],
+                    ]
+                }
+            };
             push(
                 Output {
                     kind: OutputKind::Surface,
@@ -341,14 +368,7 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
                     effector_name: Arc::clone(&surface.name),
                     max: max_rad,
                 },
-                Column {
-                    moment: [
-                        scale * aero.span * surface.cl,
-                        scale * aero.chord * surface.cm,
-                        scale * aero.span * surface.cn,
-                    ],
-                    force: [-scale * surface.ca, scale * surface.cy, scale * surface.cz],
-                },
+                Column { moment, force },
             );
         }
     }

@@ -65,15 +65,13 @@ impl HeapSize for Mat<f64> {
 impl HeapSize for MixingReport {
     fn heap_bytes(&self) -> usize {
         let MixingReport {
-            name,
-            title,
             mixing,
             reconfiguration,
+            off,
             saturation,
             warnings,
         } = self;
-        name.heap_bytes()
-            + title.heap_bytes()
+        off.len()
             + mixing.heap_bytes()
             + reconfiguration.heap_bytes()
             + saturation.heap_bytes()

@@ -317,10 +317,18 @@ impl Mixing {
 
     /// Sentences worth an engineer's attention: ill-conditioning, outputs with no authority.
     pub fn warnings(&self, options: &MixingOptions) -> Vec<String> {
+        self.warnings_except(options, &[])
+    }
+
+    /// [`Mixing::warnings`] without those about the outputs marked in `quiet` (one flag per
+    /// output, missing ones false): outputs whose silence is explained elsewhere, such as
+    /// those of an engine that is off.
+    pub fn warnings_except(&self, options: &MixingOptions, quiet: &[bool]) -> Vec<String> {
         warnings_for(
             &self.effectiveness,
             self.diagnostics.condition_number,
             options,
+            quiet,
         )
     }
 }
@@ -329,6 +337,7 @@ fn warnings_for(
     effectiveness: &Effectiveness,
     condition_number: f64,
     options: &MixingOptions,
+    quiet: &[bool],
 ) -> Vec<String> {
     let mut warnings = Vec::new();
     if condition_number > options.condition_warning {
@@ -340,6 +349,9 @@ fn warnings_for(
     }
     let a = &effectiveness.matrix;
     for (column, output) in effectiveness.outputs.iter().enumerate() {
+        if quiet.get(column).copied().unwrap_or(false) {
+            continue;
+        }
         if (0..a.nrows()).all(|row| a[(row, column)] == 0.0) {
             let reason = if output.kind == OutputKind::Surface {
                 " (dynamic pressure or its derivatives are zero)"

@@ -3,13 +3,14 @@
 
 use crate::allocation::Reconfiguration;
 use crate::allocation::allocator::reconfigure;
-use crate::allocation::failures::{FailureSpec, Failures};
+use crate::allocation::failures::{FailureSpec, Failures, OutputState};
 use crate::allocation::weights::{Weights, WeightsSpec};
 use crate::dof::{Dof, DofSet};
+use crate::effectiveness::{Effectiveness, EffectorRef};
 use crate::input_error::{Faults, FieldPath, InputErrors};
 use crate::mixing::{Mixing, MixingError, MixingOptions};
 use crate::saturation::SaturationCheck;
-use crate::vehicle::{Vehicle, VehicleSpec};
+use crate::vehicle::{EngineSpec, Vehicle, VehicleSpec};
 
 /// Numerical settings as requested, `None` meaning the default.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -70,6 +71,7 @@ impl MixingProblem {
         let root = FieldPath::root();
         let dofs = faults.take(&root.clone().key("dofs"), DofSet::new(&spec.dofs));
         let vehicle_title = spec.vehicle.title.clone();
+        let engine_off = spec.vehicle.engines.iter().any(EngineSpec::is_off);
         let vehicle = faults.take(&root.clone().key("vehicle"), Vehicle::new(spec.vehicle));
         let options = check_options(&mut faults, spec.options);
         let mut demands = Vec::with_capacity(spec.demands.len());
@@ -111,13 +113,17 @@ impl MixingProblem {
         });
         let adjusted = !spec.failures.is_empty()
             || !spec.weights.effector_weights.is_empty()
-            || !spec.weights.dof_weights.is_empty();
+            || !spec.weights.dof_weights.is_empty()
+            || engine_off;
         let adjustments = match (&dofs, &vehicle) {
             (Some(dofs), Some(vehicle)) if adjusted => {
                 let effectiveness = crate::effectiveness::effectiveness(vehicle, *dofs);
-                let failures = faults.take(&root, Failures::new(&effectiveness, &spec.failures));
+                let failures = faults
+                    .take(&root, Failures::new(&effectiveness, &spec.failures))
+                    .map(|failures| with_engines_off(failures, vehicle, &effectiveness));
                 let weights = faults.take(&root, Weights::new(&effectiveness, &spec.weights));
-                // Nothing failed and every weight 1 is the plain problem: same result, same key.
+                // Nothing failed or off and every weight 1 is the plain problem: same result,
+                // same key.
                 failures
                     .zip(weights)
                     .filter(|(failures, weights)| {
@@ -141,6 +147,40 @@ impl MixingProblem {
             _ => faults.finish(|| unreachable!("faults were recorded for the missing parts")),
         }
     }
+}
+
+/// `failures` with every output of an engine that is off (zero thrust) held off as well: its
+/// rows stay in place as exact zeros and the others are solved without it. An engine off
+/// is off whatever failure the request states for it.
+fn with_engines_off(
+    mut failures: Failures,
+    vehicle: &Vehicle,
+    effectiveness: &Effectiveness,
+) -> Failures {
+    for (state, off) in failures
+        .states
+        .iter_mut()
+        .zip(engines_off(vehicle, effectiveness))
+    {
+        if off {
+            *state = OutputState::Off;
+        }
+    }
+    failures
+}
+
+/// Per output of `effectiveness`, whether its engine is off (zero thrust).
+fn engines_off<'a>(
+    vehicle: &'a Vehicle,
+    effectiveness: &'a Effectiveness,
+) -> impl Iterator<Item = bool> + 'a {
+    effectiveness
+        .outputs
+        .iter()
+        .map(|output| match output.effector {
+            EffectorRef::Engine(index) => vehicle.engine_is_off(index),
+            EffectorRef::Surface(_) => false,
+        })
 }
 
 fn check_options(faults: &mut Faults, spec: OptionsSpec) -> MixingOptions {
@@ -173,16 +213,19 @@ pub struct Reconfigured {
     pub weights: Weights,
 }
 
-/// Everything computed for one request.
+/// Everything computed for one flight condition. The matrix's name and title are the
+/// request's ([`MixingProblem::name`], [`MixingProblem::title`]), not the report's: the same
+/// flight condition asked under another name has the same report.
 #[derive(Debug, Clone)]
 pub struct MixingReport {
-    pub name: String,
-    pub title: String,
     /// Kmix and its diagnostics; with failures or weights, the reconfigured ones (the rows of
     /// failed outputs exactly 0).
     pub mixing: Mixing,
     /// The reconfiguration for the problem's failures and weights; `None` without them.
     pub reconfiguration: Option<Reconfigured>,
+    /// Per output, whether its engine is off at this flight condition (zero thrust): its
+    /// rows are exact zeros. Empty when no engine is off.
+    pub off: Vec<bool>,
     /// One check per requested demand, in request order.
     pub saturation: Vec<SaturationCheck>,
     /// Warnings about the vehicle and the matrix.
@@ -226,21 +269,33 @@ pub fn compute(problem: &MixingProblem) -> Result<MixingReport, MixingError> {
         .engines()
         .iter()
         .enumerate()
-        .filter(|(_, engine)| engine.gimbal.is_none() && engine.throttle_max_fraction.is_none())
-        .map(|(index, engine)| {
-            format!(
-                "engine {} `{}` has neither gimbal nor throttle: it produces no output",
-                index + 1,
-                engine.name
-            )
+        .filter_map(|(index, engine)| {
+            let number = index + 1;
+            let name = &engine.name;
+            if engine.is_off() {
+                Some(format!(
+                    "engine {number} `{name}` is off (thrust 0) at this flight condition: its rows are exact zeros and the other effectors are solved without it"
+                ))
+            } else if engine.gimbal.is_none() && engine.throttle_max_fraction.is_none() {
+                Some(format!(
+                    "engine {number} `{name}` has neither gimbal nor throttle: it produces no output"
+                ))
+            } else {
+                None
+            }
         })
         .collect();
-    warnings.extend(mixing.warnings(&problem.options));
+    let off: Vec<bool> = if reconfiguration.is_some() {
+        engines_off(&problem.vehicle, &mixing.effectiveness).collect()
+    } else {
+        Vec::new()
+    };
+    let off = if off.contains(&true) { off } else { Vec::new() };
+    warnings.extend(mixing.warnings_except(&problem.options, &off));
     Ok(MixingReport {
-        name: problem.name.clone(),
-        title: problem.title.clone(),
         mixing,
         reconfiguration,
+        off,
         saturation,
         warnings,
     })

@@ -7,13 +7,14 @@
 //! sign between two points, or one effector's gains change abruptly) and where authority is lost (the rank drops, the conditioning
 //! crosses the warning level).
 
+use super::MixingReport;
 use super::dof::{Dof, DofSet};
 use super::effectiveness::{EffectorRef, OutputKind};
 use super::input_error::{Faults, FieldPath, InputErrors};
-use super::mixing::Mixing;
 use super::tolerances::{
     DEFAULT_DOMINANT_GAIN_FRACTION, DEFAULT_JUMP_RELATIVE_CHANGE, SIGNIFICANT_ROW_FRACTION,
 };
+use std::sync::Arc;
 
 /// Thresholds of the continuity checks.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -85,7 +86,11 @@ pub enum PointState {
     /// A full-rank mixing.
     Mixed {
         /// Identity of each output row, to tell whether two points' rows correspond.
-        outputs: Vec<(EffectorRef, OutputKind)>,
+        outputs: Vec<Identity>,
+        /// The effector of each output row, by name.
+        effectors: Vec<Arc<str>>,
+        /// Per output row, whether its engine is off (zero thrust); empty when none is.
+        off: Vec<bool>,
         /// Each output's limit δmax (rad or fraction): Kmix rows divided by it are Kn rows,
         /// shares of the limit, comparable across kinds.
         limits: Vec<f64>,
@@ -104,8 +109,9 @@ pub enum PointState {
 }
 
 impl PointState {
-    /// The state of a full-rank mixing.
-    pub fn of(mixing: &Mixing) -> Self {
+    /// The state of a full-rank mixing `report`.
+    pub fn of(report: &MixingReport) -> Self {
+        let mixing = &report.mixing;
         let matrix = &mixing.matrix;
         PointState::Mixed {
             outputs: mixing
@@ -114,6 +120,13 @@ impl PointState {
                 .iter()
                 .map(|output| (output.effector, output.kind))
                 .collect(),
+            effectors: mixing
+                .effectiveness
+                .outputs
+                .iter()
+                .map(|output| Arc::clone(&output.effector_name))
+                .collect(),
+            off: report.off.clone(),
             limits: mixing
                 .effectiveness
                 .outputs
@@ -172,9 +185,106 @@ pub enum ContinuityFlag {
     RankRecovered { before: usize, after: usize },
     /// The condition number crossed the warning level, upward or downward.
     ConditionCrossed { level: f64, before: f64, after: f64 },
-    /// The two points have different outputs (a patch replaced the engines), so their
-    /// matrices cannot be compared.
-    OutputsChanged,
+    /// The effectors changed: some appeared, disappeared or changed their outputs (a patch
+    /// replaced the engines; the matrices are then not compared), or an engine went off
+    /// (its thrust fell to 0) or came back on (the rows stay, so the matrices are still
+    /// compared). Each list names effectors in output order; at least one is not empty.
+    OutputsChanged(Box<OutputsChange>),
+}
+
+/// Which effectors changed between two points, by name.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct OutputsChange {
+    /// Effectors with outputs after but not before.
+    pub appeared: Vec<Arc<str>>,
+    /// Effectors with outputs before but not after.
+    pub disappeared: Vec<Arc<str>>,
+    /// Effectors at both points whose outputs differ (another gimbal, a throttle added, a
+    /// new position in the vehicle's lists).
+    pub changed: Vec<Arc<str>>,
+    /// Engines on before and off after.
+    pub went_off: Vec<Arc<str>>,
+    /// Engines off before and on after.
+    pub went_on: Vec<Arc<str>>,
+}
+
+impl OutputsChange {
+    fn is_empty(&self) -> bool {
+        let Self {
+            appeared,
+            disappeared,
+            changed,
+            went_off,
+            went_on,
+        } = self;
+        [appeared, disappeared, changed, went_off, went_on]
+            .iter()
+            .all(|names| names.is_empty())
+    }
+}
+
+/// The identity of an output row: its effector and what it drives.
+type Identity = (EffectorRef, OutputKind);
+
+/// One effector of a mixed point: its name, its outputs' identities and whether it is off.
+struct Effector<'a> {
+    name: &'a Arc<str>,
+    outputs: Vec<Identity>,
+    off: bool,
+}
+
+/// The rows of a mixed point: identities, effector names and off flags (empty when none).
+#[derive(Clone, Copy)]
+struct Rows<'a> {
+    outputs: &'a [Identity],
+    effectors: &'a [Arc<str>],
+    off: &'a [bool],
+}
+
+/// The effectors of a mixed point in output order, each once.
+fn effectors_of(rows: Rows<'_>) -> Vec<Effector<'_>> {
+    let mut listed: Vec<Effector<'_>> = Vec::new();
+    for (row, (identity, name)) in rows.outputs.iter().zip(rows.effectors).enumerate() {
+        let off = rows.off.get(row).copied().unwrap_or(false);
+        match listed.iter_mut().find(|effector| effector.name == name) {
+            Some(effector) => effector.outputs.push(*identity),
+            None => listed.push(Effector {
+                name,
+                outputs: vec![*identity],
+                off,
+            }),
+        }
+    }
+    listed
+}
+
+/// What changed in the effectors of two mixed points.
+fn outputs_change(before: Rows<'_>, after: Rows<'_>) -> OutputsChange {
+    let before = effectors_of(before);
+    let after = effectors_of(after);
+    let mut change = OutputsChange::default();
+    for effector in &after {
+        let name = Arc::clone(effector.name);
+        match before.iter().find(|known| known.name == effector.name) {
+            None => change.appeared.push(name),
+            Some(known) => {
+                if known.outputs != effector.outputs {
+                    change.changed.push(Arc::clone(&name));
+                }
+                match (known.off, effector.off) {
+                    (false, true) => change.went_off.push(name),
+                    (true, false) => change.went_on.push(name),
+                    _ => {}
+                }
+            }
+        }
+    }
+    for known in &before {
+        if !after.iter().any(|effector| effector.name == known.name) {
+            change.disappeared.push(Arc::clone(known.name));
+        }
+    }
+    change
 }
 
 /// The continuity of a point with its predecessor.
@@ -207,6 +317,8 @@ pub fn continuity(
     let (
         PointState::Mixed {
             outputs: outputs_before,
+            effectors: effectors_before,
+            off: off_before,
             limits,
             matrix: before,
             condition_number: condition_before,
@@ -214,6 +326,8 @@ pub fn continuity(
         },
         PointState::Mixed {
             outputs: outputs_after,
+            effectors: effectors_after,
+            off: off_after,
             matrix: after,
             condition_number: condition_after,
             ..
@@ -230,8 +344,27 @@ pub fn continuity(
             after: *condition_after,
         });
     }
-    if outputs_before != outputs_after {
-        result.flags.push(ContinuityFlag::OutputsChanged);
+    let comparable = outputs_before == outputs_after;
+    if !comparable || off_before != off_after {
+        let change = outputs_change(
+            Rows {
+                outputs: outputs_before,
+                effectors: effectors_before,
+                off: off_before,
+            },
+            Rows {
+                outputs: outputs_after,
+                effectors: effectors_after,
+                off: off_after,
+            },
+        );
+        if !change.is_empty() {
+            result
+                .flags
+                .push(ContinuityFlag::OutputsChanged(Box::new(change)));
+        }
+    }
+    if !comparable {
         return result;
     }
     let columns = dofs.len();
@@ -337,6 +470,43 @@ pub struct TrajectorySummary {
     pub worst_condition: Option<(f64, f64)>,
     /// How many points carry at least one continuity flag.
     pub flagged_points: usize,
+    /// How many points carry each kind of flag (a point with two of a kind counts once).
+    pub flag_counts: FlagCounts,
+}
+
+/// Points flagged per kind of continuity flag.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct FlagCounts {
+    pub jump: usize,
+    pub output_jump: usize,
+    pub sign_change: usize,
+    pub rank_drop: usize,
+    pub rank_recovered: usize,
+    pub condition_crossed: usize,
+    pub outputs_changed: usize,
+}
+
+impl FlagCounts {
+    /// Counts the point whose flags are `flags`, once per kind.
+    fn add(&mut self, flags: &[ContinuityFlag]) {
+        let Self {
+            jump,
+            output_jump,
+            sign_change,
+            rank_drop,
+            rank_recovered,
+            condition_crossed,
+            outputs_changed,
+        } = self;
+        let has = |kind: fn(&ContinuityFlag) -> bool| usize::from(flags.iter().any(kind));
+        *jump += has(|flag| matches!(flag, ContinuityFlag::Jump { .. }));
+        *output_jump += has(|flag| matches!(flag, ContinuityFlag::OutputJump { .. }));
+        *sign_change += has(|flag| matches!(flag, ContinuityFlag::SignChange { .. }));
+        *rank_drop += has(|flag| matches!(flag, ContinuityFlag::RankDrop { .. }));
+        *rank_recovered += has(|flag| matches!(flag, ContinuityFlag::RankRecovered { .. }));
+        *condition_crossed += has(|flag| matches!(flag, ContinuityFlag::ConditionCrossed { .. }));
+        *outputs_changed += has(|flag| matches!(flag, ContinuityFlag::OutputsChanged(_)));
+    }
 }
 
 /// Accumulates a [`TrajectorySummary`] point by point, in time order, so that a streamed
@@ -362,6 +532,7 @@ impl SummaryBuilder {
         if !continuity.flags.is_empty() {
             summary.flagged_points += 1;
         }
+        summary.flag_counts.add(&continuity.flags);
         match state {
             PointState::Invalid => summary.invalid += 1,
             PointState::RankDeficient { .. } => summary.rank_deficient += 1,
@@ -414,6 +585,8 @@ mod tests {
             outputs: (0..matrix.len())
                 .map(|i| (EffectorRef::Engine(i), OutputKind::Throttle))
                 .collect(),
+            effectors: (0..matrix.len()).map(|i| format!("E{i}").into()).collect(),
+            off: Vec::new(),
             limits: vec![1.0; matrix.len()],
             max_demand: vec![1.0; matrix[0].len()],
             matrix: matrix.concat(),
@@ -458,6 +631,82 @@ mod tests {
     }
 
     #[test]
+    fn an_engine_going_off_and_effectors_changing_are_named() {
+        let a = mixed(vec![vec![1.0], vec![0.5], vec![0.2]], 10.0);
+        let PointState::Mixed {
+            outputs,
+            effectors,
+            limits,
+            max_demand,
+            ..
+        } = a.clone()
+        else {
+            unreachable!()
+        };
+        let off = PointState::Mixed {
+            outputs: outputs.clone(),
+            effectors: effectors.clone(),
+            off: vec![false, true, false],
+            limits: limits.clone(),
+            matrix: vec![1.2, 0.0, 0.25],
+            condition_number: 10.0,
+            max_demand: max_demand.clone(),
+            rank: 1,
+        };
+        let flags = continuity(&a, &off, roll(), &ContinuityOptions::default()).flags;
+        let change = flags.iter().find_map(|flag| match flag {
+            ContinuityFlag::OutputsChanged(change) => Some(change),
+            _ => None,
+        });
+        let expected = OutputsChange {
+            went_off: vec!["E1".into()],
+            ..OutputsChange::default()
+        };
+        assert_eq!(change.map(|c| &**c), Some(&expected), "{flags:?}");
+        assert!(
+            flags
+                .iter()
+                .any(|f| matches!(f, ContinuityFlag::OutputJump { output: 1, .. })),
+            "the rows are still compared: {flags:?}"
+        );
+        let back_on = continuity(&off, &a, roll(), &ContinuityOptions::default()).flags;
+        assert!(back_on.iter().any(|f| matches!(f,
+            ContinuityFlag::OutputsChanged(change) if change.went_on == [Arc::<str>::from("E1")])));
+        let replaced = PointState::Mixed {
+            outputs: outputs[..2].to_vec(),
+            effectors: vec!["E0".into(), "F9".into()],
+            off: Vec::new(),
+            limits: limits[..2].to_vec(),
+            matrix: vec![1.0, 0.5],
+            condition_number: 10.0,
+            max_demand,
+            rank: 1,
+        };
+        let flags = continuity(&a, &replaced, roll(), &ContinuityOptions::default()).flags;
+        let expected = OutputsChange {
+            appeared: vec!["F9".into()],
+            disappeared: vec!["E1".into(), "E2".into()],
+            ..OutputsChange::default()
+        };
+        assert_eq!(
+            flags,
+            vec![ContinuityFlag::OutputsChanged(Box::new(expected))]
+        );
+        let mut builder = SummaryBuilder::new(roll());
+        builder.add(0.0, &a, &Continuity::default());
+        builder.add(
+            1.0,
+            &off,
+            &continuity(&a, &off, roll(), &ContinuityOptions::default()),
+        );
+        let counts = builder.finish().flag_counts;
+        assert_eq!(
+            (counts.outputs_changed, counts.output_jump, counts.rank_drop),
+            (1, 1, 0)
+        );
+    }
+
+    #[test]
     fn a_rank_drop_is_flagged() {
         let a = mixed(vec![vec![1.0]], 1.0);
         let flags = continuity(
@@ -487,6 +736,8 @@ mod tests {
         for (t, demand, condition) in [(0.0, 3.0, 5.0), (1.0, 1.5, 50.0), (2.0, 2.0, 7.0)] {
             let state = PointState::Mixed {
                 outputs: vec![(EffectorRef::Engine(0), OutputKind::Throttle)],
+                effectors: vec!["E0".into()],
+                off: Vec::new(),
                 limits: vec![1.0],
                 matrix: vec![1.0],
                 condition_number: condition,

@@ -45,6 +45,11 @@ pub struct AeroSpec {
     pub chord: f64,
     /// Span l_sp, length: scales the roll and yaw moments.
     pub span: f64,
+    /// The point the surfaces' moment coefficients `cl`, `cm`, `cn` are taken about, length,
+    /// body axes (the same frame as the CG and the engine positions). `None`: they are
+    /// taken about the CG. With a reference point the moments are transferred to the CG
+    /// (eq. 5.2 in docs/method.md; see [`crate::effectiveness`]).
+    pub moment_reference: Option<[f64; 3]>,
 }
 
 /// How an engine's nozzle gimbals.
@@ -65,13 +70,14 @@ pub enum GimbalSpec {
     },
 }
 
-/// An engine or RCS jet.
+/// An engine or RCS jet. At zero thrust it is off at this flight condition: its outputs
+/// keep their rows, held at exact zeros, and the others are solved without them.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EngineSpec {
     /// Unique among all effectors of the vehicle. Shared, not copied, by every output the
     /// effector drives.
     pub name: Arc<str>,
-    /// Nominal thrust T_e, force (lbf in the seed).
+    /// Nominal thrust T_e, force (lbf in the seed), >= 0; 0 is an engine that is off.
     pub thrust: f64,
     /// Gimbal (or nozzle) position, length, body axes.
     pub position: [f64; 3],
@@ -153,7 +159,12 @@ impl Vehicle {
             }
             faults.positive(|| at.clone().key("reference_area"), aero.reference_area);
             faults.positive(|| at.clone().key("chord"), aero.chord);
-            faults.positive(|| at.key("span"), aero.span);
+            faults.positive(|| at.clone().key("span"), aero.span);
+            if let Some(reference) = aero.moment_reference {
+                for (axis, value) in reference.iter().enumerate() {
+                    faults.finite(|| at.clone().key("moment_reference").index(axis), *value);
+                }
+            }
         }
         if !spec.surfaces.is_empty() && spec.aero.is_none() {
             faults.push(
@@ -206,6 +217,22 @@ impl Vehicle {
 
     pub fn surfaces(&self) -> &[SurfaceSpec] {
         &self.spec.surfaces
+    }
+
+    /// Whether engine `index` is off at this flight condition: it has commands (a gimbal or
+    /// a throttle) but zero thrust, so none of them has any effect.
+    pub fn engine_is_off(&self, index: usize) -> bool {
+        self.spec.engines.get(index).is_some_and(EngineSpec::is_off)
+    }
+}
+
+impl EngineSpec {
+    /// Whether the engine is off: it has commands (a gimbal or a throttle) and zero thrust.
+    pub fn is_off(&self) -> bool {
+        // Exactly zero (−0.0 included): the thrust is stated, not computed, and only 0
+        // means off.
+        let zero = self.thrust == 0.0;
+        zero && (self.gimbal.is_some() || self.throttle_max_fraction.is_some())
     }
 }
 
@@ -288,22 +315,12 @@ fn check_engine(faults: &mut Faults, at: FieldPath, engine: &EngineSpec) {
     if engine.name.trim().is_empty() {
         faults.push(at.clone().key("name"), "must not be empty");
     }
-    let moves = engine.gimbal.is_some() || engine.throttle_max_fraction.is_some();
-    if faults.finite(|| at.clone().key("thrust"), engine.thrust) {
-        if moves && engine.thrust <= 0.0 {
-            faults.push(
-                at.clone().key("thrust"),
-                format!(
-                    "must be > 0 on an engine that gimbals or throttles, got {}",
-                    engine.thrust
-                ),
-            );
-        } else if engine.thrust < 0.0 {
-            faults.push(
-                at.clone().key("thrust"),
-                format!("must be >= 0, got {}", engine.thrust),
-            );
-        }
+    // A thrust of 0 is an engine that is off at this flight condition (burnout, shutdown).
+    if faults.finite(|| at.clone().key("thrust"), engine.thrust) && engine.thrust < 0.0 {
+        faults.push(
+            at.clone().key("thrust"),
+            format!("must be >= 0, got {}", engine.thrust),
+        );
     }
     for (axis, value) in engine.position.iter().enumerate() {
         faults.finite(|| at.clone().key("position").index(axis), *value);

@@ -170,7 +170,7 @@ impl AllocateResponse {
         Self {
             method: report.method.name(),
             dofs: mixing.dofs().iter().map(Dof::name).collect(),
-            outputs: OutputDocument::all(&mixing, Some(reconfiguration)),
+            outputs: OutputDocument::all(&mixing, Some(reconfiguration), &[]),
             results: report
                 .allocations
                 .iter()
@@ -178,7 +178,7 @@ impl AllocateResponse {
                 .collect(),
             attainable: report.attainable.as_ref().map(AttainableDocument::new),
             reconfiguration: reconfigured.then(|| {
-                ReconfigurationDocument::new(&mixing, reconfiguration, allocator.weights())
+                ReconfigurationDocument::new(&mixing, reconfiguration, allocator.weights(), &[])
             }),
         }
     }

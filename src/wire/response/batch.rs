@@ -3,8 +3,12 @@
 
 use super::mixing::{DiagnosticsDocument, OutputDocument, PerDof};
 use super::problem::ProblemBody;
-use mixlogic_core::trajectory::{Continuity, ContinuityFlag, TrajectorySummary};
+use mixlogic_core::effectiveness::Output;
+use mixlogic_core::trajectory::{
+    Continuity, ContinuityFlag, FlagCounts, OutputsChange, TrajectorySummary,
+};
 use serde::Serialize;
+use std::sync::Arc;
 use utoipa::ToSchema;
 
 /// One point of a batch: the single-request document's fields for its vehicle, or the
@@ -17,7 +21,8 @@ pub struct PointDocument {
     /// before it could be keyed).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cache_key: Option<String>,
-    /// Whether the result came from the cache.
+    /// Whether the result was in the cache before this batch first asked for its flight
+    /// condition (absent on a point without a result).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cached: Option<bool>,
     /// The controlled directions in canonical order: the columns of `matrix`.
@@ -62,7 +67,9 @@ pub struct FlagDocument {
     /// `jump` (Kmix changed by more than the jump threshold), `output_jump` (one output's
     /// gains did), `sign_change` (a dominant gain changed sign), `rank_drop`,
     /// `rank_recovered`, `condition_crossed` (the condition number crossed the warning
-    /// level) or `outputs_changed` (the effectors differ, so matrices are not compared).
+    /// level) or `outputs_changed` (effectors appeared, disappeared or changed, and the
+    /// matrices are not compared; or an engine went off or came back on, named in
+    /// `effectors`).
     pub kind: &'static str,
     /// What happened, in a sentence.
     pub message: String,
@@ -72,6 +79,14 @@ pub struct FlagDocument {
     /// The output's label, for `output_jump` and `sign_change`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub output: Option<String>,
+    /// The output's effector, for `output_jump` and `sign_change`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<String>)]
+    pub effector: Option<Arc<str>>,
+    /// For `outputs_changed`: the effectors that appeared, disappeared, changed their
+    /// outputs, went off (thrust 0) or came back on.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub effectors: Option<EffectorsChange>,
     /// The DOF, for `sign_change`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub dof: Option<&'static str>,
@@ -83,10 +98,79 @@ pub struct FlagDocument {
     pub after: Option<f64>,
 }
 
+/// The effectors an `outputs_changed` flag names; empty lists are left out.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct EffectorsChange {
+    /// Effectors with outputs at this point and not at the one before.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[schema(value_type = Vec<String>)]
+    pub appeared: Vec<Arc<str>>,
+    /// Effectors with outputs at the point before and not at this one.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[schema(value_type = Vec<String>)]
+    pub disappeared: Vec<Arc<str>>,
+    /// Effectors at both points whose outputs differ.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[schema(value_type = Vec<String>)]
+    pub changed: Vec<Arc<str>>,
+    /// Engines that went off (thrust 0) at this point.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[schema(value_type = Vec<String>)]
+    pub off: Vec<Arc<str>>,
+    /// Engines that came back on at this point.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[schema(value_type = Vec<String>)]
+    pub on: Vec<Arc<str>>,
+}
+
+impl EffectorsChange {
+    fn new(change: &OutputsChange) -> Self {
+        let OutputsChange {
+            appeared,
+            disappeared,
+            changed,
+            went_off,
+            went_on,
+        } = change;
+        Self {
+            appeared: appeared.clone(),
+            disappeared: disappeared.clone(),
+            changed: changed.clone(),
+            off: went_off.clone(),
+            on: went_on.clone(),
+        }
+    }
+
+    /// The change in a sentence: "`Booster-9` went off; `E2` appeared".
+    fn describe(&self) -> String {
+        let parts: Vec<String> = [
+            (&self.appeared, "appeared"),
+            (&self.disappeared, "disappeared"),
+            (&self.changed, "changed its outputs"),
+            (&self.off, "went off (thrust 0)"),
+            (&self.on, "came back on"),
+        ]
+        .into_iter()
+        .filter(|(names, _)| !names.is_empty())
+        .map(|(names, what)| {
+            let names: Vec<String> = names.iter().map(|name| format!("`{name}`")).collect();
+            format!("{} {what}", names.join(", "))
+        })
+        .collect();
+        parts.join("; ")
+    }
+}
+
 impl ContinuityReport {
-    /// The report of `continuity`, naming output `i` by `label(i)` (this point's label of
-    /// its output row `i`, made only for a flag that names an output).
-    pub fn new(continuity: &Continuity, label: impl Fn(usize) -> Option<String>) -> Self {
+    /// The report of `continuity`, naming output row `i` by this point's `outputs[i]`
+    /// (empty for a point without a matrix).
+    pub fn new(continuity: &Continuity, outputs: &[Output]) -> Self {
+        let label = |i: usize| outputs.get(i).map(|output| output.label().to_string());
+        let effector = |i: usize| {
+            outputs
+                .get(i)
+                .map(|output| Arc::clone(&output.effector_name))
+        };
         let flags = continuity
             .flags
             .iter()
@@ -96,6 +180,8 @@ impl ContinuityReport {
                     message: String::new(),
                     relative_change: None,
                     output: None,
+                    effector: None,
+                    effectors: None,
                     dof: None,
                     before: None,
                     after: None,
@@ -122,6 +208,7 @@ impl ContinuityReport {
                         ),
                         relative_change: Some(relative_change),
                         output: label(output),
+                        effector: effector(output),
                         ..blank
                     },
                     ContinuityFlag::SignChange {
@@ -137,6 +224,7 @@ impl ContinuityReport {
                             label(output).unwrap_or_default()
                         ),
                         output: label(output),
+                        effector: effector(output),
                         dof: Some(dof.name()),
                         before: Some(before),
                         after: Some(after),
@@ -169,11 +257,23 @@ impl ContinuityReport {
                         after: Some(after),
                         ..blank
                     },
-                    ContinuityFlag::OutputsChanged => FlagDocument {
-                        kind: "outputs_changed",
-                        message: "the effectors differ from the point before; the matrices are not compared".to_string(),
-                        ..blank
-                    },
+                    ContinuityFlag::OutputsChanged(ref change) => {
+                        let effectors = EffectorsChange::new(change);
+                        let compared = change.appeared.is_empty()
+                            && change.disappeared.is_empty()
+                            && change.changed.is_empty();
+                        let tail = if compared {
+                            ""
+                        } else {
+                            "; the matrices are not compared"
+                        };
+                        FlagDocument {
+                            kind: "outputs_changed",
+                            message: format!("{}{tail}", effectors.describe()),
+                            effectors: Some(effectors),
+                            ..blank
+                        }
+                    }
                 }
             })
             .collect();
@@ -213,11 +313,17 @@ pub struct BatchSummaryDocument {
     pub rank_deficient: usize,
     /// Points whose request was refused.
     pub invalid: usize,
+    /// Points without a matrix: refused by the rules (`invalid`) or rank deficient.
+    pub refused: usize,
     /// Points with at least one continuity flag.
     pub flagged_points: usize,
-    /// Points served from the cache.
+    /// Points flagged per kind of flag (a point with two of a kind counts once).
+    pub flags: FlagCountsDocument,
+    /// Points whose result was in the cache before this batch asked for it. Every point is
+    /// counted once: `cache_hits + cache_misses + refused = points`.
     pub cache_hits: usize,
-    /// Points computed for this batch.
+    /// Points with a result that was not in the cache before this batch asked for it
+    /// (computed by this batch once per distinct flight condition).
     pub cache_misses: usize,
     /// Per DOF, the least authority over the batch: where the vehicle is closest to
     /// saturating.
@@ -227,6 +333,48 @@ pub struct BatchSummaryDocument {
     pub worst_condition: Option<ConditionDocument>,
 }
 
+/// Points flagged per kind of flag.
+#[derive(Debug, Clone, Copy, Serialize, ToSchema)]
+pub struct FlagCountsDocument {
+    /// Points whose Kmix changed by more than the jump threshold.
+    pub jump: usize,
+    /// Points where one output's gains did.
+    pub output_jump: usize,
+    /// Points where a dominant gain changed sign.
+    pub sign_change: usize,
+    /// Points where the rank fell.
+    pub rank_drop: usize,
+    /// Points where the rank rose back.
+    pub rank_recovered: usize,
+    /// Points where the condition number crossed the warning level.
+    pub condition_crossed: usize,
+    /// Points where effectors appeared, disappeared, changed, went off or came back on.
+    pub outputs_changed: usize,
+}
+
+impl From<FlagCounts> for FlagCountsDocument {
+    fn from(counts: FlagCounts) -> Self {
+        let FlagCounts {
+            jump,
+            output_jump,
+            sign_change,
+            rank_drop,
+            rank_recovered,
+            condition_crossed,
+            outputs_changed,
+        } = counts;
+        Self {
+            jump,
+            output_jump,
+            sign_change,
+            rank_drop,
+            rank_recovered,
+            condition_crossed,
+            outputs_changed,
+        }
+    }
+}
+
 impl BatchSummaryDocument {
     pub fn new(summary: &TrajectorySummary, cache_hits: usize, cache_misses: usize) -> Self {
         Self {
@@ -234,7 +382,9 @@ impl BatchSummaryDocument {
             mixed: summary.mixed,
             rank_deficient: summary.rank_deficient,
             invalid: summary.invalid,
+            refused: summary.invalid + summary.rank_deficient,
             flagged_points: summary.flagged_points,
+            flags: summary.flag_counts.into(),
             cache_hits,
             cache_misses,
             least_authority: PerDof(
@@ -262,9 +412,10 @@ impl BatchSummaryDocument {
     }
 }
 
-/// `POST /v1/mixing/batch` as one JSON document (the default). With `Accept:
-/// application/x-ndjson` the same points come one per line instead, in order, followed by a
-/// last line `{"summary": {...}}`.
+/// `POST /v1/mixing/batch` as one JSON document (the default). With `?format=ndjson` or
+/// `Accept: application/x-ndjson` the same points come one per line instead, in order,
+/// followed by a last line `{"summary": {...}}`; with `?format=csv` or `Accept: text/csv`,
+/// one row per point and output.
 #[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct BatchResponse {
     /// One per point, in request order.

@@ -2,13 +2,15 @@
 //! of a rank-deficiency refusal.
 
 use faer::Mat;
-use mixlogic_core::MixingReport;
 use mixlogic_core::allocation::Reconfiguration;
+use mixlogic_core::allocation::failures::OutputState;
 use mixlogic_core::allocation::weights::Weights;
 use mixlogic_core::dof::{Dof, DofSet};
 use mixlogic_core::effectiveness::OutputLabel;
+use mixlogic_core::format::Heading;
 use mixlogic_core::mixing::{Direction, Mixing, RankReport};
 use mixlogic_core::saturation::SaturationCheck;
+use mixlogic_core::{MixingReport, Reconfigured};
 use serde::Serialize;
 use serde::ser::{SerializeMap, SerializeSeq};
 use std::sync::Arc;
@@ -87,6 +89,11 @@ pub struct OutputDocument {
     /// its row of every matrix is exactly 0.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub failed: bool,
+    /// Present and true when the output's engine is off at this flight condition (thrust
+    /// 0): its row of every matrix is exactly 0 and the others are solved without it; its
+    /// `max` is unchanged.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub off: bool,
 }
 
 /// What failures and weights did to the mixing logic.
@@ -114,12 +121,18 @@ pub struct ReconfigurationDocument {
 }
 
 impl ReconfigurationDocument {
-    /// The document of `reconfiguration` of `mixing`'s outputs, under `weights`.
-    pub fn new(mixing: &Mixing, reconfiguration: &Reconfiguration, weights: &Weights) -> Self {
+    /// The document of `reconfiguration` of `mixing`'s outputs, under `weights`; the outputs
+    /// marked in `off` (engines at zero thrust) are off, not failed.
+    pub fn new(
+        mixing: &Mixing,
+        reconfiguration: &Reconfiguration,
+        weights: &Weights,
+        off: &[bool],
+    ) -> Self {
         let outputs = &mixing.effectiveness.outputs;
         let mut failed_effectors: Vec<String> = Vec::new();
-        for (output, state) in outputs.iter().zip(&reconfiguration.states) {
-            if state.is_failed()
+        for (index, (output, state)) in outputs.iter().zip(&reconfiguration.states).enumerate() {
+            if failed(state, off, index)
                 && !failed_effectors
                     .iter()
                     .any(|name| **name == *output.effector_name)
@@ -141,6 +154,12 @@ impl ReconfigurationDocument {
             dof_weights: weights.dof_weights().to_vec(),
         }
     }
+}
+
+/// Whether output `index` in `state` failed: held by a failure rather than off with its
+/// engine (marked in `off`).
+fn failed(state: &OutputState, off: &[bool], index: usize) -> bool {
+    state.is_failed() && !off.get(index).copied().unwrap_or(false)
 }
 
 /// Diagnostics of a mixing matrix.
@@ -192,9 +211,11 @@ pub struct SaturationDocument {
 // It borrows the report it is written from: nothing is copied to write it.
 #[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct MixingDocument<'a> {
-    /// Short name of the matrix (`Kmix` unless the request named it).
+    /// Short name of the matrix (`Kmix` unless the request named it): the request's own,
+    /// also when the result came from the cache.
     pub name: &'a str,
-    /// Title of the matrix (`Mixing Logic for <vehicle title>` unless the request gave one).
+    /// Title of the matrix (`Mixing Logic for <vehicle title>` unless the request gave one):
+    /// the request's own, also when the result came from the cache.
     pub title: &'a str,
     /// The controlled directions in canonical order (roll, pitch, yaw, ax, ay, az): the
     /// columns of `matrix`.
@@ -300,8 +321,13 @@ impl SaturationDocument {
 }
 
 impl OutputDocument {
-    /// One document per output (row) of `mixing`, marked failed by `reconfiguration`.
-    pub fn all(mixing: &Mixing, reconfiguration: Option<&Reconfiguration>) -> Vec<Self> {
+    /// One document per output (row) of `mixing`, marked failed by `reconfiguration` and
+    /// off by `off` (one flag per output; empty when no engine is off).
+    pub fn all(
+        mixing: &Mixing,
+        reconfiguration: Option<&Reconfiguration>,
+        off: &[bool],
+    ) -> Vec<Self> {
         mixing
             .effectiveness
             .outputs
@@ -313,7 +339,8 @@ impl OutputDocument {
                 kind: output.kind.name(),
                 max: output.max,
                 unit: output.kind.unit(),
-                failed: reconfiguration.is_some_and(|r| r.states[index].is_failed()),
+                failed: reconfiguration.is_some_and(|r| failed(&r.states[index], off, index)),
+                off: off.get(index).copied().unwrap_or(false),
             })
             .collect()
     }
@@ -351,12 +378,13 @@ impl DiagnosticsDocument {
 }
 
 impl<'a> MixingDocument<'a> {
-    pub fn new(report: &'a MixingReport) -> Self {
+    /// The document of `report` answering a request headed `heading`.
+    pub fn new(report: &'a MixingReport, heading: &'a Heading) -> Self {
         let mixing = &report.mixing;
         let dofs = mixing.dofs();
         Self {
-            name: &report.name,
-            title: &report.title,
+            name: &heading.name,
+            title: &heading.title,
             dofs: dofs.iter().map(Dof::name).collect(),
             inputs: dofs.iter().map(Dof::input_label).collect(),
             outputs: OutputDocument::all(
@@ -365,6 +393,7 @@ impl<'a> MixingDocument<'a> {
                     .reconfiguration
                     .as_ref()
                     .map(|reconfigured| &reconfigured.reconfiguration),
+                &report.off,
             ),
             matrix: Rows(&mixing.matrix),
             normalized_matrix: Rows(&mixing.normalized),
@@ -378,15 +407,31 @@ impl<'a> MixingDocument<'a> {
                     .map(|check| SaturationDocument::new(mixing, check))
                     .collect()
             }),
-            reconfiguration: report.reconfiguration.as_ref().map(|reconfigured| {
-                ReconfigurationDocument::new(
-                    mixing,
-                    &reconfigured.reconfiguration,
-                    &reconfigured.weights,
-                )
-            }),
+            reconfiguration: report
+                .reconfiguration
+                .as_ref()
+                .filter(|reconfigured| stated(report, reconfigured))
+                .map(|reconfigured| {
+                    ReconfigurationDocument::new(
+                        mixing,
+                        &reconfigured.reconfiguration,
+                        &reconfigured.weights,
+                        &report.off,
+                    )
+                }),
         }
     }
+}
+
+/// Whether the request stated failures or weights (an engine off alone reconfigures the
+/// pseudo-inverse too, but is said by `outputs`).
+fn stated(report: &MixingReport, reconfigured: &Reconfigured) -> bool {
+    let states = &reconfigured.reconfiguration.states;
+    states
+        .iter()
+        .enumerate()
+        .any(|(index, state)| failed(state, &report.off, index))
+        || reconfigured.weights != Weights::uniform(&report.mixing.effectiveness)
 }
 
 /// The diagnostics carried by a rank-deficiency refusal.
@@ -464,13 +509,17 @@ pub struct SaturationResponse {
 impl SaturationResponse {
     /// The saturation part of `report`.
     pub fn new(report: &MixingReport) -> Self {
+        let heading = Heading {
+            name: String::new(),
+            title: String::new(),
+        };
         let MixingDocument {
             dofs,
             outputs,
             saturation,
             warnings,
             ..
-        } = MixingDocument::new(report);
+        } = MixingDocument::new(report, &heading);
         Self {
             dofs,
             outputs,

@@ -5,11 +5,13 @@
 //!   rank-deficiency refusal's diagnostics.
 //! - [`writer`]: the result document written straight into bytes, the service's writer.
 //! - [`batch`]: trajectory points, their continuity and the summary.
+//! - [`fields`]: `?fields=`, the members an answer carries.
 //! - [`problem`]: RFC 9457 problem documents, the body of every refusal.
 //! - [`allocation`]: constrained allocation and the failure what-if.
 
 pub mod allocation;
 pub mod batch;
+pub mod fields;
 pub mod mixing;
 pub mod problem;
 pub mod writer;

@@ -8,25 +8,75 @@
 //! written row by row. The small members (diagnostics, warnings, saturation checks,
 //! reconfiguration) are left to serde_json. A test holds the two writers to the same bytes.
 
+use super::fields::{Fields, Members as _, ResultMember};
 use super::mixing::{MixingDocument, OutputDocument};
 use faer::Mat;
 use mixlogic_core::MixingReport;
+use mixlogic_core::format::Heading;
 use std::fmt::Write as _;
+use std::ops::Range;
 
-/// Writes the JSON result document of `report` into `out`: the writer of the cache's
-/// entries.
-pub fn write_result_document(report: &MixingReport, out: &mut Vec<u8>) -> serde_json::Result<()> {
-    write_document(out, &MixingDocument::new(report))
+/// Where one top-level member lies in a written document: its bytes `"name":value`.
+pub type Span = (ResultMember, Range<usize>);
+
+/// Writes into `out` every member of `report`'s result document that depends on the flight
+/// condition alone (see [`write_members`]): the writer of the cache's entries.
+pub fn write_result_document(
+    report: &MixingReport,
+    out: &mut Vec<u8>,
+    spans: &mut Vec<Span>,
+) -> serde_json::Result<()> {
+    write_members(report, Fields::all(), out, spans)
+}
+
+/// Writes into `out` the members of `report`'s result document that `fields` selects, among
+/// those that depend on the flight condition alone (all but `name` and `title`, which are
+/// the request's, and `cache_key` and `cached`, which are the response's): separated by
+/// commas, without braces, each member's span recorded in `spans`. The writer of the
+/// cache's entries (with every field: [`write_result_document`]), and of the members a
+/// `?fields=` request asks of an entry whose document is not written yet.
+pub fn write_members(
+    report: &MixingReport,
+    fields: Fields<ResultMember>,
+    out: &mut Vec<u8>,
+    spans: &mut Vec<Span>,
+) -> serde_json::Result<()> {
+    // The document's name and title are not written here: an empty heading allocates
+    // nothing.
+    let heading = Heading {
+        name: String::new(),
+        title: String::new(),
+    };
+    members(out, &MixingDocument::new(report, &heading), fields, spans)
 }
 
 /// Writes `document` into `out` as compact JSON, byte for byte what
 /// `serde_json::to_writer(out, document)` writes.
 pub fn write_document(out: &mut Vec<u8>, document: &MixingDocument<'_>) -> serde_json::Result<()> {
+    out.extend_from_slice(b"{\"name\":");
+    string(out, document.name)?;
+    out.extend_from_slice(b",\"title\":");
+    string(out, document.title)?;
+    out.push(b',');
+    members(out, document, Fields::all(), &mut Vec::new())?;
+    out.push(b'}');
+    Ok(())
+}
+
+/// Writes the selected members of `document` after its title, comma-separated, recording
+/// their spans.
+fn members(
+    out: &mut Vec<u8>,
+    document: &MixingDocument<'_>,
+    fields: Fields<ResultMember>,
+    spans: &mut Vec<Span>,
+) -> serde_json::Result<()> {
     // Every member is named, so that a member added to the document fails to compile here
     // until it is written.
     let MixingDocument {
-        name,
-        title,
+        // The request's, written per response.
+        name: _,
+        title: _,
         dofs,
         inputs,
         outputs,
@@ -38,42 +88,103 @@ pub fn write_document(out: &mut Vec<u8>, document: &MixingDocument<'_>) -> serde
         saturation,
         reconfiguration,
     } = document;
-    out.extend_from_slice(b"{\"name\":");
-    string(out, name)?;
-    out.extend_from_slice(b",\"title\":");
-    string(out, title)?;
-    out.extend_from_slice(b",\"dofs\":");
-    strings(out, dofs)?;
-    out.extend_from_slice(b",\"inputs\":");
-    strings(out, inputs)?;
-    out.extend_from_slice(b",\"outputs\":[");
-    let mut label = String::new();
-    for (index, output) in outputs.iter().enumerate() {
-        if index > 0 {
-            out.push(b',');
+    let mut member = Member {
+        out,
+        spans,
+        fields,
+        first: true,
+        start: None,
+    };
+    if member.begin(ResultMember::Dofs) {
+        strings(member.out, dofs)?;
+        member.end();
+    }
+    if member.begin(ResultMember::Inputs) {
+        strings(member.out, inputs)?;
+        member.end();
+    }
+    if member.begin(ResultMember::Outputs) {
+        let out = &mut *member.out;
+        out.push(b'[');
+        let mut label = String::new();
+        for (index, output) in outputs.iter().enumerate() {
+            if index > 0 {
+                out.push(b',');
+            }
+            write_output(out, output, &mut label)?;
         }
-        write_output(out, output, &mut label)?;
+        out.push(b']');
+        member.end();
     }
-    out.extend_from_slice(b"],\"matrix\":");
-    rows(out, matrix.0);
-    out.extend_from_slice(b",\"normalized_matrix\":");
-    rows(out, normalized_matrix.0);
-    out.extend_from_slice(b",\"effectiveness\":");
-    rows(out, effectiveness.0);
-    out.extend_from_slice(b",\"diagnostics\":");
-    serde_json::to_writer(&mut *out, diagnostics)?;
-    out.extend_from_slice(b",\"warnings\":");
-    serde_json::to_writer(&mut *out, warnings)?;
-    if let Some(saturation) = saturation {
-        out.extend_from_slice(b",\"saturation\":");
-        serde_json::to_writer(&mut *out, saturation)?;
+    for (name, written) in [
+        (ResultMember::Matrix, matrix),
+        (ResultMember::NormalizedMatrix, normalized_matrix),
+        (ResultMember::Effectiveness, effectiveness),
+    ] {
+        if member.begin(name) {
+            rows(member.out, written.0);
+            member.end();
+        }
     }
-    if let Some(reconfiguration) = reconfiguration {
-        out.extend_from_slice(b",\"reconfiguration\":");
-        serde_json::to_writer(&mut *out, reconfiguration)?;
+    if member.begin(ResultMember::Diagnostics) {
+        serde_json::to_writer(&mut *member.out, diagnostics)?;
+        member.end();
     }
-    out.push(b'}');
+    if member.begin(ResultMember::Warnings) {
+        serde_json::to_writer(&mut *member.out, warnings)?;
+        member.end();
+    }
+    if let Some(saturation) = saturation
+        && member.begin(ResultMember::Saturation)
+    {
+        serde_json::to_writer(&mut *member.out, saturation)?;
+        member.end();
+    }
+    if let Some(reconfiguration) = reconfiguration
+        && member.begin(ResultMember::Reconfiguration)
+    {
+        serde_json::to_writer(&mut *member.out, reconfiguration)?;
+        member.end();
+    }
     Ok(())
+}
+
+/// Writes members one after another: the separator and key, then (by the caller) the
+/// value, then the span.
+struct Member<'a> {
+    out: &'a mut Vec<u8>,
+    spans: &'a mut Vec<Span>,
+    fields: Fields<ResultMember>,
+    /// Whether no member was written yet (it takes no separator).
+    first: bool,
+    /// The member being written and where it began.
+    start: Option<(ResultMember, usize)>,
+}
+
+impl Member<'_> {
+    /// Starts `member` when it is selected: its separator and key. Returns whether it is.
+    fn begin(&mut self, member: ResultMember) -> bool {
+        if !self.fields.contains(member) {
+            return false;
+        }
+        if !self.first {
+            self.out.push(b',');
+        }
+        self.first = false;
+        let start = self.out.len();
+        self.out.push(b'"');
+        self.out.extend_from_slice(member.name().as_bytes());
+        self.out.extend_from_slice(b"\":");
+        self.start = Some((member, start));
+        true
+    }
+
+    /// Ends the member begun last, recording its span.
+    fn end(&mut self) {
+        if let Some((member, start)) = self.start.take() {
+            self.spans.push((member, start..self.out.len()));
+        }
+    }
 }
 
 /// One member of `outputs`; `label` is a scratch buffer for the output's label.
@@ -89,6 +200,7 @@ fn write_output(
         max,
         unit,
         failed,
+        off,
     } = output;
     label.clear();
     // Writing into a String cannot fail.
@@ -106,13 +218,16 @@ fn write_output(
     if *failed {
         out.extend_from_slice(b",\"failed\":true");
     }
+    if *off {
+        out.extend_from_slice(b",\"off\":true");
+    }
     out.push(b'}');
     Ok(())
 }
 
 /// `text` as a JSON string: copied whole when no byte of it needs an escape, else written by
 /// serde_json.
-fn string(out: &mut Vec<u8>, text: &str) -> serde_json::Result<()> {
+pub fn string(out: &mut Vec<u8>, text: &str) -> serde_json::Result<()> {
     let plain = text
         .bytes()
         .all(|byte| byte >= 0x20 && byte != b'"' && byte != b'\\');
@@ -182,7 +297,8 @@ mod tests {
         let problem = parse_problem::<MixingRequest>(&serde_json::to_vec(request).unwrap())
             .expect("a valid request");
         let report = compute(&problem).expect("full rank");
-        let document = MixingDocument::new(&report);
+        let heading = Heading::of(&problem);
+        let document = MixingDocument::new(&report, &heading);
         let mut direct = Vec::new();
         write_document(&mut direct, &document).expect("writes");
         let reference = serde_json::to_string(&document).expect("serializes");
@@ -231,6 +347,48 @@ mod tests {
         assert!(reference.contains("\"reconfiguration\""), "{reference}");
         assert!(reference.contains("\\\"1\\\"\\t\\u0000"), "{reference}");
         assert_eq!(direct, reference);
+    }
+
+    /// Each recorded span is one member as serde_json writes it, and a selection writes the
+    /// selected members only, in document order, kept or not.
+    #[test]
+    fn members_and_their_spans_are_the_documents_members() {
+        let mut request = fixture("multi_boost_6dof");
+        request["demands"] = json!([[0.1, 0.2, 0.3, 0.0, 0.0, 1.0]]);
+        request["failures"] = json!([{"effector": "SSME-1", "mode": "off"}]);
+        let problem = parse_problem::<MixingRequest>(&serde_json::to_vec(&request).unwrap())
+            .expect("a valid request");
+        let report = compute(&problem).expect("full rank");
+        let heading = Heading::of(&problem);
+        let reference = serde_json::to_value(MixingDocument::new(&report, &heading)).unwrap();
+        for fields in [
+            "matrix",
+            "diagnostics,matrix,saturation",
+            "outputs,reconfiguration",
+        ] {
+            let fields = Fields::parse(fields).expect("known members");
+            let (mut out, mut spans) = (Vec::new(), Vec::new());
+            write_members(&report, fields, &mut out, &mut spans).expect("writes");
+            let written: serde_json::Map<String, Value> =
+                serde_json::from_slice(&[b"{", out.as_slice(), b"}"].concat()).expect("JSON");
+            let expected: Vec<&String> = reference
+                .as_object()
+                .unwrap()
+                .keys()
+                .filter(|name| {
+                    ResultMember::ALL
+                        .iter()
+                        .any(|m| fields.contains(*m) && m.name() == *name)
+                })
+                .collect();
+            assert_eq!(written.keys().collect::<Vec<_>>(), expected);
+            for (member, span) in &spans {
+                let text = std::str::from_utf8(&out[span.clone()]).unwrap();
+                let one: serde_json::Map<String, Value> =
+                    serde_json::from_str(&format!("{{{text}}}")).expect("one member");
+                assert_eq!(one[member.name()], reference[member.name()], "{text}");
+            }
+        }
     }
 
     #[test]

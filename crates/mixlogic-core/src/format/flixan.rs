@@ -1,5 +1,6 @@
 //! Flixan's `.Qdr` gain-matrix listing, as in the seed's section 7.8.
 
+use super::Heading;
 use crate::MixingReport;
 use std::fmt::Write;
 
@@ -24,17 +25,17 @@ pub fn fortran_e(value: f64) -> String {
 }
 
 /// The listing: title, matrix size, one line per row, then the input and output definitions.
-pub fn to_flixan(report: &MixingReport) -> String {
+pub fn to_flixan(report: &MixingReport, heading: &Heading) -> String {
     let mixing = &report.mixing;
     let matrix = &mixing.matrix;
     let dofs: Vec<_> = mixing.dofs().iter().collect();
     let mut text = String::new();
     let _ = writeln!(text, "Gain Matrix for ...");
-    let _ = writeln!(text, "{}", report.title);
+    let _ = writeln!(text, "{}", heading.title);
     let _ = writeln!(
         text,
         "Matrix {}   Size = {} X {}",
-        report.name,
+        heading.name,
         matrix.nrows(),
         matrix.ncols()
     );

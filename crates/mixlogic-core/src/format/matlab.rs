@@ -1,5 +1,6 @@
 //! A MATLAB `.m` assignment of Kmix with its labels as comments.
 
+use super::Heading;
 use crate::MixingReport;
 use std::fmt::Write;
 
@@ -17,12 +18,12 @@ fn identifier(name: &str) -> String {
 }
 
 /// `% title`, `% columns: ...`, then `Kmix = [ ... ];` with each row's label as a comment.
-pub fn to_matlab(report: &MixingReport) -> String {
+pub fn to_matlab(report: &MixingReport, heading: &Heading) -> String {
     let mixing = &report.mixing;
     let matrix = &mixing.matrix;
-    let name = identifier(&report.name);
+    let name = identifier(&heading.name);
     let mut text = String::new();
-    let _ = writeln!(text, "% {}", report.title.replace('\n', " "));
+    let _ = writeln!(text, "% {}", heading.title.replace('\n', " "));
     let _ = writeln!(
         text,
         "% {name}: {} outputs x {} inputs",

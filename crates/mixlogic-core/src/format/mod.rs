@@ -8,6 +8,26 @@ pub use csv::to_csv;
 pub use flixan::{fortran_e, to_flixan};
 pub use matlab::to_matlab;
 
+/// The labels a rendering is headed with: the matrix's short name and its title, those of
+/// the request being answered (a report is shared by every request of its flight condition).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Heading {
+    /// The matrix's short name (`Kmix`).
+    pub name: String,
+    /// The matrix's title.
+    pub title: String,
+}
+
+impl Heading {
+    /// The heading of `problem`'s answer.
+    pub fn of(problem: &crate::MixingProblem) -> Self {
+        Self {
+            name: problem.name.clone(),
+            title: problem.title.clone(),
+        }
+    }
+}
+
 /// A text format of a result.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TextFormat {
@@ -17,12 +37,12 @@ pub enum TextFormat {
 }
 
 impl TextFormat {
-    /// Renders `report` in this format.
-    pub fn render(self, report: &crate::MixingReport) -> String {
+    /// Renders `report` in this format, headed by `heading` where the format has one.
+    pub fn render(self, report: &crate::MixingReport, heading: &Heading) -> String {
         match self {
-            TextFormat::Flixan => to_flixan(report),
+            TextFormat::Flixan => to_flixan(report, heading),
             TextFormat::Csv => to_csv(report),
-            TextFormat::Matlab => to_matlab(report),
+            TextFormat::Matlab => to_matlab(report, heading),
         }
     }
 }
