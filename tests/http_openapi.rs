@@ -89,3 +89,46 @@ fn the_mixing_request_carries_the_shipped_examples() {
         "every shipped example is a request example"
     );
 }
+
+/// The limits the service enforces are the spec's `maxItems`, and `fields` is a documented
+/// parameter wherever it is read.
+#[test]
+fn the_limits_and_fields_are_in_the_spec() {
+    let spec: Value =
+        serde_json::from_str(&mixlogic::http::openapi_json().expect("the spec serializes"))
+            .expect("JSON");
+    let schemas = &spec["components"]["schemas"];
+    let points = mixlogic::wire::batch::MAX_BATCH_POINTS as u64;
+    for list in ["points", "vehicles", "times"] {
+        assert_eq!(
+            schemas["BatchRequest"]["properties"][list]["maxItems"].as_u64(),
+            Some(points),
+            "{list}"
+        );
+    }
+    let effectors = mixlogic_core::tolerances::MAX_EFFECTORS as u64;
+    for list in ["engines", "surfaces"] {
+        assert_eq!(
+            schemas["VehicleDocument"]["properties"][list]["maxItems"].as_u64(),
+            Some(effectors),
+            "{list}"
+        );
+    }
+    for (path, method) in [
+        ("/v1/mixing", "post"),
+        ("/v1/mixing/{cache_key}", "get"),
+        ("/v1/mixing/batch", "post"),
+    ] {
+        let parameters = spec["paths"][path][method]["parameters"]
+            .as_array()
+            .expect("parameters");
+        for name in ["format", "fields"] {
+            assert!(
+                parameters
+                    .iter()
+                    .any(|p| p["name"] == name && p["in"] == "query"),
+                "{method} {path}: {name}"
+            );
+        }
+    }
+}

@@ -678,6 +678,9 @@ mod tests {
                 json!({"chord": null}),
                 json!({"dynamic_pressure": 1, "reference_area": 2, "chord": 3, "span": 4}),
                 json!({"dynamic_pressure": "x"}),
+                json!({"moment_reference": [-17.5, 0.0, -1.0]}),
+                json!({"moment_reference": null, "span": 40}),
+                json!({"moment_reference": [1, 2]}),
                 json!([1, 2, 3, 4]),
             ]),
             member(vec![
