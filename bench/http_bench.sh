@@ -1,12 +1,16 @@
 #!/usr/bin/env bash
 # HTTP benchmark of `POST /v1/mixing` with the multi_boost_6dof fixture, on this machine:
 # builds in release, starts `mixlogic serve` on a loopback port, and drives it with wrk at
-# 16 connections, (a) every request a different flight condition (cache misses) and (b) the
-# same request (cache hits). Prints each run and the medians of RUNS runs.
+# 16 connections, (a) every request a different flight condition (cache misses), (b) the
+# same with `?fields=matrix` (misses answering Kmix alone) and (c) the same request (cache
+# hits). Prints each run and the medians of RUNS runs.
 #
 # Settings (environment): PORT (default 18181), RUNS (3), DURATION (10s), THREADS (wrk
-# threads, 2), CONNECTIONS (16). Installs wrk (Debian package) when missing.
-# Targets on the 2-core machine: >= 15,000 req/s on misses, >= 25,000 on hits, p99 < 5 ms.
+# threads, 2), CONNECTIONS (16), KINDS ("miss miss-fields hit"), MIXLOGIC_BIN (a binary to
+# run instead of building this tree's release, e.g. an older build to compare with).
+# Installs wrk (Debian package) when missing.
+# Targets on the 2-core machine: >= 15,000 req/s on misses, >= 25,000 with fields=matrix,
+# >= 40,000 on hits, p99 < 5 ms.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -22,11 +26,16 @@ if ! command -v wrk >/dev/null; then
     apt-get update -qq && apt-get install -y -qq wrk >/dev/null
 fi
 
-echo "== cargo build --release"
-cargo build --release --locked --quiet
+KINDS="${KINDS:-miss miss-fields hit}"
+BIN="${MIXLOGIC_BIN:-}"
+if [ -z "${BIN}" ]; then
+    echo "== cargo build --release"
+    cargo build --release --locked --quiet
+    BIN="${CARGO_TARGET_DIR:-target}/release/mixlogic"
+fi
 
-echo "== starting mixlogic serve on ${ADDR}"
-"${CARGO_TARGET_DIR:-target}/release/mixlogic" serve --addr "${ADDR}" --log-format json --log-level warn \
+echo "== starting ${BIN} serve on ${ADDR}"
+"${BIN}" serve --addr "${ADDR}" --log-format json --log-level warn \
     --max-concurrent-requests 4096 &
 SERVER=$!
 trap 'kill "${SERVER}" 2>/dev/null; wait "${SERVER}" 2>/dev/null || true' EXIT
@@ -36,11 +45,17 @@ for _ in $(seq 100); do
 done
 curl -fsS "http://${ADDR}/readyz" >/dev/null
 
-# Prints "<requests/s> <p99 ms> <non-2xx>" of one wrk run.
+# Prints "<requests/s> <p99 ms> <non-2xx>" of one wrk run of KIND.
 run_wrk() {
-    local script="$1" output
-    output="$(wrk -t"${THREADS}" -c"${CONNECTIONS}" -d"${DURATION}" --latency \
-        -s "${script}" "http://${ADDR}/v1/mixing")"
+    local kind="$1" script path="/v1/mixing" output
+    case "${kind}" in
+        miss) script=bench/http_bench_miss.lua ;;
+        miss-fields) script=bench/http_bench_miss.lua path="/v1/mixing?fields=matrix" ;;
+        hit) script=bench/http_bench_hit.lua ;;
+        *) echo "unknown kind ${kind}" >&2; exit 2 ;;
+    esac
+    output="$(MIXLOGIC_BENCH_PATH="${path}" wrk -t"${THREADS}" -c"${CONNECTIONS}" \
+        -d"${DURATION}" --latency -s "${script}" "http://${ADDR}/v1/mixing")"
     echo "${output}" >&2
     awk '
         /Requests\/sec:/ { rps = $2 }
@@ -58,11 +73,11 @@ run_wrk() {
 median() { sort -g | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }'; }
 
 declare -A RPS P99
-for kind in miss hit; do
+for kind in ${KINDS}; do
     rps_list=() p99_list=()
     for run in $(seq "${RUNS}"); do
         echo "== ${kind} run ${run}/${RUNS}"
-        read -r rps p99 bad < <(run_wrk "bench/http_bench_${kind}.lua")
+        read -r rps p99 bad < <(run_wrk "${kind}")
         if [ "${bad}" != "0" ]; then
             echo "!! ${bad} responses were not 2xx" >&2
             exit 1
@@ -75,6 +90,7 @@ for kind in miss hit; do
 done
 
 echo "== medians of ${RUNS} runs (${CONNECTIONS} connections, ${THREADS} wrk threads, ${DURATION})"
-printf 'misses: %s req/s, p99 %s ms (target >= 15000 req/s, p99 < 5 ms)\n' "${RPS[miss]}" "${P99[miss]}"
-printf 'hits:   %s req/s, p99 %s ms (target >= 25000 req/s, p99 < 5 ms)\n' "${RPS[hit]}" "${P99[hit]}"
+for kind in ${KINDS}; do
+    printf '%-12s %s req/s, p99 %s ms\n' "${kind}:" "${RPS[$kind]}" "${P99[$kind]}"
+done
 curl -fsS "http://${ADDR}/metrics" | grep -E '^mixlogic_(cache|computations)' || true

@@ -2,8 +2,11 @@
 -- `soak-<n>`, so its answer says which request it answers) and faulty requests, from
 -- $SOAK_DIR/requests.tsv; every answer is compared with the one the same request got alone
 -- ($SOAK_DIR/expected.tsv, `"cached"` removed), written by bench/soak_prepare.py.
+-- Batches (`batch`) go to /v1/mixing/batch?fields=matrix and are matched by their first
+-- point's time, their summary's cache counts removed.
 local dir = os.getenv("SOAK_DIR") or "target/soak"
 local faulty_share = tonumber(os.getenv("SOAK_FAULTY_SHARE") or "0.25")
+local batch_share = tonumber(os.getenv("SOAK_BATCH_SHARE") or "0.02")
 
 local function lines(path)
   local file = assert(io.open(path, "rb"))
@@ -16,10 +19,17 @@ local function lines(path)
   return list
 end
 
-local valid, faulty = {}, {}
+local valid, faulty, batches = {}, {}, {}
 for _, r in ipairs(lines(dir .. "/requests.tsv")) do
-  local request = wrk.format("POST", "/v1/mixing", { ["Content-Type"] = r[2] }, r[3])
-  if r[1] == "valid" then valid[#valid + 1] = request else faulty[#faulty + 1] = request end
+  local path = r[1] == "batch" and "/v1/mixing/batch?fields=matrix" or "/v1/mixing"
+  local request = wrk.format("POST", path, { ["Content-Type"] = r[2] }, r[3])
+  if r[1] == "valid" then
+    valid[#valid + 1] = request
+  elseif r[1] == "batch" then
+    batches[#batches + 1] = request
+  else
+    faulty[#faulty + 1] = request
+  end
 end
 local by_name, refusals = {}, {}
 for _, e in ipairs(lines(dir .. "/expected.tsv")) do
@@ -39,7 +49,10 @@ function init(args)
 end
 
 function request()
-  if math.random() < faulty_share then
+  local draw = math.random()
+  if draw < batch_share then
+    return batches[math.random(#batches)]
+  elseif draw < batch_share + faulty_share then
     return faulty[math.random(#faulty)]
   end
   return valid[math.random(#valid)]
@@ -50,8 +63,14 @@ function response(status, headers, body)
   if status >= 500 then s5xx = s5xx + 1 end
   if status == 200 then
     local name = body:match('^{"name":"(soak%-%d+)"')
+    local answer = body:gsub('"cached":%a+', "", 1)
+    if not name then
+      local first = body:match('^{"results":%[{"t":([%d%.eE+-]+)')
+      name = first and ("batch-" .. first)
+      answer = body:gsub('"cache_hits":%d+,"cache_misses":%d+', "", 1)
+    end
     local expected = name and by_name[name]
-    if expected and body:gsub('"cached":%a+', "", 1) == expected then
+    if expected and answer == expected then
       matched = matched + 1
     else
       mismatched = mismatched + 1

@@ -4,7 +4,8 @@
 # 1. Records the answer of every request of the mix sent alone, to a separate server
 #    (bench/soak_prepare.py), so that the soak starts cold.
 # 2. Soak: DURATION at saturation (wrk, THREADS threads, CONNECTIONS connections) with valid
-#    requests (every fixture, vehicle mass varied, a small cache so most are misses) and
+#    requests (every fixture, vehicle mass varied, a small cache so most are misses),
+#    trajectory batches (2 % of requests, 50 points each, `?fields=matrix`) and
 #    faulty ones (malformed, not JSON, wrong type, unknown field, rule, rank deficient,
 #    oversize, wrong content type); bench/soak.lua compares every answer with the one its
 #    request got alone. VmRSS is sampled every second.

@@ -7,8 +7,12 @@ Usage: soak_prepare.py BASE_URL OUT_DIR [MASSES_PER_FIXTURE]
   or the faulty bytes, never a tab or newline). Valid ones are every fixture with its
   `vehicle.mass` scaled by MASSES_PER_FIXTURE factors and a `name` of its own
   (`soak-<n>`), so that the result document names the request it answers.
+  Batches (`batch`, sent to `/v1/mixing/batch?fields=matrix`) are trajectories of
+  multi_boost_6dof, 50 points of varied mass each, the first at a time of its own
+  (`t` = 1000·n), so that the answer names the batch it answers.
 - OUT_DIR/expected.tsv: `name<TAB>status<TAB>body` of each valid request's answer, with
-  its `"cached"` member removed; `-<TAB>status<TAB>body` of each faulty one's.
+  its `"cached"` member removed (`batch-<first t>` for a batch, with its summary's cache
+  counts removed); `-<TAB>status<TAB>body` of each faulty one's.
 
 Each answer comes from a single request to BASE_URL (standard library only), which should
 be a server other than the one under soak, so that the soak starts from a cold cache.
@@ -23,6 +27,10 @@ import sys
 import urllib.parse
 
 CACHED = re.compile(rb'"cached":(true|false)')
+CACHE_COUNTS = re.compile(rb'"cache_hits":\d+,"cache_misses":\d+')
+BATCH_PATH = "/v1/mixing/batch?fields=matrix"
+BATCHES = 20
+BATCH_POINTS = 50
 
 
 def main() -> None:
@@ -64,12 +72,20 @@ def main() -> None:
         ("content-type", "text/plain", compact(boost)),
     ]
     requests.extend(faulty)
+    for batch in range(BATCHES):
+        points = [
+            {"t": 1000.0 * (batch + 1) + k, "patch": {"mass": boost["vehicle"]["mass"] * (1.0 - 1e-4 * (batch * BATCH_POINTS + k))}}
+            for k in range(BATCH_POINTS)
+        ]
+        trajectory = {"dofs": boost["dofs"], "vehicle": boost["vehicle"], "points": points}
+        requests.append(("batch", "application/json", compact(trajectory)))
 
     target = urllib.parse.urlsplit(base)
     connection = http.client.HTTPConnection(target.hostname, target.port, timeout=30)
     expected = []
     for kind, content_type, body in requests:
-        connection.request("POST", "/v1/mixing", body=body, headers={"Content-Type": content_type})
+        path = BATCH_PATH if kind == "batch" else "/v1/mixing"
+        connection.request("POST", path, body=body, headers={"Content-Type": content_type})
         response = connection.getresponse()
         answer = response.read()
         if kind != "valid" or response.getheader("connection", "").lower() == "close":
@@ -79,6 +95,12 @@ def main() -> None:
             if response.status != 200:
                 sys.exit(f"a valid soak request got {response.status}: {answer[:300]!r}")
             name = json.loads(body)["name"]
+        elif kind == "batch":
+            if response.status != 200:
+                sys.exit(f"a soak batch got {response.status}: {answer[:300]!r}")
+            first = json.loads(answer)["results"][0]["t"]
+            name = f"batch-{json.dumps(first)}"
+            answer = CACHE_COUNTS.sub(b"", answer)
         else:
             if not 400 <= response.status < 500:
                 sys.exit(f"the {kind} request got {response.status}: {answer[:300]!r}")
@@ -95,8 +117,9 @@ def main() -> None:
             assert b"\t" not in body and b"\n" not in body
             handle.write(f"{name}\t{status}\t".encode() + body + b"\n")
     valid = sum(1 for kind, _, _ in requests if kind == "valid")
-    print(f"{valid} valid and {len(requests) - valid} faulty requests, "
-          f"answers of each alone recorded")
+    batches = sum(1 for kind, _, _ in requests if kind == "batch")
+    print(f"{valid} valid requests, {batches} batches of {BATCH_POINTS} points and "
+          f"{len(requests) - valid - batches} faulty requests, answers of each alone recorded")
 
 
 def compact(document) -> bytes:

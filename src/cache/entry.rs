@@ -3,6 +3,7 @@
 //! given by the caller makes of it on first use.
 
 use super::Weigh;
+use crate::wire::response::fields::{Fields, Members as _, ResultMember};
 use crate::wire::response::writer::Span;
 use bytes::Bytes;
 use mixlogic_core::MixingReport;
@@ -81,18 +82,34 @@ impl CachedResult {
 
     /// The size of the JSON result document, estimated from the report's sizes, bytes.
     pub fn document_estimate(&self) -> usize {
+        self.selection_estimate(Fields::all())
+    }
+
+    /// The size of the members `fields` selects, estimated from the report's sizes, bytes:
+    /// the matrices and outputs by their sizes, anything else by a share of the rest.
+    pub fn selection_estimate(&self, fields: Fields<ResultMember>) -> usize {
         let mixing = &self.report.mixing;
         let numbers = [
-            &mixing.matrix,
-            &mixing.normalized,
-            &mixing.effectiveness.matrix,
+            (ResultMember::Matrix, &mixing.matrix),
+            (ResultMember::NormalizedMatrix, &mixing.normalized),
+            (ResultMember::Effectiveness, &mixing.effectiveness.matrix),
         ]
         .iter()
-        .map(|matrix| matrix.nrows() * matrix.ncols())
+        .filter(|(member, _)| fields.contains(*member))
+        .map(|(_, matrix)| matrix.nrows() * matrix.ncols())
         .sum::<usize>();
+        let outputs = if fields.contains(ResultMember::Outputs) {
+            mixing.effectiveness.outputs.len() * DOCUMENT_BYTES_PER_OUTPUT
+        } else {
+            0
+        };
+        let others = ResultMember::ALL
+            .iter()
+            .filter(|member| fields.contains(**member))
+            .count();
         numbers * DOCUMENT_BYTES_PER_NUMBER
-            + mixing.effectiveness.outputs.len() * DOCUMENT_BYTES_PER_OUTPUT
-            + DOCUMENT_BYTES_OTHER
+            + outputs
+            + DOCUMENT_BYTES_OTHER * others / ResultMember::ALL.len()
     }
 }
 

@@ -121,8 +121,8 @@ impl Framing {
 
     /// The framing `?format=` names, else the one `Accept` prefers, else JSON; with the
     /// members `?fields=` selects.
-    fn negotiate(query: BatchQuery, accept: Option<&str>) -> Result<Self, AppError> {
-        let BatchQuery { format, fields } = query;
+    fn negotiate(query: FormatQuery, accept: Option<&str>) -> Result<Self, AppError> {
+        let FormatQuery { format, fields } = query;
         let position = match format {
             Some(name) => Self::NAMES
                 .iter()
@@ -176,18 +176,11 @@ fn available(listed: &[&'static str]) -> Vec<(MediaType<'static>, usize)> {
         .collect()
 }
 
-/// The query string of the result endpoints.
+/// The query string of the result and batch endpoints: `format` and `fields`, each once,
+/// checked against the endpoint's own formats and members.
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct ResultQuery {
-    format: Option<String>,
-    fields: Option<String>,
-}
-
-/// The query string of the batch endpoint.
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct BatchQuery {
+struct FormatQuery {
     format: Option<String>,
     fields: Option<String>,
 }
@@ -372,8 +365,8 @@ impl Representation {
 
     /// The representation `?format=` names, else the one `Accept` prefers, else JSON; JSON
     /// with the members `?fields=` selects.
-    fn negotiate(query: ResultQuery, accept: Option<&str>) -> Result<Self, AppError> {
-        let ResultQuery { format, fields } = query;
+    fn negotiate(query: FormatQuery, accept: Option<&str>) -> Result<Self, AppError> {
+        let FormatQuery { format, fields } = query;
         let names = Self::ALL.map(Representation::name);
         let chosen = match format {
             Some(name) => names

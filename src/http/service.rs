@@ -89,7 +89,11 @@ impl MixingService {
             .get_or_compute(key, || compute_entry(&problem))
             .await?;
         let (result, cached) = lookup.into_parts();
-        let heading = Heading::of(&problem);
+        // The request's own heading, moved out of the problem it is done with.
+        let heading = Heading {
+            name: problem.name,
+            title: problem.title,
+        };
         let response = represent(&key, &result, &heading, cached, representation, etag);
         if cached {
             let heading = Arc::new(heading);
@@ -295,7 +299,7 @@ pub fn document_body(
             }
         }
     } else {
-        let mut out = Vec::with_capacity(result.document_estimate());
+        let mut out = Vec::with_capacity(result.selection_estimate(fields));
         write_members(&result.report, fields, &mut out, &mut Vec::new()).map_err(failed)?;
         members(Bytes::from(out));
     }
