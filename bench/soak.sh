@@ -16,7 +16,8 @@
 #
 # Settings (environment): DURATION (60s), THREADS (2), CONNECTIONS (64), CACHE_MAX_BYTES
 # (4 MiB), CACHE_MAX_ENTRIES (200), RSS_BOUND_MB (64), TIMEOUT_MS (request timeout for the
-# overload server, 3000). Installs wrk (Debian package) when missing.
+# overload server, 3000), MIXLOGIC_BIN (a binary to run instead of building this tree's
+# release). Installs wrk (Debian package) when missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -38,9 +39,12 @@ if ! command -v wrk >/dev/null; then
     echo "== installing wrk"
     apt-get update -qq && apt-get install -y -qq wrk >/dev/null
 fi
-echo "== cargo build --release --locked"
-cargo build --release --locked --quiet
-BIN="${CARGO_TARGET_DIR:-target}/release/mixlogic"
+BIN="${MIXLOGIC_BIN:-}"
+if [ -z "${BIN}" ]; then
+    echo "== cargo build --release --locked"
+    cargo build --release --locked --quiet
+    BIN="${CARGO_TARGET_DIR:-target}/release/mixlogic"
+fi
 
 free_port() {
     python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'

@@ -10,8 +10,8 @@
 use super::AppState;
 use super::error::AppError;
 use crate::cache::CacheKey;
-use crate::wire::batch::{Batch, BatchRequest};
-use crate::wire::parse::{Checkable, parse_checked, parse_document};
+use crate::wire::batch::{Batch, parse_batch};
+use crate::wire::parse::{Checkable, parse_checked};
 use crate::wire::response::fields::{Fields, Members, PointMember, ResultMember};
 use axum::body::Bytes;
 use axum::extract::{FromRequest, FromRequestParts, Path, Query, Request};
@@ -72,12 +72,9 @@ impl FromRequest<AppState> for CheckedBatch {
 
     async fn from_request(request: Request, state: &AppState) -> Result<Self, AppError> {
         let body = read_json(request, state.batch_body_limit_bytes).await?;
-        let checked = tokio::task::spawn_blocking(move || {
-            let document: BatchRequest = parse_document(&body)?;
-            Batch::new(document)
-        })
-        .await
-        .map_err(|error| AppError::Internal(format!("batch parsing: {error}")))?;
+        let checked = tokio::task::spawn_blocking(move || parse_batch(&body))
+            .await
+            .map_err(|error| AppError::Internal(format!("batch parsing: {error}")))?;
         Ok(Self(checked?))
     }
 }

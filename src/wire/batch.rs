@@ -1,7 +1,7 @@
 //! Trajectory batches: one base request and many points, each a full problem of its own.
 
 use super::merge_patch::merge_patch;
-use super::parse::{RequestError, data_fault};
+use super::parse::{RequestError, data_fault, parse_document};
 use super::request::{
     AeroDocument, DofName, EngineDocument, FailureDocument, InertiaDocument, MixingRequest, Object,
     OptionsDocument, SurfaceDocument, VehicleDocument, optional_object,
@@ -91,6 +91,115 @@ fn at_most_points<'de, D: serde::Deserializer<'de>, T: Deserialize<'de>>(
         .map(|points| points.map(|AtMostPoints(list)| list))
 }
 
+/// Parses and checks a batch request body. A body long enough to hold more than
+/// [`MAX_BATCH_POINTS`] points (a point takes at least [`MIN_POINT_BYTES`]) has its lists
+/// counted first, without building anything, so that one over the limit is refused at once;
+/// a shorter one cannot be over it.
+pub fn parse_batch(bytes: &[u8]) -> Result<Batch, RequestError> {
+    if bytes.len() > MAX_BATCH_POINTS * MIN_POINT_BYTES
+        && let Some(fault) = count_points(bytes)
+    {
+        return Err(RequestError::Invalid(vec![fault]));
+    }
+    Batch::new(parse_document(bytes)?)
+}
+
+/// The fewest bytes an item of a list of points takes in a body: a one-digit time of `times`
+/// and its comma.
+pub const MIN_POINT_BYTES: usize = 2;
+
+/// The fault of a body whose `points`, `vehicles` or `times` has more than
+/// [`MAX_BATCH_POINTS`] items, found by reading past every item without building it; `None`
+/// when none has, or when the body is not a JSON object (the parser then says what it is).
+/// The count stops at the first item over the limit: it ends the reading with an error, and
+/// the list it was counting tells the fault from any other.
+fn count_points(bytes: &[u8]) -> Option<InputError> {
+    use serde::de::{DeserializeSeed, Error as _, IgnoredAny, MapAccess, SeqAccess, Visitor};
+    use std::cell::Cell;
+
+    type Over = Cell<Option<&'static str>>;
+    struct Lists<'a>(&'a Over);
+    impl<'de> Visitor<'de> for Lists<'_> {
+        type Value = ();
+        fn expecting(&self, formatter: &mut std::fmt::Formatter) -> std::fmt::Result {
+            formatter.write_str("a batch request")
+        }
+        fn visit_map<A: MapAccess<'de>>(self, mut members: A) -> Result<(), A::Error> {
+            while let Some(name) = members.next_key::<std::borrow::Cow<'de, str>>()? {
+                match ["points", "vehicles", "times"]
+                    .into_iter()
+                    .find(|list| *list == name)
+                {
+                    Some(list) => members.next_value_seed(Count(self.0, list))?,
+                    None => members.next_value::<IgnoredAny>().map(|_| ())?,
+                }
+            }
+            Ok(())
+        }
+    }
+    /// Counts the items of `list` (anything but a list passes), marking it over the limit.
+    struct Count<'a>(&'a Over, &'static str);
+    impl<'de> DeserializeSeed<'de> for Count<'_> {
+        type Value = ();
+        fn deserialize<D: Deserializer<'de>>(self, deserializer: D) -> Result<(), D::Error> {
+            deserializer.deserialize_any(self)
+        }
+    }
+    impl<'de> Visitor<'de> for Count<'_> {
+        type Value = ();
+        fn expecting(&self, formatter: &mut std::fmt::Formatter) -> std::fmt::Result {
+            formatter.write_str("any value")
+        }
+        fn visit_seq<A: SeqAccess<'de>>(self, mut items: A) -> Result<(), A::Error> {
+            let mut count = 0;
+            while items.next_element::<IgnoredAny>()?.is_some() {
+                count += 1;
+                if count > MAX_BATCH_POINTS {
+                    self.0.set(Some(self.1));
+                    return Err(A::Error::custom("over the point limit"));
+                }
+            }
+            Ok(())
+        }
+        fn visit_map<A: MapAccess<'de>>(self, mut members: A) -> Result<(), A::Error> {
+            while members.next_entry::<IgnoredAny, IgnoredAny>()?.is_some() {}
+            Ok(())
+        }
+        fn visit_unit<E>(self) -> Result<(), E> {
+            Ok(())
+        }
+        fn visit_bool<E>(self, _: bool) -> Result<(), E> {
+            Ok(())
+        }
+        fn visit_i64<E>(self, _: i64) -> Result<(), E> {
+            Ok(())
+        }
+        fn visit_u64<E>(self, _: u64) -> Result<(), E> {
+            Ok(())
+        }
+        fn visit_f64<E>(self, _: f64) -> Result<(), E> {
+            Ok(())
+        }
+        fn visit_str<E>(self, _: &str) -> Result<(), E> {
+            Ok(())
+        }
+    }
+    let over = Over::new(None);
+    let mut deserializer = serde_json::Deserializer::from_slice(bytes);
+    // The reading ends in an error when a list is over the limit; any other error is the
+    // parser's to report.
+    let _ = serde::Deserializer::deserialize_map(&mut deserializer, Lists(&over));
+    over.get()
+        .map(|list| InputError::new(FieldPath::root().key(list), too_many_points()))
+}
+
+/// The message of a list over the point limit.
+fn too_many_points() -> String {
+    format!(
+        "has more than {MAX_BATCH_POINTS} points; at most {MAX_BATCH_POINTS} are accepted in one batch (split the trajectory)"
+    )
+}
+
 /// A list of at most [`MAX_BATCH_POINTS`] items, refused as soon as one more is read: a body
 /// of 600,000 points is not built whole to be refused.
 struct AtMostPoints<T>(Vec<T>);
@@ -111,9 +220,7 @@ impl<'de, T: Deserialize<'de>> Deserialize<'de> for AtMostPoints<T> {
                 let mut list = Vec::with_capacity(expected);
                 while let Some(item) = items.next_element()? {
                     if list.len() == MAX_BATCH_POINTS {
-                        return Err(serde::de::Error::custom(format!(
-                            "has more than {MAX_BATCH_POINTS} points; at most {MAX_BATCH_POINTS} are accepted in one batch (split the trajectory)"
-                        )));
+                        return Err(serde::de::Error::custom(too_many_points()));
                     }
                     list.push(item);
                 }
@@ -747,6 +854,32 @@ mod tests {
             merged.base = None;
             prop_assert_eq!(typed.problem(0), merged.problem(0), "patch {}", patch);
         }
+    }
+
+    /// One point over the limit is refused at its list, by the count of a long body and by
+    /// the parser's own bound alike.
+    #[test]
+    fn a_list_over_the_point_limit_is_refused_at_its_pointer() {
+        let limit = super::MAX_BATCH_POINTS;
+        for (list, item) in [("points", json!({"t": 0})), ("times", json!(0))] {
+            let mut request =
+                json!({"dofs": ["roll"], "vehicles": [], list: vec![item; limit + 1000]});
+            if list == "points" {
+                request.as_object_mut().unwrap().remove("vehicles");
+            }
+            let bytes = request.to_string().into_bytes();
+            let counted = super::count_points(&bytes).expect("over the limit");
+            assert_eq!(counted.path.to_string(), format!("/{list}"));
+            let Err(super::RequestError::Invalid(parsed)) =
+                crate::wire::parse::parse_document::<BatchRequest>(&bytes)
+            else {
+                panic!("refused by the parser");
+            };
+            assert_eq!(parsed[0].path.to_string(), format!("/{list}"), "{parsed:?}");
+            assert_eq!(parsed[0].message, counted.message);
+        }
+        let under = json!({"dofs": ["roll"], "points": vec![json!({"t": 0}); limit]});
+        assert!(super::count_points(under.to_string().as_bytes()).is_none());
     }
 
     #[test]
