@@ -2,7 +2,8 @@
 //! the flight-condition cache and streamed back in order.
 //!
 //! The points are cut into chunks of [`CHUNK_POINTS`]. Each chunk is computed on tokio's
-//! blocking pool (never on an async worker), at most [`chunks_in_flight`] at a time, and
+//! blocking pool (never on an async worker), at most [`chunks_in_flight`] at a time in a
+//! batch and as many across all batches, and
 //! written to the response in order as soon as it and its predecessors are done, in pieces
 //! of about [`PIECE_BYTES`] through a channel of the same bound: memory stays bounded by the
 //! chunks in flight whatever the batch size, and a client that reads slowly slows the
@@ -30,8 +31,8 @@ use mixlogic_core::trajectory::{Continuity, PointState, SummaryBuilder, continui
 use std::collections::{HashMap, VecDeque};
 use std::convert::Infallible;
 use std::fmt::Write as _;
-use std::sync::{Arc, Mutex, PoisonError};
-use tokio::sync::mpsc;
+use std::sync::{Arc, LazyLock, Mutex, PoisonError};
+use tokio::sync::{Semaphore, mpsc};
 use tokio_stream::StreamExt;
 use tokio_stream::wrappers::ReceiverStream;
 
@@ -45,6 +46,12 @@ pub const CHUNK_POINTS: usize = 256;
 pub fn chunks_in_flight() -> usize {
     2 * std::thread::available_parallelism().map_or(2, usize::from)
 }
+
+/// Chunks computed at once across all batches: as many as one batch keeps in flight, so
+/// that concurrent batches share the cores (and the blocking threads, each with its own
+/// allocator pages) instead of adding theirs.
+static COMPUTING: LazyLock<Arc<Semaphore>> =
+    LazyLock::new(|| Arc::new(Semaphore::new(chunks_in_flight())));
 
 /// Bytes a chunk's buffer is first given per point of a whole document: a
 /// `multi_boost_6dof` point (24 outputs, 6 DOFs) takes about 4 kB, so that the buffer is
@@ -117,14 +124,20 @@ async fn write_batch(
             next = range.end;
             let (service, batch, asked) = (service.clone(), Arc::clone(&batch), Arc::clone(&asked));
             let handle = tokio::runtime::Handle::current();
-            in_flight.push_back(tokio::task::spawn_blocking(move || {
-                compute_chunk(&service, &batch, &asked, range, framing, &handle)
+            let computing = Arc::clone(&COMPUTING);
+            in_flight.push_back(tokio::spawn(async move {
+                // The semaphore is never closed.
+                let _permit = computing.acquire_owned().await.ok();
+                tokio::task::spawn_blocking(move || {
+                    compute_chunk(&service, &batch, &asked, range, framing, &handle)
+                })
+                .await
             }));
         }
         let Some(job) = in_flight.pop_front() else {
             break;
         };
-        let Ok(chunk) = job.await else {
+        let Ok(Ok(chunk)) = job.await else {
             tracing::error!("a batch chunk panicked; the batch is cut short");
             return;
         };
