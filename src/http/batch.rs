@@ -4,10 +4,10 @@
 //! The points are cut into chunks of [`CHUNK_POINTS`]. Each chunk is computed on tokio's
 //! blocking pool (never on an async worker), at most [`chunks_in_flight`] at a time in a
 //! batch and as many across all batches, and
-//! written to the response in order as soon as it and its predecessors are done, in pieces
-//! of about [`PIECE_BYTES`] through a channel of the same bound: memory stays bounded by the
-//! chunks in flight whatever the batch size, and a client that reads slowly slows the
-//! computation down rather than piling results up. A chunk writes every point but its first, whose continuity with the
+//! written to the response in order as soon as it and its predecessors are done, through a
+//! channel of the same bound: memory stays bounded by the chunks in flight whatever the
+//! batch size, and a client that reads slowly slows the computation down rather than
+//! piling results up. A chunk writes every point but its first, whose continuity with the
 //! point before (the last of the chunk before) is checked and written in order by the
 //! writer: no point is looked up twice, so no lookup changes another's accounting.
 //!
@@ -71,8 +71,8 @@ struct ChunkOutcome {
     /// before.
     first: Point,
     /// The other points' documents, each with the framing's separator (JSON: a comma
-    /// before the point; NDJSON and CSV: a line break after it), in pieces.
-    written: Vec<Bytes>,
+    /// before the point; NDJSON and CSV: a line break after it).
+    written: Vec<u8>,
     /// Per point after the first: its time, its state and its continuity with the point
     /// before.
     states: Vec<(f64, PointState, Continuity)>,
@@ -163,13 +163,10 @@ async fn write_batch(
         last = Some(chunk_last);
         hits += cache_hits + first.cached.map_or(0, usize::from);
         misses += cache_misses + first.cached.map_or(0, |cached| usize::from(!cached));
-        if sender.send(Bytes::from(head)).await.is_err() {
+        if sender.send(Bytes::from(head)).await.is_err()
+            || sender.send(Bytes::from(written)).await.is_err()
+        {
             return;
-        }
-        for piece in written {
-            if sender.send(piece).await.is_err() {
-                return;
-            }
         }
     }
     let summary = BatchSummaryDocument::new(&summary.finish(), hits, misses);
@@ -210,7 +207,7 @@ fn compute_chunk(
         POINT_BYTES_SELECTED
     };
     let first = point(service, batch, asked, range.start, handle);
-    let mut pieces = Pieces::new(per_point);
+    let mut written = Vec::with_capacity(range.len() * per_point);
     let mut states: Vec<(f64, PointState, Continuity)> = Vec::with_capacity(range.len());
     let (mut cache_hits, mut cache_misses) = (0, 0);
     let dofs = batch.dofs();
@@ -218,14 +215,7 @@ fn compute_chunk(
         let point = point(service, batch, asked, index, handle);
         let before = states.last().map_or(&first.state, |(_, state, _)| state);
         let checks = continuity(before, &point.state, dofs, &batch.continuity);
-        write_point(
-            pieces.buffer(),
-            framing,
-            dofs,
-            &point,
-            Some(before),
-            &checks,
-        );
+        write_point(&mut written, framing, dofs, &point, Some(before), &checks);
         match point.cached {
             Some(true) => cache_hits += 1,
             Some(false) => cache_misses += 1,
@@ -235,53 +225,10 @@ fn compute_chunk(
     }
     ChunkOutcome {
         first,
-        written: pieces.finish(),
+        written,
         states,
         cache_hits,
         cache_misses,
-    }
-}
-
-/// Bytes of one piece of a chunk's written points: the points go out in pieces of about
-/// this size rather than one buffer per chunk, so that their memory is reused from the
-/// allocator's pages instead of being mapped (and zeroed by the kernel) afresh each time.
-const PIECE_BYTES: usize = 64 * 1024;
-
-/// A chunk's written points, in pieces of about [`PIECE_BYTES`].
-struct Pieces {
-    done: Vec<Bytes>,
-    current: Vec<u8>,
-    /// Bytes a point takes, about.
-    per_point: usize,
-}
-
-impl Pieces {
-    fn new(per_point: usize) -> Self {
-        Self {
-            done: Vec::new(),
-            current: Vec::with_capacity(PIECE_BYTES + per_point),
-            per_point,
-        }
-    }
-
-    /// The buffer to write the next point into: the current piece, or a new one when it is
-    /// full.
-    fn buffer(&mut self) -> &mut Vec<u8> {
-        if self.current.len() >= PIECE_BYTES {
-            let full = std::mem::replace(
-                &mut self.current,
-                Vec::with_capacity(PIECE_BYTES + self.per_point),
-            );
-            self.done.push(Bytes::from(full));
-        }
-        &mut self.current
-    }
-
-    fn finish(mut self) -> Vec<Bytes> {
-        if !self.current.is_empty() {
-            self.done.push(Bytes::from(self.current));
-        }
-        self.done
     }
 }
 
