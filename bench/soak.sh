@@ -15,7 +15,7 @@
 # 4. Overload and slowloris (bench/soak_overload.py).
 #
 # Settings (environment): DURATION (60s), THREADS (2), CONNECTIONS (64), CACHE_MAX_BYTES
-# (4 MiB), CACHE_MAX_ENTRIES (200), RSS_BOUND_MB (64), TIMEOUT_MS (request timeout for the
+# (4 MiB), CACHE_MAX_ENTRIES (200), RSS_BOUND_MB (96), TIMEOUT_MS (request timeout for the
 # overload server, 3000), MIXLOGIC_BIN (a binary to run instead of building this tree's
 # release). Installs wrk (Debian package) when missing.
 set -euo pipefail
@@ -26,7 +26,9 @@ THREADS="${THREADS:-2}"
 CONNECTIONS="${CONNECTIONS:-64}"
 CACHE_MAX_BYTES="${CACHE_MAX_BYTES:-4194304}"
 CACHE_MAX_ENTRIES="${CACHE_MAX_ENTRIES:-200}"
-RSS_BOUND_MB="${RSS_BOUND_MB:-64}"
+# With batches in the mix (each answer up to 160 kB, 64 connections) the server's resident
+# memory levels off between 57 and 77 MiB in runs on the 2-core machine; 25 MiB without them.
+RSS_BOUND_MB="${RSS_BOUND_MB:-96}"
 TIMEOUT_MS="${TIMEOUT_MS:-3000}"
 BODY_LIMIT=65536
 export SOAK_DIR="target/soak"

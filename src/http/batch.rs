@@ -53,13 +53,9 @@ pub fn chunks_in_flight() -> usize {
 static COMPUTING: LazyLock<Arc<Semaphore>> =
     LazyLock::new(|| Arc::new(Semaphore::new(chunks_in_flight())));
 
-/// Bytes a chunk's buffer is first given per point of a whole document: a
-/// `multi_boost_6dof` point (24 outputs, 6 DOFs) takes about 4 kB, so that the buffer is
-/// seldom grown.
+/// Bytes the buffer of a chunk's first point is given: a `multi_boost_6dof` point (24
+/// outputs, 6 DOFs) takes about 4 kB.
 const POINT_BYTES: usize = 4608;
-
-/// Bytes a chunk's buffer is first given per point of a selection or of CSV.
-const POINT_BYTES_SELECTED: usize = 2048;
 
 /// For each flight condition this batch asked for, whether its result was in the cache
 /// before the batch first asked: the one answer of `cached` for every point of it.
@@ -201,13 +197,8 @@ fn compute_chunk(
     framing: Framing,
     handle: &tokio::runtime::Handle,
 ) -> ChunkOutcome {
-    let per_point = if framing.fields().is_all() && framing != Framing::Csv {
-        POINT_BYTES
-    } else {
-        POINT_BYTES_SELECTED
-    };
     let first = point(service, batch, asked, range.start, handle);
-    let mut written = Vec::with_capacity(range.len() * per_point);
+    let mut written = Vec::new();
     let mut states: Vec<(f64, PointState, Continuity)> = Vec::with_capacity(range.len());
     let (mut cache_hits, mut cache_misses) = (0, 0);
     let dofs = batch.dofs();
@@ -216,6 +207,12 @@ fn compute_chunk(
         let before = states.last().map_or(&first.state, |(_, state, _)| state);
         let checks = continuity(before, &point.state, dofs, &batch.continuity);
         write_point(&mut written, framing, dofs, &point, Some(before), &checks);
+        if index == range.start + 1 {
+            // The chunk's other points take about as much as this one: one buffer of that
+            // size, rather than a guess that is too small (and grows by copying) or too
+            // large.
+            written.reserve(written.len() * (range.end - index));
+        }
         match point.cached {
             Some(true) => cache_hits += 1,
             Some(false) => cache_misses += 1,

@@ -62,16 +62,25 @@ async fn read_json(request: Request, limit: usize) -> Result<Bytes, AppError> {
     Ok(body)
 }
 
-/// A batch request read within the batch body limit, parsed and checked on the blocking
-/// pool (a batch body can be tens of megabytes).
+/// A batch request read within the batch body limit, parsed and checked: on the blocking
+/// pool when it is long (a batch body can be tens of megabytes), inline when it is short
+/// enough to take no longer than a single request (a blocking thread each would hold its
+/// stack and allocator pages for nothing).
 #[derive(Debug)]
 pub struct CheckedBatch(pub Batch);
+
+/// Batch bodies up to this size are parsed inline on the async worker: tens of
+/// microseconds, as a single request is.
+const INLINE_BATCH_BYTES: usize = 64 * 1024;
 
 impl FromRequest<AppState> for CheckedBatch {
     type Rejection = AppError;
 
     async fn from_request(request: Request, state: &AppState) -> Result<Self, AppError> {
         let body = read_json(request, state.batch_body_limit_bytes).await?;
+        if body.len() <= INLINE_BATCH_BYTES {
+            return Ok(Self(parse_batch(&body)?));
+        }
         let checked = tokio::task::spawn_blocking(move || parse_batch(&body))
             .await
             .map_err(|error| AppError::Internal(format!("batch parsing: {error}")))?;
