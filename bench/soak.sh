@@ -4,7 +4,8 @@
 # 1. Records the answer of every request of the mix sent alone, to a separate server
 #    (bench/soak_prepare.py), so that the soak starts cold.
 # 2. Soak: DURATION at saturation (wrk, THREADS threads, CONNECTIONS connections) with valid
-#    requests (every fixture, vehicle mass varied, a small cache so most are misses) and
+#    requests (every fixture, vehicle mass varied, a small cache so most are misses),
+#    trajectory batches (2 % of requests, 50 points each, `?fields=matrix`) and
 #    faulty ones (malformed, not JSON, wrong type, unknown field, rule, rank deficient,
 #    oversize, wrong content type); bench/soak.lua compares every answer with the one its
 #    request got alone. VmRSS is sampled every second.
@@ -14,8 +15,9 @@
 # 4. Overload and slowloris (bench/soak_overload.py).
 #
 # Settings (environment): DURATION (60s), THREADS (2), CONNECTIONS (64), CACHE_MAX_BYTES
-# (4 MiB), CACHE_MAX_ENTRIES (200), RSS_BOUND_MB (64), TIMEOUT_MS (request timeout for the
-# overload server, 3000). Installs wrk (Debian package) when missing.
+# (4 MiB), CACHE_MAX_ENTRIES (200), RSS_BOUND_MB (96), TIMEOUT_MS (request timeout for the
+# overload server, 3000), MIXLOGIC_BIN (a binary to run instead of building this tree's
+# release). Installs wrk (Debian package) when missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -24,7 +26,9 @@ THREADS="${THREADS:-2}"
 CONNECTIONS="${CONNECTIONS:-64}"
 CACHE_MAX_BYTES="${CACHE_MAX_BYTES:-4194304}"
 CACHE_MAX_ENTRIES="${CACHE_MAX_ENTRIES:-200}"
-RSS_BOUND_MB="${RSS_BOUND_MB:-64}"
+# With batches in the mix (each answer up to 160 kB, 64 connections) the server's resident
+# memory levels off between 57 and 77 MiB in runs on the 2-core machine; 25 MiB without them.
+RSS_BOUND_MB="${RSS_BOUND_MB:-96}"
 TIMEOUT_MS="${TIMEOUT_MS:-3000}"
 BODY_LIMIT=65536
 export SOAK_DIR="target/soak"
@@ -37,9 +41,12 @@ if ! command -v wrk >/dev/null; then
     echo "== installing wrk"
     apt-get update -qq && apt-get install -y -qq wrk >/dev/null
 fi
-echo "== cargo build --release --locked"
-cargo build --release --locked --quiet
-BIN="${CARGO_TARGET_DIR:-target}/release/mixlogic"
+BIN="${MIXLOGIC_BIN:-}"
+if [ -z "${BIN}" ]; then
+    echo "== cargo build --release --locked"
+    cargo build --release --locked --quiet
+    BIN="${CARGO_TARGET_DIR:-target}/release/mixlogic"
+fi
 
 free_port() {
     python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'

@@ -233,11 +233,33 @@ fn cases() -> Vec<Case> {
             "/vehicle/inertia/ixx",
             "below the smallest accepted positive value",
         ),
+        // A thrust of 0 is an engine that is off; a negative one is refused on any engine.
         case(
             "shuttle_ascent_3rot",
-            vec![Set("/vehicle/engines/2/thrust", json!(0.0))],
+            vec![Set("/vehicle/engines/2/thrust", json!(-1.0))],
             "/vehicle/engines/2/thrust",
-            "must be > 0 on an engine that gimbals or throttles",
+            "must be >= 0, got -1",
+        ),
+        case(
+            "shuttle_ascent_3rot",
+            vec![Set("/vehicle/engines/0/thrust", json!(-1.0))],
+            "/vehicle/engines/0/thrust",
+            "must be >= 0, got -1",
+        ),
+        case(
+            "rocket_plane_surfaces",
+            vec![Set("/vehicle/aero/moment_reference", json!([1.0, 2.0]))],
+            "/vehicle/aero/moment_reference",
+            "invalid length 2",
+        ),
+        case(
+            "rocket_plane_surfaces",
+            vec![Set(
+                "/vehicle/aero/moment_reference",
+                json!([1.0, 2.0, 1e300]),
+            )],
+            "/vehicle/aero/moment_reference/2",
+            "beyond",
         ),
         case(
             "shuttle_ascent_3rot",
@@ -376,6 +398,13 @@ fn every_faulty_request_names_its_field_and_its_fault() {
         }
     }
     assert!(missed.is_empty(), "{}", missed.join("\n"));
+}
+
+#[test]
+fn an_engine_at_zero_thrust_is_accepted_as_off() {
+    let mut request = fixture("shuttle_ascent_3rot");
+    request["vehicle"]["engines"][2]["thrust"] = json!(0.0);
+    assert!(parse(&request).is_ok(), "an engine at zero thrust is off");
 }
 
 #[test]

@@ -9,7 +9,7 @@ use common::{fixture_bytes, fixture_names};
 use mixlogic::wire::parse::parse_problem;
 use mixlogic::wire::request::MixingRequest;
 use mixlogic_core::compute;
-use mixlogic_core::format::TextFormat;
+use mixlogic_core::format::{Heading, TextFormat};
 
 #[test]
 fn every_fixture_renders_as_its_golden_files() {
@@ -22,12 +22,16 @@ fn every_fixture_renders_as_its_golden_files() {
             let problem = parse_problem::<MixingRequest>(&fixture_bytes(&name))
                 .unwrap_or_else(|error| panic!("{name}: {error}"));
             let report = compute(&problem).unwrap_or_else(|error| panic!("{name}: {error}"));
+            let heading = Heading::of(&problem);
             for (format, extension) in [
                 (TextFormat::Csv, "csv"),
                 (TextFormat::Matlab, "matlab"),
                 (TextFormat::Flixan, "flixan"),
             ] {
-                insta::assert_snapshot!(format!("{name}.{extension}"), format.render(&report));
+                insta::assert_snapshot!(
+                    format!("{name}.{extension}"),
+                    format.render(&report, &heading)
+                );
             }
         }
     });

@@ -44,12 +44,10 @@ pub enum AppError {
     /// 405: the route exists, the method does not.
     #[error("this route does not answer this method; see the Allow header")]
     MethodNotAllowed,
-    /// 406: none of the `Accept`ed media types can be produced.
-    #[error(
-        "the result is available as application/json, text/csv, text/x-matlab or text/plain \
-         (Flixan listing)"
-    )]
-    NotAcceptable,
+    /// 406: none of the `Accept`ed media types can be produced; `media_types` are those
+    /// that can.
+    #[error("the answer is available as {media_types}")]
+    NotAcceptable { media_types: &'static str },
     /// 408: the request took longer than the request timeout.
     #[error("the request was not complete within the request timeout")]
     Timeout,
@@ -147,7 +145,7 @@ impl AppError {
             AppError::BodyUnreadable => ProblemKind::BodyUnreadable,
             AppError::NotFound(_) => ProblemKind::NotFound,
             AppError::MethodNotAllowed => ProblemKind::MethodNotAllowed,
-            AppError::NotAcceptable => ProblemKind::NotAcceptable,
+            AppError::NotAcceptable { .. } => ProblemKind::NotAcceptable,
             AppError::Timeout => ProblemKind::Timeout,
             AppError::PreconditionFailed => ProblemKind::PreconditionFailed,
             AppError::PayloadTooLarge { .. } => ProblemKind::PayloadTooLarge,
@@ -265,7 +263,7 @@ mod tests {
             AppError::BodyUnreadable,
             AppError::NotFound(String::new()),
             AppError::MethodNotAllowed,
-            AppError::NotAcceptable,
+            AppError::NotAcceptable { media_types: "" },
             AppError::Timeout,
             AppError::PreconditionFailed,
             AppError::PayloadTooLarge { limit: 1 },

@@ -6,7 +6,8 @@ use super::batch;
 use super::coding::Coding;
 use super::error::AppError;
 use super::extract::{
-    Checked, CheckedBatch, Framing, IfNoneMatch, JsonBody, KeyPath, Representation,
+    Checked, CheckedBatch, Framing, IfNoneMatch, JsonBody, KeyPath, NoQuery, PointFields,
+    Representation,
 };
 use crate::wire::batch::BatchRequest;
 use crate::wire::request::{
@@ -26,19 +27,21 @@ use mixlogic_core::format::TextFormat;
 /// Computes the mixing logic Kmix of a vehicle for the requested directions.
 ///
 /// The result is cached by flight condition: the same validated request (whatever its key
-/// order, spelling of numbers or omitted defaults) gets the same `cache_key`, and is
-/// computed once however many clients ask at the same time.
+/// order, spelling of numbers, omitted defaults, name or titles) gets the same `cache_key`,
+/// and is computed once however many clients ask at the same time; the answer carries the
+/// request's own `name` and `title`. `?fields=` selects the members of the result.
 ///
 /// This operation answers JSON. Each text rendering is an operation of its own
 /// (`/v1/mixing/csv`, `/v1/mixing/matlab`, `/v1/mixing/flixan`): a client generator gives
 /// an operation one decoder, so one representation per operation is what lets every
-/// generated client read every answer into its declared type. For curl, `?format=` and
-/// `Accept` still choose a text rendering here.
+/// generated client read every answer into its declared type. For curl, `?format=` (`json`,
+/// `csv`, `matlab`, `flixan`) and `Accept` still choose a text rendering here. Unknown
+/// query parameters and values are refused (400).
 #[utoipa::path(
     post,
     path = "/v1/mixing",
     tag = "mixing",
-    params(IfNoneMatchParam),
+    params(ResultFieldsParam, IfNoneMatchParam),
     request_body(content = MixingRequest, content_type = "application/json",
                  description = "The v1 mixing request."),
     responses(
@@ -47,8 +50,8 @@ use mixlogic_core::format::TextFormat;
              ("ETag" = String, description = "The `cache_key`, quoted (`-gzip` appended inside the quotes for a gzip body)."),
              ("X-Cache" = String, description = "`hit` when the result came from the cache, `miss` when it was computed for this request."),
          )),
-        (status = 400, description = "The body is not JSON, or the query string is faulty.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 406, description = "No acceptable representation.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 400, description = "The body is not JSON, or the query string is faulty (an unknown parameter, format or member of `fields`).", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 406, description = "None of JSON, CSV, MATLAB or the Flixan listing is acceptable.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 412, description = "`If-None-Match` names this result: a POST is not answered 304 (RFC 9110 section 13.1.2).", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 413, description = "The body, as sent or decompressed, exceeds the body limit.", body = ProblemDocument, content_type = "application/problem+json"),
@@ -76,7 +79,8 @@ macro_rules! text_operations {
         #[doc = concat!("Computes the mixing logic as ", $what, " (`", $media, "`).")]
         ///
         /// The same computation and cache as `POST /v1/mixing`, answered in this one
-        /// representation, so that a generated client decodes it as text.
+        /// representation, so that a generated client decodes it as text. It takes no query
+        /// parameter.
         #[utoipa::path(
             post,
             path = concat!("/v1/mixing/", $name),
@@ -91,7 +95,7 @@ macro_rules! text_operations {
                      ("ETag" = String, description = $etag),
                      ("X-Cache" = String, description = "`hit` or `miss`."),
                  )),
-                (status = 400, description = "The body is not JSON.", body = ProblemDocument, content_type = "application/problem+json"),
+                (status = 400, description = "The body is not JSON, or the request has a query string.", body = ProblemDocument, content_type = "application/problem+json"),
                 (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
                 (status = 412, description = "`If-None-Match` names this result (RFC 9110 section 13.1.2).", body = ProblemDocument, content_type = "application/problem+json"),
                 (status = 413, description = "The body, as sent or decompressed, exceeds the body limit.", body = ProblemDocument, content_type = "application/problem+json"),
@@ -102,6 +106,7 @@ macro_rules! text_operations {
         )]
         pub async fn $post(
             State(state): State<AppState>,
+            _: NoQuery,
             coding: Coding,
             if_none_match: IfNoneMatch,
             JsonBody(body): JsonBody,
@@ -127,6 +132,7 @@ macro_rules! text_operations {
                  )),
                 (status = 304, description = "The result named by `If-None-Match` is unchanged: no content.",
                  headers(("ETag" = String, description = "The result's entity tag."))),
+                (status = 400, description = "The request has a query string.", body = ProblemDocument, content_type = "application/problem+json"),
                 (status = 404, description = "No result is cached under this key (or no longer).", body = ProblemDocument, content_type = "application/problem+json"),
                 (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
                 (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
@@ -135,6 +141,7 @@ macro_rules! text_operations {
         pub async fn $get(
             State(state): State<AppState>,
             KeyPath(key): KeyPath,
+            _: NoQuery,
             coding: Coding,
             if_none_match: IfNoneMatch,
         ) -> Result<Response, AppError> {
@@ -174,13 +181,14 @@ text_operations!(
     "The `cache_key` and `-flixan`, quoted (and `-gzip` for a gzip body)."
 );
 
-/// Fetches a cached result again by its `cache_key`, as JSON; the text renderings are at
-/// `/v1/mixing/{cache_key}/csv`, `/matlab` and `/flixan`.
+/// Fetches a cached result again by its `cache_key`, as JSON, under the name and title of
+/// the request that computed it; the text renderings are at `/v1/mixing/{cache_key}/csv`,
+/// `/matlab` and `/flixan`. `?fields=` selects the members of the result.
 #[utoipa::path(
     get,
     path = "/v1/mixing/{cache_key}",
     tag = "mixing",
-    params(CacheKeyParam, IfNoneMatchParam),
+    params(CacheKeyParam, ResultFieldsParam, IfNoneMatchParam),
     responses(
         (status = 200, description = "The cached result.", body = MixingResponse,
          headers(
@@ -189,9 +197,9 @@ text_operations!(
          )),
         (status = 304, description = "The result named by `If-None-Match` is unchanged: no content.",
          headers(("ETag" = String, description = "The result's entity tag."))),
-        (status = 400, description = "The query string is faulty.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 400, description = "The query string is faulty (an unknown parameter, format or member of `fields`).", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 404, description = "No result is cached under this key (or no longer).", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 406, description = "No acceptable representation.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 406, description = "None of JSON, CSV, MATLAB or the Flixan listing is acceptable.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
@@ -216,6 +224,30 @@ pub struct CacheKeyParam {
     /// The `cache_key` of an earlier result: 64 lowercase hex digits.
     #[param(pattern = "^[0-9a-f]{64}$")]
     pub cache_key: String,
+}
+
+/// The `fields` query parameter of a result.
+#[derive(Debug, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
+pub struct ResultFieldsParam {
+    /// Comma-separated top-level members of the JSON result to send, e.g.
+    /// `matrix,diagnostics` (`cache_key` is always sent): name, title, dofs, inputs, outputs,
+    /// matrix, normalized_matrix, effectiveness, diagnostics, warnings, saturation,
+    /// reconfiguration, cached. An unknown member is a 400 naming it.
+    #[param(pattern = "^[a-z_]+(,[a-z_]+)*$")]
+    pub fields: Option<String>,
+}
+
+/// The `fields` query parameter of a batch.
+#[derive(Debug, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
+pub struct PointFieldsParam {
+    /// Comma-separated members of each point to send, e.g. `matrix,diagnostics` (`t` and
+    /// `cache_key` always, `error` on a refused point): t, cache_key, cached, dofs, outputs,
+    /// matrix, diagnostics, warnings, continuity, error. An unknown member is a 400 naming
+    /// it.
+    #[param(pattern = "^[a-z_]+(,[a-z_]+)*$")]
+    pub fields: Option<String>,
 }
 
 /// The `If-None-Match` request header.
@@ -316,30 +348,38 @@ pub async fn post_failures(
 
 /// Computes the mixing logic at every point of a trajectory, in one request.
 ///
-/// The points are RFC 7386 merge patches of a base vehicle (`points`) or full vehicles
-/// (`vehicles`). Each goes through the same flight-condition cache as a single request, in
-/// parallel across cores; the answer comes in request order, streamed as one JSON document
-/// (`POST /v1/mixing/batch/ndjson` streams one line per point instead). A refused point
-/// carries its problem (pointers inside that point) and spares the others. Each point after
-/// the first carries its continuity with the one before; the summary gives per DOF the
-/// least authority over the trajectory and the worst conditioning.
+/// The points are RFC 7386 merge patches of a base vehicle (`points`, each with its own
+/// `failures` if it states them) or full vehicles (`vehicles`), in strictly increasing
+/// time. Each goes through the same flight-condition cache as a single request, in parallel
+/// across cores; the answer comes in request order, streamed as one JSON document
+/// (`POST /v1/mixing/batch/ndjson` streams one line per point instead, and
+/// `POST /v1/mixing/batch/csv` one row per point and output). Memory stays bounded whatever
+/// the batch size. `?fields=` selects the members of each point (`t` and `cache_key` always
+/// stay, `error` always appears on a refused point). A refused point carries its problem
+/// (pointers inside that point) and spares the others. Each point after the first carries
+/// its continuity with the one before; the summary gives per DOF the least authority over
+/// the trajectory, the worst conditioning, the points flagged per kind and the cache
+/// accounting (hits + misses + refused = points). At most 100,000 points: a longer body is
+/// refused before its points are built.
 ///
-/// For curl, `Accept: application/x-ndjson` still selects the lines here; generated clients
-/// use the NDJSON operation, since a generator gives an operation one decoder.
+/// For curl, `?format=` (`json`, `ndjson`, `csv`) and `Accept` still select the lines or
+/// the table here; generated clients use the NDJSON and CSV operations, since a generator
+/// gives an operation one decoder. Unknown query parameters and values are refused (400).
 #[utoipa::path(
     post,
     path = "/v1/mixing/batch",
     tag = "mixing",
+    params(PointFieldsParam),
     request_body(content = BatchRequest, content_type = "application/json",
                  description = "A base request and its trajectory."),
     responses(
         (status = 200, description = "One result per point, in order, and a summary.", body = BatchResponse),
-        (status = 400, description = "The body is not JSON, or the query string is faulty.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 406, description = "Neither JSON nor NDJSON is acceptable.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 400, description = "The body is not JSON, or the query string is faulty (an unknown parameter, format or member of `fields`).", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 406, description = "None of JSON, NDJSON or CSV is acceptable.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 413, description = "The body, as sent or decompressed, exceeds the batch body limit.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 415, description = "The body is not declared `application/json`, or its content coding is neither gzip nor identity.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 422, description = "The batch breaks the schema or its own rules (a single faulty point does not: it is answered in place).", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 422, description = "The batch breaks the schema or its own rules: more than 100,000 points, times not strictly increasing (a single faulty point does not: it is answered in place).", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]
@@ -354,19 +394,52 @@ pub async fn post_batch(
 /// Computes the mixing logic at every point of a trajectory, streamed as NDJSON.
 ///
 /// The same batch as `POST /v1/mixing/batch`, one JSON document per line: each point in
-/// order (a `PointDocument`), then one `BatchSummaryLine`.
+/// order (a `PointDocument`, the members `?fields=` selects), then one `BatchSummaryLine`.
 /// Memory stays bounded whatever the batch size. The body is declared a string: a client
 /// reads it as text and parses each line into those schemas.
 #[utoipa::path(
     post,
     path = "/v1/mixing/batch/ndjson",
     tag = "mixing",
+    params(PointFieldsParam),
     request_body(content = BatchRequest, content_type = "application/json",
                  description = "A base request and its trajectory."),
     responses(
         (status = 200, description = "One `PointDocument` per line, in order, then a `BatchSummaryLine`.",
          body = String, content_type = "application/x-ndjson"),
-        (status = 400, description = "The body is not JSON.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 400, description = "The body is not JSON, or the query string is faulty (an unknown parameter or member of `fields`).", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 413, description = "The body, as sent or decompressed, exceeds the batch body limit.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 415, description = "The body is not declared `application/json`, or its content coding is neither gzip nor identity.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 422, description = "The batch breaks the schema or its own rules: more than 100,000 points, times not strictly increasing (a single faulty point does not: it is answered in place).", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
+    ),
+)]
+pub async fn post_batch_ndjson(
+    State(state): State<AppState>,
+    PointFields(fields): PointFields,
+    CheckedBatch(batch): CheckedBatch,
+) -> Response {
+    batch::respond(state.service.clone(), batch, Framing::NdJson(fields))
+}
+
+/// Computes the mixing logic at every point of a trajectory, as a CSV table.
+///
+/// The same batch as `POST /v1/mixing/batch`, one row per point and output:
+/// `t,output,<dofs>,error`, the DOF columns in canonical order. A refused point is one row
+/// with empty output and gains and its problem (status, title, detail, each fault at its
+/// pointer) in `error`. The table carries the matrices only: no continuity and no summary.
+/// It takes no query parameter.
+#[utoipa::path(
+    post,
+    path = "/v1/mixing/batch/csv",
+    tag = "mixing",
+    request_body(content = BatchRequest, content_type = "application/json",
+                 description = "A base request and its trajectory."),
+    responses(
+        (status = 200, description = "One row per point and output, in order.",
+         body = String, content_type = "text/csv"),
+        (status = 400, description = "The body is not JSON, or the request has a query string.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 413, description = "The body, as sent or decompressed, exceeds the batch body limit.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 415, description = "The body is not declared `application/json`, or its content coding is neither gzip nor identity.", body = ProblemDocument, content_type = "application/problem+json"),
@@ -374,11 +447,12 @@ pub async fn post_batch(
         (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]
-pub async fn post_batch_ndjson(
+pub async fn post_batch_csv(
     State(state): State<AppState>,
+    _: NoQuery,
     CheckedBatch(batch): CheckedBatch,
 ) -> Response {
-    batch::respond(state.service.clone(), batch, Framing::NdJson)
+    batch::respond(state.service.clone(), batch, Framing::Csv)
 }
 
 /// Liveness: the process answers.

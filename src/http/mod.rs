@@ -78,7 +78,6 @@ pub struct AppState {
                        an operation of its own, so that every generated client decodes every \
                        answer into its declared type."
     ),
-    components(schemas(extract::FormatName)),
     tags(
         (name = "mixing", description = "Mixing-logic matrices and saturation checks."),
         (name = "allocation", description = "Constrained allocation inside every limit, attainable accelerations and failure what-ifs."),
@@ -103,6 +102,7 @@ fn api() -> (Router<AppState>, Router<AppState>, utoipa::openapi::OpenApi) {
         .routes(routes!(handlers::post_saturation))
         .routes(routes!(handlers::post_batch))
         .routes(routes!(handlers::post_batch_ndjson))
+        .routes(routes!(handlers::post_batch_csv))
         .routes(routes!(handlers::post_failures))
         .routes(routes!(handlers::post_allocate))
         .split_for_parts();

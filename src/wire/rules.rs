@@ -128,6 +128,11 @@ fn rules() -> Vec<(&'static str, String, Value)> {
         ("AeroDocument", "/properties/reference_area".to_string(), positive()),
         ("AeroDocument", "/properties/chord".to_string(), positive()),
         ("AeroDocument", "/properties/span".to_string(), positive()),
+        (
+            "AeroDocument",
+            "/properties/moment_reference/items".to_string(),
+            magnitude(),
+        ),
         ("EngineDocument", "/properties/name".to_string(), name()),
         ("EngineDocument", "/properties/thrust".to_string(), non_negative()),
         ("EngineDocument", "/properties/position/items".to_string(), magnitude()),
@@ -140,18 +145,6 @@ fn rules() -> Vec<(&'static str, String, Value)> {
             "EngineDocument",
             "/properties/azimuth_deg".to_string(),
             json!({"minimum": -MAX_MOUNTING_ANGLE_DEG, "maximum": MAX_MOUNTING_ANGLE_DEG}),
-        ),
-        // An engine that gimbals or throttles has thrust.
-        (
-            "EngineDocument",
-            "".to_string(),
-            json!({
-                "if": {"anyOf": [
-                    {"required": ["gimbal"], "properties": {"gimbal": {"type": "object"}}},
-                    {"required": ["throttle"], "properties": {"throttle": {"type": "object"}}},
-                ]},
-                "then": {"properties": {"thrust": {"exclusiveMinimum": 0.0}}},
-            }),
         ),
         // A single gimbal's components may be negative (signs give the axis); a double
         // gimbal's are its limits, each > 0.

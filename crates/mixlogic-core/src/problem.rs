@@ -3,15 +3,16 @@
 
 use crate::allocation::Reconfiguration;
 use crate::allocation::allocator::reconfigure;
-use crate::allocation::failures::{FailureSpec, Failures};
+use crate::allocation::failures::{FailureSpec, Failures, OutputState};
 use crate::allocation::weights::{Weights, WeightsSpec};
 use crate::dof::{Dof, DofSet};
+use crate::effectiveness::{Effectiveness, EffectorRef};
 use crate::input_error::{Faults, FieldPath, InputErrors};
 use crate::mixing::{Mixing, MixingError, MixingOptions};
 use crate::plant::{GivenEffectiveness, GivenEffectivenessSpec, Plant};
 use crate::saturation::SaturationCheck;
 use crate::tolerances::{MAX_RANK_TOLERANCE, MIN_CONDITION_WARNING};
-use crate::vehicle::{Vehicle, VehicleSpec};
+use crate::vehicle::{EngineSpec, Vehicle, VehicleSpec};
 
 /// Numerical settings as requested, `None` meaning the default.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -80,6 +81,10 @@ impl MixingProblem {
             .as_ref()
             .map(|vehicle| vehicle.title.clone())
             .unwrap_or_default();
+        let engine_off = spec
+            .vehicle
+            .as_ref()
+            .is_some_and(|vehicle| vehicle.engines.iter().any(EngineSpec::is_off));
         let vehicle = match (spec.vehicle, spec.effectiveness) {
             (Some(vehicle), None) => faults
                 .take(&root.clone().key("vehicle"), Vehicle::new(vehicle))
@@ -152,13 +157,17 @@ impl MixingProblem {
         });
         let adjusted = !spec.failures.is_empty()
             || !spec.weights.effector_weights.is_empty()
-            || !spec.weights.dof_weights.is_empty();
+            || !spec.weights.dof_weights.is_empty()
+            || engine_off;
         let adjustments = match (&dofs, &vehicle) {
-            (Some(dofs), Some(vehicle)) if adjusted => {
-                let effectiveness = vehicle.effectiveness(*dofs);
-                let failures = faults.take(&root, Failures::new(&effectiveness, &spec.failures));
+            (Some(dofs), Some(plant)) if adjusted => {
+                let effectiveness = plant.effectiveness(*dofs);
+                let failures = faults
+                    .take(&root, Failures::new(&effectiveness, &spec.failures))
+                    .map(|failures| with_engines_off(failures, plant, &effectiveness));
                 let weights = faults.take(&root, Weights::new(&effectiveness, &spec.weights));
-                // Nothing failed and every weight 1 is the plain problem: same result, same key.
+                // Nothing failed or off and every weight 1 is the plain problem: same result,
+                // same key.
                 failures
                     .zip(weights)
                     .filter(|(failures, weights)| {
@@ -212,6 +221,42 @@ fn check_options(faults: &mut Faults, spec: OptionsSpec) -> MixingOptions {
     options
 }
 
+/// `failures` with every output of an engine that is off (zero thrust) held off as well: its
+/// rows stay in place as exact zeros and the others are solved without it (eq. 6.7 in
+/// docs/method.md). An engine off is off whatever failure the request states for it.
+fn with_engines_off(
+    mut failures: Failures,
+    plant: &Plant,
+    effectiveness: &Effectiveness,
+) -> Failures {
+    for (state, off) in failures
+        .states
+        .iter_mut()
+        .zip(engines_off(plant, effectiveness))
+    {
+        if off {
+            *state = OutputState::Off;
+        }
+    }
+    failures
+}
+
+/// Per output of `effectiveness`, whether its engine is off (zero thrust); never for a
+/// stated effectiveness matrix.
+fn engines_off<'a>(
+    plant: &'a Plant,
+    effectiveness: &'a Effectiveness,
+) -> impl Iterator<Item = bool> + 'a {
+    let vehicle = plant.vehicle();
+    effectiveness
+        .outputs
+        .iter()
+        .map(move |output| match (vehicle, output.effector) {
+            (Some(vehicle), EffectorRef::Engine(index)) => vehicle.engine_is_off(index),
+            _ => false,
+        })
+}
+
 /// The pseudo-inverse reconfigured for failures and weights, with the weights.
 #[derive(Debug, Clone)]
 pub struct Reconfigured {
@@ -219,11 +264,11 @@ pub struct Reconfigured {
     pub weights: Weights,
 }
 
-/// Everything computed for one request.
+/// Everything computed for one flight condition. The matrix's name and title are the
+/// request's ([`MixingProblem::name`], [`MixingProblem::title`]), not the report's: the same
+/// flight condition asked under another name has the same report.
 #[derive(Debug, Clone)]
 pub struct MixingReport {
-    pub name: String,
-    pub title: String,
     /// Kmix and its diagnostics; with failures or weights, the reconfigured ones (the rows of
     /// failed outputs exactly 0).
     pub mixing: Mixing,
@@ -233,6 +278,9 @@ pub struct MixingReport {
     pub saturation: Vec<SaturationCheck>,
     /// Warnings about the vehicle and the matrix.
     pub warnings: Vec<String>,
+    /// Per output, whether its engine is off at this flight condition (zero thrust): its
+    /// rows are exact zeros. Empty when no engine is off.
+    pub off: Vec<bool>,
 }
 
 /// Computes the mixing logic of `problem`: A (eq. 6.3), Kmix (eq. 6.4) reconfigured for its
@@ -271,22 +319,34 @@ pub fn compute(problem: &MixingProblem) -> Result<MixingReport, MixingError> {
     let mut warnings: Vec<String> = engines
         .iter()
         .enumerate()
-        .filter(|(_, engine)| engine.gimbal.is_none() && engine.throttle_max_fraction.is_none())
-        .map(|(index, engine)| {
-            format!(
-                "engine {} `{}` has neither gimbal nor throttle: it produces no output",
-                index + 1,
-                engine.name
-            )
+        .filter_map(|(index, engine)| {
+            let number = index + 1;
+            let name = &engine.name;
+            if engine.is_off() {
+                Some(format!(
+                    "engine {number} `{name}` is off (thrust 0) at this flight condition: its rows are exact zeros and the other effectors are solved without it"
+                ))
+            } else if engine.gimbal.is_none() && engine.throttle_max_fraction.is_none() {
+                Some(format!(
+                    "engine {number} `{name}` has neither gimbal nor throttle: it produces no output"
+                ))
+            } else {
+                None
+            }
         })
         .collect();
-    warnings.extend(mixing.warnings(&problem.options));
+    let off: Vec<bool> = if reconfiguration.is_some() {
+        engines_off(&problem.plant, &mixing.effectiveness).collect()
+    } else {
+        Vec::new()
+    };
+    let off = if off.contains(&true) { off } else { Vec::new() };
+    warnings.extend(mixing.warnings_except(&problem.options, &off));
     Ok(MixingReport {
-        name: problem.name.clone(),
-        title: problem.title.clone(),
         mixing,
         reconfiguration,
         saturation,
         warnings,
+        off,
     })
 }

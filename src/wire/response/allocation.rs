@@ -216,7 +216,7 @@ impl AllocateResponse {
         Self {
             method: report.method.name(),
             dofs: mixing.dofs().iter().map(Dof::name).collect(),
-            outputs: OutputDocument::all(&mixing, Some(reconfiguration)),
+            outputs: OutputDocument::all(&mixing, Some(reconfiguration), &[]),
             results: report
                 .allocations
                 .iter()
@@ -227,7 +227,7 @@ impl AllocateResponse {
                 .as_ref()
                 .map(|attainable| AttainableSetDocument::new(mixing.dofs(), attainable)),
             reconfiguration: reconfigured.then(|| {
-                ReconfigurationDocument::new(&mixing, reconfiguration, allocator.weights())
+                ReconfigurationDocument::new(&mixing, reconfiguration, allocator.weights(), &[])
             }),
         }
     }
