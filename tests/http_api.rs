@@ -290,7 +290,15 @@ async fn a_miss_then_a_hit_under_the_same_key() {
     let first = json_of(first).await;
     assert_eq!(first["cached"], false);
     let key = first["cache_key"].as_str().expect("key").to_string();
-    assert_eq!(etag, format!("\"{key}\""));
+    // The key and eight hex digits of the heading.
+    let heading_tag = etag
+        .strip_prefix(&format!("\"{key}-"))
+        .and_then(|rest| rest.strip_suffix('"'))
+        .unwrap_or_else(|| panic!("{etag}"));
+    assert!(
+        heading_tag.len() == 8 && heading_tag.chars().all(|c| c.is_ascii_hexdigit()),
+        "{etag}"
+    );
 
     let second = server
         .post_json("/v1/mixing", fixture("multi_boost_6dof"))
@@ -375,7 +383,17 @@ async fn if_none_match_answers_304_on_get_and_412_on_post() {
         .as_str()
         .expect("key")
         .to_string();
-    let csv_etag = format!("\"{key}-csv\"");
+    let csv_etag = header(
+        &server
+            .post_json("/v1/mixing/csv", fixture("multi_boost_6dof"))
+            .await,
+        "etag",
+    );
+    assert_eq!(
+        csv_etag,
+        format!("{}-csv\"", etag.trim_end_matches('"')),
+        "a text rendering's tag is the JSON document's and its format"
+    );
     let cases = [
         // (method, path, If-None-Match, status)
         (
@@ -1115,7 +1133,11 @@ async fn gzip_and_identity_answers_have_their_own_entity_tags() {
     let gzipped = get("gzip", None).await.expect("sent");
     assert_eq!(header(&gzipped, "content-encoding"), "gzip");
     let gzip_tag = header(&gzipped, "etag");
-    assert_eq!(gzip_tag, format!("\"{key}-gzip\""));
+    assert_eq!(
+        gzip_tag,
+        format!("{}-gzip\"", identity.trim_end_matches('"'))
+    );
+    assert!(gzip_tag.starts_with(&format!("\"{key}-")), "{gzip_tag}");
     assert_ne!(gzip_tag, identity);
     let cases = [
         // (Accept-Encoding, If-None-Match, status, ETag)

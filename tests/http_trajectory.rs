@@ -245,10 +245,13 @@ async fn two_titles_one_key() {
     second["vehicle"]["title"] = json!("Another vehicle title");
     let a = post(&server, "/v1/mixing", &first).await;
     assert_eq!(header(&a, "x-cache"), "miss");
+    let a_tag = header(&a, "etag");
     let a = json_of(a).await;
     for round in 0..3 {
         let b = post(&server, "/v1/mixing", &second).await;
         assert_eq!(header(&b, "x-cache"), "hit", "round {round}");
+        // The bodies differ in their heading, so their strong tags differ too.
+        assert_ne!(header(&b, "etag"), a_tag, "round {round}");
         let b = json_of(b).await;
         assert_eq!(a["cache_key"], b["cache_key"]);
         assert_eq!((&b["name"], &b["title"]), (&json!("KB"), &json!("Title B")));

@@ -47,7 +47,7 @@ use mixlogic_core::format::TextFormat;
     responses(
         (status = 200, description = "The mixing logic.", body = MixingResponse,
          headers(
-             ("ETag" = String, description = "The `cache_key`, quoted (`-gzip` appended inside the quotes for a gzip body)."),
+             ("ETag" = String, description = "The `cache_key`, `-` and eight hex digits of a hash of the answer's name and title, and `-fields-` with the members of a selection, quoted (`-gzip` appended inside the quotes for a gzip body): answers that differ only in their heading have their own tags."),
              ("X-Cache" = String, description = "`hit` when the result came from the cache, `miss` when it was computed for this request."),
          )),
         (status = 400, description = "The body is not JSON, or the query string is faulty (an unknown parameter, format or member of `fields`).", body = ProblemDocument, content_type = "application/problem+json"),
@@ -160,7 +160,7 @@ text_operations!(
     "csv",
     "text/csv",
     "a labelled CSV table of Kmix",
-    "The `cache_key` and `-csv`, quoted (and `-gzip` for a gzip body)."
+    "The JSON answer's tag (the `cache_key` and its heading's hash) with `-csv`, quoted (and `-gzip` for a gzip body)."
 );
 text_operations!(
     post_mixing_matlab,
@@ -169,7 +169,7 @@ text_operations!(
     "matlab",
     "text/x-matlab",
     "a MATLAB assignment",
-    "The `cache_key` and `-matlab`, quoted (and `-gzip` for a gzip body)."
+    "The JSON answer's tag (the `cache_key` and its heading's hash) with `-matlab`, quoted (and `-gzip` for a gzip body)."
 );
 text_operations!(
     post_mixing_flixan,
@@ -178,7 +178,7 @@ text_operations!(
     "flixan",
     "text/plain",
     "the Flixan gain-matrix listing",
-    "The `cache_key` and `-flixan`, quoted (and `-gzip` for a gzip body)."
+    "The JSON answer's tag (the `cache_key` and its heading's hash) with `-flixan`, quoted (and `-gzip` for a gzip body)."
 );
 
 /// Fetches a cached result again by its `cache_key`, as JSON, under the name and title of
@@ -192,7 +192,7 @@ text_operations!(
     responses(
         (status = 200, description = "The cached result.", body = MixingResponse,
          headers(
-             ("ETag" = String, description = "The `cache_key`, quoted (`-gzip` appended inside the quotes for a gzip body)."),
+             ("ETag" = String, description = "The `cache_key`, `-` and eight hex digits of a hash of the answer's name and title, and `-fields-` with the members of a selection, quoted (`-gzip` appended inside the quotes for a gzip body): answers that differ only in their heading have their own tags."),
              ("X-Cache" = String, description = "Always `hit`."),
          )),
         (status = 304, description = "The result named by `If-None-Match` is unchanged: no content.",

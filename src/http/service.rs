@@ -72,7 +72,7 @@ impl MixingService {
     ) -> Result<Response, AppError> {
         let digest = BodyDigest::of(body);
         if let Some(Remembered { key, heading }) = self.cache.remembered_body(&digest) {
-            let etag = entity_tag(&key, representation, coding);
+            let etag = entity_tag(&key, &heading.name, &heading.title, representation, coding);
             if if_none_match.matches(&etag) {
                 return Err(AppError::PreconditionFailed);
             }
@@ -82,7 +82,7 @@ impl MixingService {
         }
         let problem = parse_checked::<MixingRequest>(body)?;
         let key = CacheKey::of(&problem);
-        let etag = entity_tag(&key, representation, coding);
+        let etag = entity_tag(&key, &problem.name, &problem.title, representation, coding);
         if if_none_match.matches(&etag) {
             return Err(AppError::PreconditionFailed);
         }
@@ -117,7 +117,8 @@ impl MixingService {
         let result = self.cache.get(&key).ok_or_else(|| {
             AppError::NotFound(format!("no result is cached under {key} (or no longer)"))
         })?;
-        let etag = entity_tag(&key, representation, coding);
+        let heading = &result.heading;
+        let etag = entity_tag(&key, &heading.name, &heading.title, representation, coding);
         if if_none_match.matches(&etag) {
             return Ok(not_modified(&etag));
         }
@@ -190,14 +191,32 @@ fn compute_entry(problem: &MixingProblem) -> Result<CachedResult, MixingError> {
     compute(problem).map(|report| CachedResult::new(report, Heading::of(problem)))
 }
 
-/// The entity tag of a result's representation: the cache key for the JSON document, the
-/// key and the selected members for a selection of it, the key and the format's name for a
-/// text rendering, and `-gzip` for a gzip body.
-fn entity_tag(key: &CacheKey, representation: Representation, coding: Coding) -> String {
+/// The entity tag of a result's representation headed `name` and `title`: the cache key,
+/// then eight hex digits of a BLAKE3 hash of the name and title (two answers that differ
+/// only in their heading never share a strong tag), then the selected members for a
+/// selection of the JSON document or the format's name for a text rendering, and `-gzip`
+/// for a gzip body.
+fn entity_tag(
+    key: &CacheKey,
+    name: &str,
+    title: &str,
+    representation: Representation,
+    coding: Coding,
+) -> String {
+    let mut hasher = blake3::Hasher::new();
+    hasher.update(name.as_bytes());
+    hasher.update(&[0]);
+    hasher.update(title.as_bytes());
+    let hex = hasher.finalize().to_hex();
+    let of_heading = &hex[..8];
     coding.tag(&match representation {
-        Representation::Json(fields) if fields.is_all() => format!("\"{key}\""),
-        Representation::Json(fields) => format!("\"{key}-fields-{}\"", fields.names('.')),
-        Representation::Text(_) => format!("\"{key}-{}\"", representation.name()),
+        Representation::Json(fields) if fields.is_all() => format!("\"{key}-{of_heading}\""),
+        Representation::Json(fields) => {
+            format!("\"{key}-{of_heading}-fields-{}\"", fields.names('.'))
+        }
+        Representation::Text(_) => {
+            format!("\"{key}-{of_heading}-{}\"", representation.name())
+        }
     })
 }
 
