@@ -116,8 +116,15 @@ fn multi_boost(criterion: &mut Criterion) {
     let failures = Failures::none(&effectiveness);
     let weights = Weights::uniform(&effectiveness);
     criterion.bench_function("what-if single failures (9 engines)", |bencher| {
-        bencher
-            .iter(|| failure_what_if(black_box(&effectiveness), &weights, &options.mixing, false))
+        bencher.iter(|| {
+            failure_what_if(
+                black_box(&effectiveness),
+                &Failures::none(&effectiveness),
+                &weights,
+                &options.mixing,
+                false,
+            )
+        })
     });
     criterion.bench_function("prepare allocator", |bencher| {
         bencher.iter(|| {

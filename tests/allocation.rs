@@ -789,7 +789,14 @@ fn roll_vehicle() -> Effectiveness {
 fn what_if_flags_the_engine_whose_loss_makes_roll_unreachable() {
     let effectiveness = roll_vehicle();
     let weights = Weights::uniform(&effectiveness);
-    let what_if = failure_what_if(&effectiveness, &weights, &Default::default(), false).unwrap();
+    let what_if = failure_what_if(
+        &effectiveness,
+        &Failures::none(&effectiveness),
+        &weights,
+        &Default::default(),
+        false,
+    )
+    .unwrap();
     assert_eq!(what_if.cases.len(), 3);
     let worst = &what_if.cases[0];
     assert_eq!(worst.effectors, vec!["Roller".to_string()]);
@@ -800,7 +807,14 @@ fn what_if_flags_the_engine_whose_loss_makes_roll_unreachable() {
         assert!(case.unreachable.is_empty());
         assert!(case.worst_ratio > 0.0 && case.worst_ratio <= 1.0 + 1e-12);
     }
-    let with_pairs = failure_what_if(&effectiveness, &weights, &Default::default(), true).unwrap();
+    let with_pairs = failure_what_if(
+        &effectiveness,
+        &Failures::none(&effectiveness),
+        &weights,
+        &Default::default(),
+        true,
+    )
+    .unwrap();
     assert_eq!(with_pairs.cases.len(), 3 + 3);
     assert!(with_pairs.cases[0].rank <= 2);
 }
@@ -809,7 +823,14 @@ fn what_if_flags_the_engine_whose_loss_makes_roll_unreachable() {
 fn what_if_on_the_multi_boost_covers_every_effector_worst_first() {
     let effectiveness = multi_boost();
     let weights = Weights::uniform(&effectiveness);
-    let what_if = failure_what_if(&effectiveness, &weights, &Default::default(), false).unwrap();
+    let what_if = failure_what_if(
+        &effectiveness,
+        &Failures::none(&effectiveness),
+        &weights,
+        &Default::default(),
+        false,
+    )
+    .unwrap();
     assert_eq!(what_if.cases.len(), 9, "nine engines");
     for pair in what_if.cases.windows(2) {
         assert!(

@@ -736,3 +736,76 @@ async fn members_that_are_objects_must_be_objects() {
         );
     }
 }
+
+/// An engine at zero thrust is off, not failed: `/v1/allocate` marks its outputs `off` and
+/// commands them 0, and the failure what-if neither enumerates it nor counts it as intact
+/// authority (its answer is the what-if of the vehicle without that engine).
+#[tokio::test]
+async fn an_engine_at_zero_thrust_is_off_in_allocation_and_what_if() {
+    let server = Server::default().await;
+    let mut vehicle_off = fixture("multi_boost_6dof");
+    vehicle_off["vehicle"]["engines"][8]["thrust"] = json!(0.0);
+    let off_name = vehicle_off["vehicle"]["engines"][8]["name"].clone();
+    let dofs = vehicle_off["dofs"].clone();
+    let count = dofs.as_array().expect("dofs").len();
+    let allocation = ok(
+        &server,
+        "/v1/allocate",
+        &json!({"dofs": dofs, "vehicle": vehicle_off["vehicle"], "method": "wls",
+                "demands": [vec![0.01; count]]}),
+    )
+    .await;
+    let outputs = allocation["outputs"].as_array().expect("outputs");
+    let commands = numbers(&allocation["results"][0]["commands"]);
+    let mut marked = 0;
+    for (output, command) in outputs.iter().zip(&commands) {
+        if output["effector"] == off_name {
+            marked += 1;
+            assert_eq!(output["off"], json!(true), "{output}");
+            assert!(output.get("failed").is_none(), "{output}");
+            assert_eq!(*command, 0.0, "{output}");
+        } else {
+            assert!(output.get("off").is_none(), "{output}");
+        }
+    }
+    assert!(marked > 0, "the engine's outputs are listed");
+
+    let what_if = ok(
+        &server,
+        "/v1/mixing/failures",
+        &json!({"dofs": dofs, "vehicle": vehicle_off["vehicle"]}),
+    )
+    .await;
+    let cases = what_if["cases"].as_array().expect("cases");
+    assert!(
+        cases.iter().all(|case| !case["effectors"]
+            .as_array()
+            .expect("effectors")
+            .contains(&off_name)),
+        "an engine that is off is not enumerated"
+    );
+    let mut without = fixture("multi_boost_6dof");
+    without["vehicle"]["engines"]
+        .as_array_mut()
+        .expect("engines")
+        .remove(8);
+    let reference = ok(
+        &server,
+        "/v1/mixing/failures",
+        &json!({"dofs": dofs, "vehicle": without["vehicle"]}),
+    )
+    .await;
+    assert_eq!(
+        cases.len(),
+        reference["cases"].as_array().expect("cases").len()
+    );
+    let (ours, theirs) = (
+        what_if["intact_max_demand"].as_object().expect("per DOF"),
+        reference["intact_max_demand"].as_object().expect("per DOF"),
+    );
+    assert_eq!(ours.len(), theirs.len());
+    for (dof, b) in theirs {
+        let (a, b) = (ours[dof].as_f64().expect("a"), b.as_f64().expect("b"));
+        assert!((a - b).abs() <= 1e-9 * b.abs(), "{dof}: {a} vs {b}");
+    }
+}

@@ -71,6 +71,13 @@ pub struct MixingProblem {
 }
 
 impl MixingProblem {
+    /// Per output of `effectiveness` (this problem's), whether its engine is off (zero
+    /// thrust); empty when no engine is off.
+    pub fn outputs_off(&self, effectiveness: &Effectiveness) -> Vec<bool> {
+        let off: Vec<bool> = engines_off(&self.plant, effectiveness).collect();
+        if off.contains(&true) { off } else { Vec::new() }
+    }
+
     /// Checks `spec`; faults carry paths from the request's root (`/vehicle/engines/2/thrust`).
     pub fn new(spec: ProblemSpec) -> Result<Self, InputErrors> {
         let mut faults = Faults::default();
@@ -335,12 +342,11 @@ pub fn compute(problem: &MixingProblem) -> Result<MixingReport, MixingError> {
             }
         })
         .collect();
-    let off: Vec<bool> = if reconfiguration.is_some() {
-        engines_off(&problem.plant, &mixing.effectiveness).collect()
+    let off = if reconfiguration.is_some() {
+        problem.outputs_off(&mixing.effectiveness)
     } else {
         Vec::new()
     };
-    let off = if off.contains(&true) { off } else { Vec::new() };
     warnings.extend(mixing.warnings_except(&problem.options, &off));
     Ok(MixingReport {
         mixing,

@@ -216,7 +216,7 @@ impl AllocateResponse {
         Self {
             method: report.method.name(),
             dofs: mixing.dofs().iter().map(Dof::name).collect(),
-            outputs: OutputDocument::all(&mixing, Some(reconfiguration), &[]),
+            outputs: OutputDocument::all(&mixing, Some(reconfiguration), &report.off),
             results: report
                 .allocations
                 .iter()

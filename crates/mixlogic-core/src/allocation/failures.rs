@@ -102,24 +102,24 @@ impl Failures {
         }
     }
 
-    /// Every output of each named effector off, for the what-if enumeration; names are
-    /// taken as they are (they come from the outputs).
-    pub(crate) fn off(effectiveness: &Effectiveness, names: &[&str]) -> Self {
+    /// These failures and every output of each named effector off as well, for the what-if
+    /// enumeration; names are taken as they are (they come from the outputs).
+    pub(crate) fn and_off(&self, effectiveness: &Effectiveness, names: &[&str]) -> Self {
         let states = effectiveness
             .outputs
             .iter()
-            .map(|output| {
+            .zip(&self.states)
+            .map(|(output, state)| {
                 if names.contains(&&*output.effector_name) {
                     OutputState::Off
                 } else {
-                    OutputState::Free
+                    *state
                 }
             })
             .collect();
-        Self {
-            states,
-            effectors: names.iter().map(|name| name.to_string()).collect(),
-        }
+        let mut effectors = self.effectors.clone();
+        effectors.extend(names.iter().map(|name| name.to_string()));
+        Self { states, effectors }
     }
 
     /// Checks `specs` against the outputs of `effectiveness`. Faults are located at

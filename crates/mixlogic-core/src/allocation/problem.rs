@@ -268,6 +268,9 @@ pub struct AllocationReport {
     pub allocations: Vec<Allocation>,
     /// `None` when the request opted out.
     pub attainable: Option<Attainable>,
+    /// Per output, whether its engine is off (zero thrust): out of the allocation as a
+    /// failure is, but marked apart. Empty when no engine is off.
+    pub off: Vec<bool>,
 }
 
 /// Why an allocation request has no answer.
@@ -296,6 +299,7 @@ fn adjustments(problem: &MixingProblem) -> (Effectiveness, Adjustments) {
 /// first starts from `previous`, each later one from the answer before it.
 pub fn allocate(problem: &AllocationProblem) -> Result<AllocationReport, AllocateError> {
     let (effectiveness, Adjustments { failures, weights }) = adjustments(&problem.problem);
+    let off = problem.problem.outputs_off(&effectiveness);
     let allocator = Allocator::new(effectiveness, &failures, &weights, &problem.options)?;
     let position = allocator.position_setting().limits.clone();
     let mut setting = Setting {
@@ -331,6 +335,7 @@ pub fn allocate(problem: &AllocationProblem) -> Result<AllocationReport, Allocat
         allocator,
         allocations,
         attainable,
+        off,
     })
 }
 
@@ -366,6 +371,12 @@ impl WhatIfProblem {
 /// weights, worst first.
 pub fn what_if(request: &WhatIfProblem) -> Result<FailureWhatIf, MixingError> {
     let problem = &request.problem;
-    let (effectiveness, Adjustments { weights, .. }) = adjustments(problem);
-    failure_what_if(&effectiveness, &weights, &problem.options, request.pairs)
+    let (effectiveness, Adjustments { failures, weights }) = adjustments(problem);
+    failure_what_if(
+        &effectiveness,
+        &failures,
+        &weights,
+        &problem.options,
+        request.pairs,
+    )
 }

@@ -62,20 +62,18 @@ pub struct FailureWhatIf {
 }
 
 /// Enumerates the single (and with `pairs`, also the double) effector `off` failures of
-/// `effectiveness` under `weights`. Fails with the intact vehicle's [`MixingError`] when it
-/// is rank-deficient already.
+/// `effectiveness` under `weights`, on top of `already_off`: the outputs out of the
+/// allocation before any failure (those of engines at zero thrust), which the intact vehicle
+/// lacks too and which are not enumerated. Fails with the intact vehicle's [`MixingError`]
+/// when it is rank-deficient already.
 pub fn failure_what_if(
     effectiveness: &Effectiveness,
+    already_off: &Failures,
     weights: &Weights,
     options: &MixingOptions,
     pairs: bool,
 ) -> Result<FailureWhatIf, MixingError> {
-    let intact = reconfigure(
-        effectiveness,
-        &Failures::none(effectiveness),
-        weights,
-        options,
-    )?;
+    let intact = reconfigure(effectiveness, already_off, weights, options)?;
     let intact_max_demand = intact.diagnostics.max_demand;
     let intact_max_demand_negative = intact.diagnostics.max_demand_negative;
     let ratios = |after: &[f64], before: &[f64]| -> Vec<f64> {
@@ -89,9 +87,10 @@ pub fn failure_what_if(
             )
             .collect()
     };
+    // Effectors off already (an engine at zero thrust) cannot fail any further.
     let mut names: Vec<&str> = Vec::new();
-    for output in &effectiveness.outputs {
-        if !names.contains(&&*output.effector_name) {
+    for (output, state) in effectiveness.outputs.iter().zip(already_off.states()) {
+        if !state.is_failed() && !names.contains(&&*output.effector_name) {
             names.push(&output.effector_name);
         }
     }
@@ -117,7 +116,7 @@ pub fn failure_what_if(
     }
     let mut cases = Vec::with_capacity(groups.len());
     for group in groups {
-        let failures = Failures::off(effectiveness, &group);
+        let failures = already_off.and_off(effectiveness, &group);
         let effectors = group.iter().map(|name| name.to_string()).collect();
         let case = match reconfigure(effectiveness, &failures, weights, options) {
             Ok(reconfiguration) => {
