@@ -756,14 +756,16 @@ async fn an_engine_at_zero_thrust_is_off_in_allocation_and_what_if() {
     )
     .await;
     let outputs = allocation["outputs"].as_array().expect("outputs");
-    let commands = numbers(&allocation["results"][0]["commands"]);
+    let commands = allocation["results"][0]["commands"]
+        .as_array()
+        .expect("commands");
     let mut marked = 0;
-    for (output, command) in outputs.iter().zip(&commands) {
+    for (output, command) in outputs.iter().zip(commands) {
         if output["effector"] == off_name {
             marked += 1;
             assert_eq!(output["off"], json!(true), "{output}");
             assert!(output.get("failed").is_none(), "{output}");
-            assert_eq!(*command, 0.0, "{output}");
+            assert_eq!(command.as_f64(), Some(0.0), "{output}");
         } else {
             assert!(output.get("off").is_none(), "{output}");
         }
