@@ -48,8 +48,8 @@ fn compute_every_fixture(c: &mut Criterion) {
     group.finish();
 }
 
-/// The two stages of `compute` for `multi_boost_6dof`: building A (eq. 6.3) and the
-/// pseudo-inverse with its diagnostics (eq. 6.4).
+/// The two stages of `compute` for `multi_boost_6dof`: building A (eq. 6.3 in docs/method.md) and
+/// the pseudo-inverse with its diagnostics (eq. 6.4 in docs/method.md).
 fn compute_stages(c: &mut Criterion) {
     let mut group = c.benchmark_group("stages");
     for (name, bytes) in fixtures()

@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 
 /// Agreement required with the expected files: max |difference| / max |expected entry|.
 const RELATIVE_TOLERANCE: f64 = 1e-9;
-/// Required accuracy of the open-loop check A·Kn = I (eq. 6.5), absolute.
+/// Required accuracy of the open-loop check A·Kn = I (eq. 6.5 in docs/method.md), absolute.
 const IDENTITY_TOLERANCE: f64 = 1e-10;
 
 fn fixture(name: &str, kind: &str) -> Value {

@@ -1,8 +1,8 @@
 //! Fuzzing the HTTP service's request parsing and computation: the real server on an
 //! ephemeral port gets arbitrary JSON, mutated fixtures and arbitrary bytes on
 //! `POST /v1/mixing` and `POST /v1/saturation`. Never a 5xx; every refusal is an RFC 9457
-//! problem document, and every input fault names its fields by JSON pointer. The seeds are
-//! the fixtures.
+//! problem document, and every input fault names its fields by JSON pointer. The fuzzing
+//! starts from the fixtures.
 
 use mixlogic::config::Config;
 use proptest::prelude::*;
@@ -334,7 +334,7 @@ fn mutated_bytes() -> impl Strategy<Value = Vec<u8>> {
 }
 
 #[test]
-fn the_seeds_are_answered_with_results() {
+fn the_fixtures_are_answered_with_results() {
     for fixture in fixtures() {
         let body = serde_json::to_vec(fixture).expect("JSON");
         check("/v1/mixing", "application/json", body).expect("a fixture computes");

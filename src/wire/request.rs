@@ -533,7 +533,7 @@ pub struct AeroDocument {
     /// The point [x, y, z] the surfaces' `cl`, `cm` and `cn` are taken about, length, in the
     /// frame of `cg` and the engine positions (default: the CG). With it the service
     /// transfers each surface's moments to the current CG, V_cg = V_ref + (r_ref − r_cg) × U
-    /// with U the surface's force (eq. 5.2 in docs/method.md), so that a trajectory patches
+    /// with U the surface's force (eq. 5.3 in docs/method.md), so that a trajectory patches
     /// only `cg`, mass, inertia, dynamic pressure and thrusts.
     #[serde(default)]
     #[schema(min_items = 3, max_items = 3)]

@@ -1,11 +1,11 @@
 //! The canonical encoding of a checked mixing problem: the bytes a cache key hashes.
 //!
-//! The encoding sees the problem after every default was applied and after the DOFs became
-//! a canonical set (and the demands were reordered to match), so key order, white space,
-//! number spelling (`1`, `1.0`, `1e0`), omitted defaults and the order of `dofs` never change
-//! it, while any value that changes the result does. The labels of the answer (the matrix's
-//! name and title, the vehicle's title) are not encoded: they change no number. Floats enter by their bit pattern with
-//! −0.0 folded into 0.0. Every struct is destructured without `..`, so a field added to the
+//! The encoding sees the problem after every default was applied and after the DOFs became a
+//! canonical set (and the demands were reordered to match), so key order, white space, number
+//! spelling (`1`, `1.0`, `1e0`), omitted defaults and the order of `dofs` never change it, while
+//! any value that changes the result does. The labels of the answer (the matrix's name and title,
+//! the vehicle's title) are not encoded: they change no number. Floats enter by their bit pattern
+//! with −0.0 folded into 0.0. Every struct is destructured without `..`, so a field added to the
 //! model fails to compile here until the encoding takes it in. It lives beside the types it
 //! encodes, whose checked invariants keep their fields private.
 

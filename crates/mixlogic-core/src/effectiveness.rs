@@ -1,11 +1,11 @@
-//! The normalized effectiveness matrix A of eq. 6.3 and the outputs (rows of Kmix) it
-//! stands for.
+//! The normalized effectiveness matrix A of eq. 6.3 in docs/method.md and the outputs (rows of
+//! Kmix) it stands for.
 //!
-//! Each output is one normalized effector input u = δ/δscale, with δscale = max(|δmin|, |δmax|)
-//! the larger magnitude of its two bounds (δmax itself for symmetric limits), so that
-//! u ∈ [δmin/δscale, δmax/δscale] ⊆ [−1, 1]. Its column of A holds the accelerations that
-//! u = 1 produces: I_n⁻¹·V for the rotations (eq. 6.1) and U/m_v for the translations
-//! (eq. 6.2), restricted to the selected directions.
+//! Each output is one normalized effector input u = δ/δscale, with δscale = max(|δmin|, |δmax|) the
+//! larger magnitude of its two bounds (δmax itself for symmetric limits), so that u ∈ [δmin/δscale,
+//! δmax/δscale] ⊆ [−1, 1]. Its column of A holds the accelerations that u = 1 produces: I_n⁻¹·V for
+//! the rotations (eq. 6.1 in docs/method.md) and U/m_v for the translations (eq. 6.2 in
+//! docs/method.md), restricted to the selected directions.
 
 use super::dof::DofSet;
 use super::vehicle::{EngineSpec, GimbalSpec, Vehicle};
@@ -113,7 +113,7 @@ pub struct Output {
     pub effector_name: Arc<str>,
     /// The command's normalization δscale = max(|δmin|, |δmax|): rad for gimbals and
     /// surfaces, a fraction for throttles; for symmetric limits the limit δmax itself. The
-    /// diagonal of D_max in eq. 6.4.
+    /// diagonal of D_max in eq. 6.4 in docs/method.md.
     pub max: f64,
     /// The normalized bounds [δmin/δscale, δmax/δscale].
     pub bounds: Bounds,
@@ -184,8 +184,8 @@ impl fmt::Display for OutputLabel {
     }
 }
 
-/// A over the selected directions, and the outputs in Flixan's order (section 7.7): pitch
-/// deflections of all double-gimbal engines in engine order, then their yaw deflections, then
+/// A over the selected directions, and the outputs in Flixan's order (section 4 of docs/method.md):
+/// pitch deflections of all double-gimbal engines in engine order, then their yaw deflections, then
 /// single-gimbal deflections, then throttles, then surfaces.
 #[derive(Debug, Clone)]
 pub struct Effectiveness {
@@ -202,7 +202,7 @@ struct Column {
 }
 
 /// The moment l × F of a force F acting at lever arm l from the CG: the skew matrix of
-/// eq. 1.5 times F.
+/// eq. 1.5 in docs/method.md times F.
 fn moment_of(lever: [f64; 3], force: [f64; 3]) -> [f64; 3] {
     [
         lever[1] * force[2] - lever[2] * force[1],
@@ -251,7 +251,7 @@ impl EngineFrame {
         }
     }
 
-    /// Eq. 2.1 and 2.4, pitch column: F = T·δy,max·(−cΔZ·sΔE, −sΔZ·sΔE, −cΔE).
+    /// Eq. 2.1 and 2.4 in docs/method.md, pitch column: F = T·δy,max·(−cΔZ·sΔE, −sΔZ·sΔE, −cΔE).
     fn pitch_gimbal(&self, max_pitch_rad: f64) -> Column {
         self.column(
             [
@@ -263,7 +263,7 @@ impl EngineFrame {
         )
     }
 
-    /// Eq. 2.1 and 2.4, yaw column: F = T·δz,max·(−cΔE·sΔZ, cΔE·cΔZ, 0).
+    /// Eq. 2.1 and 2.4 in docs/method.md, yaw column: F = T·δz,max·(−cΔE·sΔZ, cΔE·cΔZ, 0).
     fn yaw_gimbal(&self, max_yaw_rad: f64) -> Column {
         self.column(
             [-self.cos_e * self.sin_z, self.cos_e * self.cos_z, 0.0],
@@ -271,7 +271,7 @@ impl EngineFrame {
         )
     }
 
-    /// Eq. 3.2 and 3.3: the pitch and yaw columns combined along γ,
+    /// Eq. 3.2 and 3.3 in docs/method.md: the pitch and yaw columns combined along γ,
     /// F = T·δγ,max·(−cΔZ·sΔE·cγ − cΔE·sΔZ·sγ, −sΔZ·sΔE·cγ + cΔE·cΔZ·sγ, −cΔE·cγ).
     fn single_gimbal(&self, direction_rad: f64, max_rad: f64) -> Column {
         let (sin_g, cos_g) = direction_rad.sin_cos();
@@ -285,8 +285,9 @@ impl EngineFrame {
         )
     }
 
-    /// Eq. 4.1 and 4.2: F = D_Th,scale·T·(cΔE·cΔZ, cΔE·sΔZ, −sΔE), the thrust direction of
-    /// eq. 1.1, with D_Th,scale = max(|D_Th,min|, D_Th,max) (D_Th,max when symmetric).
+    /// Eq. 4.1 and 4.2 in docs/method.md: F = D_Th,scale·T·(cΔE·cΔZ, cΔE·sΔZ, −sΔE), the thrust
+    /// direction of eq. 1.1 in docs/method.md, with D_Th,scale = max(|D_Th,min|, D_Th,max)
+    /// (D_Th,max when symmetric).
     fn throttle(&self, max_fraction: f64) -> Column {
         self.column(
             [
@@ -299,7 +300,7 @@ impl EngineFrame {
     }
 }
 
-/// Builds A (eq. 6.3) and the outputs for `vehicle` over `dofs`.
+/// Builds A (eq. 6.3 in docs/method.md) and the outputs for `vehicle` over `dofs`.
 pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
     let spec = vehicle.spec();
     let frames: Vec<EngineFrame> = spec
@@ -351,7 +352,7 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
         + surfaces.len();
 
     // Each column is written into A as soon as it is known: I_n⁻¹·moment for the rotations
-    // (eq. 6.1), force/m_v for the translations (eq. 6.2).
+    // (eq. 6.1 in docs/method.md), force/m_v for the translations (eq. 6.2 in docs/method.md).
     let inertia_inverse = vehicle.inertia_inverse();
     let inverse_mass = 1.0 / spec.mass;
     let mut axes = [0; 6];
@@ -429,15 +430,15 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
                 Bounds::of_limits(surface.min_deflection_deg.unwrap_or(-max_deg), max_deg);
             let max_rad = scale_deg.to_radians();
             let scale = pressure_area * max_rad;
-            // Eq. 5.1 and 5.2: moments V = Q̄·S·δmax·(span·Cl, chord·Cm, span·Cn) about the
-            // point the coefficients are taken about, forces U = Q̄·S·δmax·(−CA, CY, CZ).
+            // Eq. 5.1 and 5.2 in docs/method.md: moments V = Q̄·S·δmax·(span·Cl, chord·Cm, span·Cn)
+            // about the point the coefficients are taken about, forces U = Q̄·S·δmax·(−CA, CY, CZ).
             let force = [-scale * surface.ca, scale * surface.cy, scale * surface.cz];
             let about_reference = [
                 scale * aero.span * surface.cl,
                 scale * aero.chord * surface.cm,
                 scale * aero.span * surface.cn,
             ];
-            // About the CG: V_cg = V_ref + (r_ref − r_cg) × U.
+            // About the CG (eq. 5.3 in docs/method.md): V_cg = V_ref + (r_ref − r_cg) × U.
             let moment = match transfer {
                 None => about_reference,
                 Some(lever) => {

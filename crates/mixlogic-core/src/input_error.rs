@@ -147,9 +147,10 @@ impl Faults {
         }
     }
 
-    /// Checks that `value` is finite and within [`MAX_ABS_INPUT`](super::tolerances::MAX_ABS_INPUT),
-    /// recording a fault at `path()` otherwise. Returns whether it passed. The path is made
-    /// only for a fault: checks run on every field of every request.
+    /// Checks that `value` is finite and within
+    /// [`MAX_ABS_INPUT`](super::tolerances::MAX_ABS_INPUT), recording a fault at `path()`
+    /// otherwise. Returns whether it passed. The path is made only for a fault: checks run on every
+    /// field of every request.
     pub(crate) fn finite(&mut self, path: impl FnOnce() -> FieldPath, value: f64) -> bool {
         self.record(path, finite_problem(value))
     }
@@ -169,8 +170,8 @@ impl Faults {
         self.record(path, problem)
     }
 
-    /// Checks `value > 0`, and at least [`MIN_POSITIVE_INPUT`](super::tolerances::MIN_POSITIVE_INPUT),
-    /// after [`Faults::finite`].
+    /// Checks `value > 0`, and at least
+    /// [`MIN_POSITIVE_INPUT`](super::tolerances::MIN_POSITIVE_INPUT), after [`Faults::finite`].
     pub(crate) fn positive(&mut self, path: impl FnOnce() -> FieldPath, value: f64) -> bool {
         let smallest = super::tolerances::MIN_POSITIVE_INPUT;
         let problem = finite_problem(value).or_else(|| {

@@ -3,8 +3,8 @@
 //! the text renderings of a result. No I/O, no HTTP, no serialization: requests arrive as
 //! [`ProblemSpec`] and leave as [`MixingReport`] or [`MixingError`](mixing::MixingError).
 //!
-//! Equation numbers (eq. 6.4) are those of `docs/method.md`, which follows Flixan's
-//! chapter 7, *Effector Combination Logic*.
+//! Equations are cited as `eq. 6.4 in docs/method.md`: the numbers of `docs/method.md`, which
+//! follows Flixan's chapter 7, *Effector Combination Logic*.
 
 pub mod allocation;
 pub mod canonical;

@@ -1,11 +1,11 @@
-//! The mixing-logic matrix by pseudo-inversion (eq. 6.4) and its diagnostics.
+//! The mixing-logic matrix by pseudo-inversion (eq. 6.4 in docs/method.md) and its diagnostics.
 //!
-//! With A the normalized effectiveness (m directions × n outputs) of full row rank,
-//! Kn = Aᵀ(AAᵀ)⁻¹ is A's Moore–Penrose pseudo-inverse, the minimum-norm normalized command
-//! that achieves a demand exactly (eq. 6.5: A·Kn = I), and Kmix = D_max·Kn. Kn is formed from
-//! a QR factorization of Aᵀ (see [`mix`]) rather than from AAᵀ, which would square the
-//! condition number; rank is decided from the singular values, never from whether a
-//! factorization of AAᵀ happens to succeed.
+//! With A the normalized effectiveness (m directions × n outputs) of full row rank, Kn = Aᵀ(AAᵀ)⁻¹
+//! is A's Moore–Penrose pseudo-inverse, the minimum-norm normalized command that achieves a demand
+//! exactly (eq. 6.5 in docs/method.md: A·Kn = I), and Kmix = D_max·Kn. Kn is formed from a QR
+//! factorization of Aᵀ (see [`mix`]) rather than from AAᵀ, which would square the condition number;
+//! rank is decided from the singular values, never from whether a factorization of AAᵀ happens to
+//! succeed.
 
 use super::dof::{Dof, DofSet};
 use super::effectiveness::{Effectiveness, OutputKind};
@@ -128,7 +128,7 @@ pub struct Diagnostics {
     pub rank: RankReport,
     /// σmax/σmin.
     pub condition_number: f64,
-    /// The open-loop check of eq. 6.5: max |A·Kn − I| over all entries.
+    /// The open-loop check of eq. 6.5 in docs/method.md: max |A·Kn − I| over all entries.
     pub identity_residual: f64,
     /// Per DOF (canonical order), the largest positive demand along that axis alone that
     /// Kmix serves before the first effector reaches a limit: min over i of upper_i/Kn[i, j]
@@ -151,7 +151,7 @@ pub struct Mixing {
     pub effectiveness: Effectiveness,
     /// Kn = Aᵀ(AAᵀ)⁻¹, n outputs × m directions: normalized commands per unit demand.
     pub normalized: Mat<f64>,
-    /// Kmix = D_max·Kn (eq. 6.4): commands in rad or fraction per unit demand.
+    /// Kmix = D_max·Kn (eq. 6.4 in docs/method.md): commands in rad or fraction per unit demand.
     pub matrix: Mat<f64>,
     pub diagnostics: Diagnostics,
 }
@@ -223,10 +223,10 @@ fn too_few_outputs(effectiveness: &Effectiveness, options: &MixingOptions) -> Mi
 
 /// Computes Kmix and its diagnostics for the effectiveness `effectiveness`.
 ///
-/// Aᵀ = Q·R by Householder QR ([`TransposedQr`]), so A = Rᵀ·Qᵀ: the singular values of A are those of the
-/// m × m factor R, the left singular vectors of A are R's right singular vectors (the basis of
-/// unreachable directions), and at full rank Kn = Q·R⁻ᵀ, since A·Q·R⁻ᵀ = Rᵀ·R⁻ᵀ = I and Kn's
-/// columns lie in the row space of A (the minimum-norm solution, eq. 6.4).
+/// Aᵀ = Q·R by Householder QR ([`TransposedQr`]), so A = Rᵀ·Qᵀ: the singular values of A are those
+/// of the m × m factor R, the left singular vectors of A are R's right singular vectors (the basis
+/// of unreachable directions), and at full rank Kn = Q·R⁻ᵀ, since A·Q·R⁻ᵀ = Rᵀ·R⁻ᵀ = I and Kn's
+/// columns lie in the row space of A (the minimum-norm solution, eq. 6.4 in docs/method.md).
 pub fn mix(effectiveness: Effectiveness, options: &MixingOptions) -> Result<Mixing, MixingError> {
     let a = &effectiveness.matrix;
     let (m, n) = a.shape();

@@ -1,5 +1,6 @@
-//! A mixing request, checked, and everything computed for it: A (eq. 6.3), Kmix (eq. 6.4)
-//! reconfigured for failures and weights, diagnostics and saturation checks.
+//! A mixing request, checked, and everything computed for it: A (eq. 6.3 in docs/method.md), Kmix
+//! (eq. 6.4 in docs/method.md) reconfigured for failures and weights, diagnostics and saturation
+//! checks.
 
 use crate::allocation::Reconfiguration;
 use crate::allocation::allocator::reconfigure;
@@ -65,8 +66,8 @@ pub struct MixingProblem {
     pub options: MixingOptions,
     /// Demand vectors, each reordered to the canonical DOF order.
     pub demands: Vec<Vec<f64>>,
-    /// The failures and weights; `None` when the request gave neither (an empty list of
-    /// failures and empty weights count as none), so that Kmix is the plain eq. 6.4.
+    /// The failures and weights; `None` when the request gave neither (an empty list of failures
+    /// and empty weights count as none), so that Kmix is the plain eq. 6.4 in docs/method.md.
     pub adjustments: Option<Adjustments>,
 }
 
@@ -290,8 +291,9 @@ pub struct MixingReport {
     pub off: Vec<bool>,
 }
 
-/// Computes the mixing logic of `problem`: A (eq. 6.3), Kmix (eq. 6.4) reconfigured for its
-/// failures and weights, diagnostics and the saturation checks of its demands.
+/// Computes the mixing logic of `problem`: A (eq. 6.3 in docs/method.md), Kmix (eq. 6.4 in
+/// docs/method.md) reconfigured for its failures and weights, diagnostics and the saturation checks
+/// of its demands.
 pub fn compute(problem: &MixingProblem) -> Result<MixingReport, MixingError> {
     let effectiveness = problem.plant.effectiveness(problem.dofs);
     let (mixing, reconfiguration) = match &problem.adjustments {

@@ -2,12 +2,12 @@
 
 /// Largest magnitude accepted for any input number (mass, thrust, lengths, inertia,
 /// coefficients). Values beyond it are not physical in any consistent unit system and would
-/// push the products of eq. 2.1 to 6.3 towards overflow.
+/// push the products of eq. 2.1 to 6.3 in docs/method.md towards overflow.
 pub const MAX_ABS_INPUT: f64 = 1e15;
 
-/// Smallest accepted value of a positive input (mass, moments of inertia, reference area,
-/// chord, span): with every other input within [`MAX_ABS_INPUT`], no acceleration of eq. 6.3
-/// can overflow. A subnormal mass made the accelerations infinite and the SVD fail.
+/// Smallest accepted value of a positive input (mass, moments of inertia, reference area, chord,
+/// span): with every other input within [`MAX_ABS_INPUT`], no acceleration of eq. 6.3 in
+/// docs/method.md can overflow. A subnormal mass made the accelerations infinite and the SVD fail.
 pub const MIN_POSITIVE_INPUT: f64 = 1.0 / MAX_ABS_INPUT;
 
 /// Largest accepted magnitude of an engine's fixed mounting angle ΔE or ΔZ, in degrees.

@@ -1,11 +1,11 @@
 //! Mixing logic along a trajectory: continuity between consecutive points and a summary over
 //! the whole schedule.
 //!
-//! The seed (section 7, before 7.1) notes that an efficient mixing logic is time-varying:
-//! authority changes with dynamic pressure, thrust, mass, CG and inertia. These checks show an
-//! engineer where a gain schedule needs denser points (Kmix jumps or a dominant gain changes
-//! sign between two points, or one effector's gains change abruptly) and where authority is lost (the rank drops, the conditioning
-//! crosses the warning level).
+//! An efficient mixing logic is time-varying (Flixan's chapter 7 says as much before its
+//! section 7.1): authority changes with dynamic pressure, thrust, mass, CG and inertia. These
+//! checks show an engineer where a gain schedule needs denser points (Kmix jumps or a
+//! dominant gain changes sign between two points, or one effector's gains change abruptly)
+//! and where authority is lost (the rank drops, the conditioning crosses the warning level).
 
 use super::MixingReport;
 use super::dof::{Dof, DofSet};

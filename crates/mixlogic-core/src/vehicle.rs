@@ -12,9 +12,9 @@ use super::tolerances::{
 };
 use std::sync::Arc;
 
-/// Moments and products of inertia about the CG, in mass·length² (slug·ft² in the seed).
+/// Moments and products of inertia about the CG, in mass·length² (slug·ft² in the examples).
 ///
-/// The products enter the inertia matrix with a minus sign (seed, eq. 6.1):
+/// The products enter the inertia matrix with a minus sign (eq. 6.1 in docs/method.md):
 /// `[[Ixx, -Ixy, -Ixz], [-Ixy, Iyy, -Iyz], [-Ixz, -Iyz, Izz]]`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InertiaSpec {
@@ -27,7 +27,7 @@ pub struct InertiaSpec {
 }
 
 impl InertiaSpec {
-    /// The inertia matrix of eq. 6.1.
+    /// The inertia matrix of eq. 6.1 in docs/method.md.
     pub fn matrix(&self) -> [[f64; 3]; 3] {
         [
             [self.ixx, -self.ixy, -self.ixz],
@@ -40,7 +40,8 @@ impl InertiaSpec {
 /// Aerodynamic reference data and the flight condition's dynamic pressure.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AeroSpec {
-    /// Q̄, force per area (lbf/ft² in the seed); 0 is allowed (surfaces then have no authority).
+    /// Q̄, force per area (lbf/ft² in the examples); 0 is allowed (surfaces then have no
+    /// authority).
     pub dynamic_pressure: f64,
     /// S_ref, area.
     pub reference_area: f64,
@@ -51,22 +52,23 @@ pub struct AeroSpec {
     /// The point the surfaces' moment coefficients `cl`, `cm`, `cn` are taken about, length,
     /// body axes (the same frame as the CG and the engine positions). `None`: they are
     /// taken about the CG. With a reference point the moments are transferred to the CG
-    /// (eq. 5.2 in docs/method.md; see [`crate::effectiveness`]).
+    /// (eq. 5.3 in docs/method.md; see [`crate::effectiveness`]).
     pub moment_reference: Option<[f64; 3]>,
 }
 
 /// How an engine's nozzle gimbals.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum GimbalSpec {
-    /// Gimbals in pitch (δy) and yaw (δz), each normalized by its own maximum (eq. 2.1 to 2.4).
-    /// Both maxima are magnitudes in degrees, each in (0, 90).
+    /// Gimbals in pitch (δy) and yaw (δz), each normalized by its own maximum (eq. 2.1 to 2.4 in
+    /// docs/method.md). Both maxima are magnitudes in degrees, each in (0, 90).
     Double {
         max_pitch_deg: f64,
         max_yaw_deg: f64,
     },
-    /// Gimbals along one skewed axis (section 7.3) whose direction is the vector
-    /// `(max_pitch_deg, max_yaw_deg)`: γ = atan2(max_yaw, max_pitch) (eq. 3.1) and
-    /// δγmax = hypot(max_pitch, max_yaw), which must be in (0°, 90°). Signs matter.
+    /// Gimbals along one skewed axis (section 2 of docs/method.md) whose direction is the
+    /// vector `(max_pitch_deg, max_yaw_deg)`: γ = atan2(max_yaw, max_pitch) (eq. 3.1 in
+    /// docs/method.md) and δγmax = hypot(max_pitch, max_yaw), which must be in (0°, 90°).
+    /// Signs matter.
     Single {
         max_pitch_deg: f64,
         max_yaw_deg: f64,
@@ -80,26 +82,27 @@ pub struct EngineSpec {
     /// Unique among all effectors of the vehicle. Shared, not copied, by every output the
     /// effector drives.
     pub name: Arc<str>,
-    /// Nominal thrust T_e, force (lbf in the seed), >= 0; 0 is an engine that is off.
+    /// Nominal thrust T_e, force (lbf in the examples), >= 0; 0 is an engine that is off.
     pub thrust: f64,
     /// Gimbal (or nozzle) position, length, body axes.
     pub position: [f64; 3],
-    /// Fixed mounting angle ΔE in pitch, degrees (eq. 1.1).
+    /// Fixed mounting angle ΔE in pitch, degrees (eq. 1.1 in docs/method.md).
     pub elevation_deg: f64,
-    /// Fixed mounting angle ΔZ in yaw, degrees (eq. 1.1).
+    /// Fixed mounting angle ΔZ in yaw, degrees (eq. 1.1 in docs/method.md).
     pub azimuth_deg: f64,
     /// `None`: the nozzle is fixed.
     pub gimbal: Option<GimbalSpec>,
-    /// Throttle authority D_Th,max: thrust rises by up to this fraction of nominal (eq. 4.1,
-    /// 4.2); in (0, 1]. `None`: fixed thrust.
+    /// Throttle authority D_Th,max: thrust rises by up to this fraction of nominal (eq. 4.1 and
+    /// 4.2 in docs/method.md); in (0, 1]. `None`: fixed thrust.
     pub throttle_max_fraction: Option<f64>,
-    /// The lowest throttle command D_Th,min, a fraction of nominal thrust in
-    /// [−1, 0] (nominal thrust stays admissible): 0 for a jet that only pushes, −0.35 for a throttle that runs down to
-    /// 65 % of nominal. `None`: −D_Th,max (symmetric). Ignored without `throttle_max_fraction`.
+    /// The lowest throttle command D_Th,min, a fraction of nominal thrust in [−1, 0] (nominal
+    /// thrust stays admissible): 0 for a jet that only pushes, −0.35 for a throttle that runs down
+    /// to 65 % of nominal. `None`: −D_Th,max (symmetric). Ignored without `throttle_max_fraction`.
     pub throttle_min_fraction: Option<f64>,
 }
 
-/// An aerodynamic control surface, with per-radian control derivatives (eq. 5.1, 5.2).
+/// An aerodynamic control surface, with per-radian control derivatives (eq. 5.1, 5.2 in
+/// docs/method.md).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SurfaceSpec {
     /// Unique among all effectors of the vehicle. Shared, not copied, by every output the
@@ -128,7 +131,7 @@ pub struct SurfaceSpec {
 #[derive(Debug, Clone, PartialEq)]
 pub struct VehicleSpec {
     pub title: String,
-    /// Vehicle mass m_v (slug in the seed).
+    /// Vehicle mass m_v (slug in the examples).
     pub mass: f64,
     /// Centre of gravity, length, body axes.
     pub cg: [f64; 3],
@@ -216,7 +219,7 @@ impl Vehicle {
         &self.spec
     }
 
-    /// The inverse of the inertia matrix of eq. 6.1, I_n⁻¹.
+    /// The inverse of the inertia matrix of eq. 6.1 in docs/method.md, I_n⁻¹.
     pub fn inertia_inverse(&self) -> &[[f64; 3]; 3] {
         &self.inertia_inverse
     }
@@ -395,7 +398,8 @@ fn check_engine(faults: &mut Faults, at: FieldPath, engine: &EngineSpec) {
         }
         if let Some(low) = engine.throttle_min_fraction {
             let path = at.key("throttle").key("min_fraction");
-            // u = 0, nominal thrust, is the point eq. 6.4 linearizes about: it must be admissible.
+            // u = 0, nominal thrust, is the point eq. 6.4 in docs/method.md linearizes about: it
+            // must be admissible.
             if faults.finite(|| path.clone(), low) && !(MIN_THROTTLE_FRACTION..=0.0).contains(&low)
             {
                 faults.push(
@@ -421,7 +425,8 @@ fn check_surface(faults: &mut Faults, at: FieldPath, surface: &SurfaceSpec) {
     );
     if let Some(low) = surface.min_deflection_deg {
         let path = at.clone().key("min_deflection_deg");
-        // Zero deflection, the point eq. 6.4 linearizes about, must be admissible.
+        // Zero deflection, the point eq. 6.4 in docs/method.md linearizes about, must be
+        // admissible.
         if faults.finite(|| path.clone(), low) && !(low > -MAX_DEFLECTION_DEG && low <= 0.0) {
             faults.push(
                 path,

@@ -193,7 +193,7 @@ pub struct DiagnosticsDocument {
     pub rank_threshold: f64,
     /// σmax/σmin, dimensionless.
     pub condition_number: f64,
-    /// max |A·Kn − I| (eq. 6.5).
+    /// max |A·Kn − I| (eq. 6.5 in docs/method.md).
     pub identity_residual: f64,
     /// Per DOF, the largest positive demand Kmix serves on that axis alone before the first
     /// effector reaches its limit, in the DOF's acceleration unit.
@@ -255,14 +255,15 @@ pub struct MixingDocument<'a> {
     pub inputs: Vec<&'static str>,
     /// One per row of `matrix`.
     pub outputs: Vec<OutputDocument>,
-    /// Kmix = D_max·Aᵀ(AAᵀ)⁻¹ (eq. 6.4): rows = outputs, columns = dofs; rad or fraction per
-    /// unit demand.
+    /// Kmix = D_max·Aᵀ(AAᵀ)⁻¹ (eq. 6.4 in docs/method.md): rows = outputs, columns = dofs; rad or
+    /// fraction per unit demand.
     #[schema(value_type = Vec<Vec<f64>>)]
     pub matrix: Rows<'a>,
     /// Kn = Aᵀ(AAᵀ)⁻¹: normalized commands per unit demand, same shape as `matrix`.
     #[schema(value_type = Vec<Vec<f64>>)]
     pub normalized_matrix: Rows<'a>,
-    /// A (eq. 6.3): rows = dofs, columns = outputs; accelerations per full-scale input.
+    /// A (eq. 6.3 in docs/method.md): rows = dofs, columns = outputs; accelerations per full-scale
+    /// input.
     #[schema(value_type = Vec<Vec<f64>>)]
     pub effectiveness: Rows<'a>,
     /// Rank, conditioning, open-loop check and per-DOF authority of the matrix.

@@ -22,10 +22,11 @@ use faer::Mat;
 pub struct Reconfiguration {
     /// One state per output.
     pub states: Vec<OutputState>,
-    /// Kn_w = W^(−1/2)·pinv(A_F·W^(−1/2)) on the free outputs F (n outputs × m DOFs); the rows
-    /// of failed outputs are exactly 0.0, and A·Kn_w = I (eq. 6.5 on the effectors left).
+    /// Kn_w = W^(−1/2)·pinv(A_F·W^(−1/2)) on the free outputs F (n outputs × m DOFs); the rows of
+    /// failed outputs are exactly 0.0, and A·Kn_w = I (eq. 6.5 in docs/method.md on the effectors
+    /// left).
     pub normalized: Mat<f64>,
-    /// Kmix = D_max·Kn_w (eq. 6.4), rad or fraction per unit demand.
+    /// Kmix = D_max·Kn_w (eq. 6.4 in docs/method.md), rad or fraction per unit demand.
     pub matrix: Mat<f64>,
     /// Diagnostics of Kn_w: the rank report and condition number are those of A_F·W^(−1/2)
     /// (A_F's own when no weights are given); the identity residual, per-DOF maximum demand

@@ -1,11 +1,11 @@
-//! Constrained control allocation beyond the linear Kmix of eq. 6.4: allocation inside every
-//! effector limit, attainable accelerations, effector failures and weights.
+//! Constrained control allocation beyond the linear Kmix of eq. 6.4 in docs/method.md: allocation
+//! inside every effector limit, attainable accelerations, effector failures and weights.
 //!
-//! Everything works in normalized commands u (u_i = δ_i/δ_i,scale, the input of eq. 6.3,
-//! δscale = max(|δmin|, |δmax|)), so that the limits are a box inside [−1, 1]ⁿ
-//! ([`limits`]: position limits, tightened by rate limits) and A is the normalized
-//! effectiveness of [`crate::effectiveness`]; physical commands δ_i = u_i·δ_i,scale (rad or
-//! fraction) are reported beside them.
+//! Everything works in normalized commands u (u_i = δ_i/δ_i,scale, the input of eq. 6.3 in
+//! docs/method.md, δscale = max(|δmin|, |δmax|)), so that the limits are a box inside [−1, 1]ⁿ
+//! ([`limits`]: position limits, tightened by rate limits) and A is the normalized effectiveness of
+//! [`crate::effectiveness`]; physical commands δ_i = u_i·δ_i,scale (rad or fraction) are reported
+//! beside them.
 //!
 //! The flow: check the request's [`failures::FailureSpec`]s and [`weights::WeightsSpec`]
 //! against an [`Effectiveness`](crate::effectiveness::Effectiveness), prepare an
@@ -42,7 +42,8 @@ use tolerances::{
 /// How a demand is turned into commands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Method {
-    /// Kn·d, then every command clipped to its limit: the seed's Kmix (the baseline).
+    /// Kn·d, then every command clipped to its limit: the linear Kmix of eq. 6.4 in docs/method.md
+    /// (the baseline).
     PseudoInverse,
     /// The redistributed pseudo-inverse: effectors past a bound are fixed at it and the rest
     /// of the demand is re-solved with the others, until no command passes a bound. Meets

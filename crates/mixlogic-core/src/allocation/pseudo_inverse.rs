@@ -1,4 +1,5 @@
-//! The baseline: the linear mixing of eq. 6.4 with every command clipped to its box.
+//! The baseline: the linear mixing of eq. 6.4 in docs/method.md with every command clipped to its
+//! box.
 
 use super::allocator::SolverOutcome;
 use super::limits::Setting;

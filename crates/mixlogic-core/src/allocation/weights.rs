@@ -6,10 +6,10 @@
 //!
 //! Kn_w = W⁻¹Aᵀ(AW⁻¹Aᵀ)⁻¹ = W^(−1/2)·pinv(A·W^(−1/2)),
 //!
-//! is formed from the right-hand side through [`crate::mixing::mix`] (its SVD,
-//! never the normal equations), and Kmix_w = D_max·Kn_w. It still satisfies A·Kn_w = I
-//! (eq. 6.5): weights only redistribute effort, so a heavily weighted effector (an RCS jet
-//! that wastes propellant) is used less without being removed.
+//! is formed from the right-hand side through [`crate::mixing::mix`] (its SVD, never the normal
+//! equations), and Kmix_w = D_max·Kn_w. It still satisfies A·Kn_w = I (eq. 6.5 in docs/method.md):
+//! weights only redistribute effort, so a heavily weighted effector (an RCS jet that wastes
+//! propellant) is used less without being removed.
 //!
 //! A DOF weight w_v > 0 scales that direction's demand error in ‖W_v(A·u − d)‖. For a
 //! full-rank A the exact solution has zero error on every axis, so DOF weights change
@@ -44,7 +44,7 @@ pub struct Weights {
 }
 
 impl Weights {
-    /// Every weight 1: the plain pseudo-inverse of eq. 6.4.
+    /// Every weight 1: the plain pseudo-inverse of eq. 6.4 in docs/method.md.
     pub fn uniform(effectiveness: &Effectiveness) -> Self {
         Self {
             effort: vec![1.0; effectiveness.outputs.len()],

@@ -15,13 +15,14 @@
 //! least-squares problem min ‖A_ls·u − b_ls‖ with A_ls = [√γ'·W_v·A_F; W_u] and
 //! b_ls = [√γ'·W_v·r; W_u·u_p].
 //!
-//! γ' is the request's γ itself with [`GammaScaling::AsGiven`](super::GammaScaling::AsGiven) (QCAT's objective exactly,
-//! B = A_F and commands normalized), or by default ([`GammaScaling::Dimensionless`](super::GammaScaling::Dimensionless))
-//! γ' = γ / (min_j w_v,j · σ_min(A_F·W_u⁻¹))²: the rows of A mix units (rad/s² and length/s²)
-//! and their scale varies by orders of magnitude between vehicles, so a fixed γ would let
-//! effort compete with demand error on a weak vehicle; scaled, the solution of an attainable
-//! demand whose commands stay inside the limits differs from the weighted pseudo-inverse's
-//! by a relative Tikhonov bias of at most 1/γ (1e-6 by default).
+//! γ' is the request's γ itself with [`GammaScaling::AsGiven`](super::GammaScaling::AsGiven)
+//! (QCAT's objective exactly, B = A_F and commands normalized), or by default
+//! ([`GammaScaling::Dimensionless`](super::GammaScaling::Dimensionless)) γ' = γ / (min_j w_v,j ·
+//! σ_min(A_F·W_u⁻¹))²: the rows of A mix units (rad/s² and length/s²) and their scale varies by
+//! orders of magnitude between vehicles, so a fixed γ would let effort compete with demand error on
+//! a weak vehicle; scaled, the solution of an attainable demand whose commands stay inside the
+//! limits differs from the weighted pseudo-inverse's by a relative Tikhonov bias of at most 1/γ
+//! (1e-6 by default).
 //!
 //! # The iteration
 //!

@@ -1,4 +1,4 @@
-//! Flixan's `.Qdr` gain-matrix listing, as in the seed's section 7.8.
+//! Flixan's `.Qdr` gain-matrix listing, as its manual prints it (chapter 7, section 7.8).
 
 use super::Heading;
 use crate::MixingReport;
@@ -75,7 +75,7 @@ mod tests {
     use super::fortran_e;
 
     #[test]
-    fn matches_the_seed_listing_style() {
+    fn matches_flixans_listing_style() {
         assert_eq!(fortran_e(-0.332385989120), "-0.332385989120E+00");
         assert_eq!(fortran_e(0.0419778734424), " 0.419778734424E-01");
         assert_eq!(fortran_e(0.0), " 0.000000000000E+00");

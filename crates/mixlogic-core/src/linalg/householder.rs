@@ -79,8 +79,9 @@ impl TransposedQr {
         })
     }
 
-    /// Kn = Q·[R⁻ᵀ; 0], n × m: A·Kn = Rᵀ·Qᵀ·Q·[R⁻ᵀ; 0] = I, and Kn's columns lie in the row
-    /// space of A, so Kn is A's pseudo-inverse Aᵀ(AAᵀ)⁻¹ (eq. 6.4). R must be nonsingular.
+    /// Kn = Q·[R⁻ᵀ; 0], n × m: A·Kn = Rᵀ·Qᵀ·Q·[R⁻ᵀ; 0] = I, and Kn's columns lie in the row space
+    /// of A, so Kn is A's pseudo-inverse Aᵀ(AAᵀ)⁻¹ (eq. 6.4 in docs/method.md). R must be
+    /// nonsingular.
     pub fn pseudo_inverse(&self) -> Mat<f64> {
         let (m, n) = (self.count, self.length);
         let mut normalized = Mat::<f64>::zeros(n, m);

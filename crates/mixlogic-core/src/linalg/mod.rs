@@ -1,7 +1,7 @@
 //! The small dense linear algebra of the core, one home for each idea: the Householder
 //! reflector and the scaled norm every factorization here uses, the QR of Aᵀ and the
 //! pseudo-inverse it gives ([`householder`]), the one-sided Jacobi SVD of the m × m factor
-//! ([`small_svd`]), and the identity residual max|A·Kn − I| of eq. 6.5.
+//! ([`small_svd`]), and the identity residual max|A·Kn − I| of eq. 6.5 in docs/method.md.
 
 pub mod householder;
 pub mod small_svd;
