@@ -232,3 +232,72 @@ async fn a_faulty_matrix_is_located() {
         "{body}"
     );
 }
+
+/// A batch patches a stated effectiveness matrix as it patches a vehicle: each point's
+/// matrix is that of the single request with the patched matrix, a fault in a patch is
+/// located in that point, and `effectiveness` goes with `points` only.
+#[tokio::test]
+async fn a_batch_patches_a_stated_matrix() {
+    let server = Server::default().await;
+    let doubled: Vec<Vec<f64>> = B
+        .iter()
+        .map(|row| row.iter().map(|x| 2.0 * x).collect())
+        .collect();
+    let batch = json!({
+        "dofs": ["roll", "pitch", "yaw", "az"],
+        "effectiveness": quadrotor(),
+        "points": [
+            {"t": 0.0},
+            {"t": 1.0, "patch": {"matrix": doubled}},
+            {"t": 2.0, "patch": {"matrix": [[1.0]]}},
+        ],
+    });
+    let answer = ok(&server, "/v1/mixing/batch", &batch).await;
+    let results = answer["results"].as_array().expect("results");
+    let single = ok(&server, "/v1/mixing", &request(json!({}))).await;
+    let mut patched = request(json!({}));
+    patched["effectiveness"]["matrix"] = json!(doubled);
+    let single_patched = ok(&server, "/v1/mixing", &patched).await;
+    assert_eq!(results[0]["matrix"], single["matrix"]);
+    assert_eq!(results[1]["matrix"], single_patched["matrix"]);
+    assert_eq!(results[1]["cache_key"], single_patched["cache_key"]);
+    let pointers: Vec<&Value> = results[2]["error"]["errors"]
+        .as_array()
+        .expect("the third point is refused")
+        .iter()
+        .map(|fault| &fault["pointer"])
+        .collect();
+    assert!(
+        pointers.iter().any(|pointer| pointer
+            .as_str()
+            .unwrap_or("")
+            .starts_with("/points/2/patch/matrix")),
+        "{pointers:?}"
+    );
+    for (body, pointer) in [
+        (
+            json!({"dofs": ["roll"], "effectiveness": quadrotor(),
+                   "vehicle": {"mass": 1.0}, "points": [{"t": 0.0}]}),
+            "/effectiveness",
+        ),
+        (
+            json!({"dofs": ["roll"], "effectiveness": quadrotor(), "vehicles": []}),
+            "/effectiveness",
+        ),
+        (
+            json!({"dofs": ["roll"], "points": [{"t": 0.0}]}),
+            "/vehicle",
+        ),
+    ] {
+        let (status, problem) = post(&server, "/v1/mixing/batch", &body).await;
+        assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{problem}");
+        assert!(
+            problem["errors"]
+                .as_array()
+                .expect("errors")
+                .iter()
+                .any(|fault| fault["pointer"] == pointer),
+            "{pointer}: {problem}"
+        );
+    }
+}

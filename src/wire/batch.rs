@@ -3,8 +3,8 @@
 use super::merge_patch::merge_patch;
 use super::parse::{RequestError, data_fault, parse_document};
 use super::request::{
-    AeroDocument, DofName, EngineDocument, FailureDocument, InertiaDocument, MixingRequest, Object,
-    OptionsDocument, SurfaceDocument, VehicleDocument, optional_object,
+    AeroDocument, DofName, EffectivenessDocument, EngineDocument, FailureDocument, InertiaDocument,
+    MixingRequest, Object, OptionsDocument, SurfaceDocument, VehicleDocument, optional_object,
 };
 use mixlogic_core::dof::{Dof, DofSet};
 use mixlogic_core::input_error::{FieldPath, InputError, InputErrors, PathSegment};
@@ -29,9 +29,15 @@ pub struct BatchRequest {
     pub title: Option<String>,
     /// The controlled directions, as in a single request.
     pub dofs: Vec<DofName>,
-    /// The base vehicle that `points` patch (a v1 vehicle); required with `points`.
+    /// The base vehicle that `points` patch (a v1 vehicle); with `points`, this or
+    /// `effectiveness` is required.
     #[schema(value_type = Option<super::request::VehicleDocument>)]
     pub vehicle: Option<Value>,
+    /// Instead of `vehicle`, the base effectiveness matrix that `points` patch (as in
+    /// `/v1/mixing`): each point's patch merges into it, its `matrix` and `outputs`
+    /// replaced whole, e.g. `{"matrix": [[...], ...]}` for the matrix at that time.
+    #[schema(value_type = Option<super::request::EffectivenessDocument>)]
+    pub effectiveness: Option<Value>,
     /// Numerical settings and weights for every point.
     #[serde(default, deserialize_with = "optional_object")]
     pub options: Option<OptionsDocument>,
@@ -247,11 +253,12 @@ pub struct ContinuityDocument {
     pub dominant_gain_fraction: Option<f64>,
 }
 
-/// Where a point's vehicle came from, to place its faults inside the request.
+/// Where a point's vehicle or effectiveness matrix came from, to place its faults inside
+/// the request.
 #[derive(Debug, Clone)]
 enum Source<'a> {
-    /// `points[index]`, patching the base vehicle; `own_failures` when the point states its
-    /// own failures.
+    /// `points[index]`, patching the base vehicle (or the base effectiveness matrix);
+    /// `own_failures` when the point states its own failures.
     Patch {
         index: usize,
         patch: &'a Value,
@@ -283,11 +290,16 @@ impl Batch {
         let root = FieldPath::root();
         let count = match (&request.points, &request.vehicles) {
             (Some(points), None) => {
-                if request.vehicle.is_none() {
-                    faults.push(InputError::new(
+                match (&request.vehicle, &request.effectiveness) {
+                    (None, None) => faults.push(InputError::new(
                         root.clone().key("vehicle"),
-                        "is required with `points` (they patch it)",
-                    ));
+                        "is required with `points` (they patch it), or `effectiveness` instead",
+                    )),
+                    (Some(_), Some(_)) => faults.push(InputError::new(
+                        root.clone().key("effectiveness"),
+                        "is given with `vehicle`: give one of them",
+                    )),
+                    _ => {}
                 }
                 let times: Vec<f64> = points.iter().map(|point| point.t).collect();
                 check_times(&mut faults, &times, |index| {
@@ -296,6 +308,12 @@ impl Batch {
                 points.len()
             }
             (None, Some(vehicles)) => {
+                if request.effectiveness.is_some() {
+                    faults.push(InputError::new(
+                        root.clone().key("effectiveness"),
+                        "is the base that `points` patch; `vehicles` are full vehicles",
+                    ));
+                }
                 if let Some(times) = &request.times {
                     if times.len() != vehicles.len() {
                         faults.push(InputError::new(
@@ -402,6 +420,25 @@ impl Batch {
     /// whose result would not be a vehicle) is merged into the base's JSON, which is then
     /// read as a vehicle, the faults found on the way.
     pub fn problem(&self, index: usize) -> Result<MixingProblem, InputErrors> {
+        if let (Some(points), Some(base)) = (&self.request.points, &self.request.effectiveness) {
+            let point = &points[index];
+            let source = Source::Patch {
+                index,
+                patch: &point.patch,
+                own_failures: point.failures.is_some(),
+            };
+            let mut given = base.clone();
+            merge_patch(&mut given, &point.patch);
+            let given =
+                effectiveness_document(given).map_err(|errors| relocate(errors, &source))?;
+            let request = MixingRequest {
+                vehicle: None,
+                effectiveness: Some(given),
+                ..self.point_request(index)
+            };
+            return MixingProblem::new(ProblemSpec::from(request))
+                .map_err(|errors| relocate(errors, &source));
+        }
         let (vehicle, source) = match (&self.request.points, &self.request.vehicles) {
             (Some(points), _) => {
                 let patch = &points[index].patch;
@@ -436,23 +473,32 @@ impl Batch {
                 )]);
             }
         };
+        let request = MixingRequest {
+            vehicle: Some(vehicle.map_err(|errors| relocate(errors, &source))?),
+            ..self.point_request(index)
+        };
+        MixingProblem::new(ProblemSpec::from(request)).map_err(|errors| relocate(errors, &source))
+    }
+
+    /// The single request of point `index` without its vehicle or effectiveness matrix: the
+    /// batch's heading, DOFs and options, and the point's failures (its own, or the batch's).
+    fn point_request(&self, index: usize) -> MixingRequest {
         let failures = self
             .request
             .points
             .as_ref()
             .and_then(|points| points[index].failures.as_ref())
             .unwrap_or(&self.request.failures);
-        let request = MixingRequest {
+        MixingRequest {
             name: self.request.name.clone(),
             title: self.request.title.clone(),
             dofs: self.request.dofs.clone(),
-            vehicle: Some(vehicle.map_err(|errors| relocate(errors, &source))?),
+            vehicle: None,
             effectiveness: None,
             options: self.request.options.clone(),
             demands: Vec::new(),
             failures: failures.clone(),
-        };
-        MixingProblem::new(ProblemSpec::from(request)).map_err(|errors| relocate(errors, &source))
+        }
     }
 }
 
@@ -474,6 +520,20 @@ fn check_times(faults: &mut InputErrors, times: &[f64], path: impl Fn(usize) -> 
             ),
         ));
     }
+}
+
+/// Reads `given` as an effectiveness matrix document; its fault is located under
+/// `/effectiveness`.
+fn effectiveness_document(given: Value) -> Result<EffectivenessDocument, InputErrors> {
+    serde_path_to_error::deserialize(given)
+        .map(|Object(given)| given)
+        .map_err(|error| {
+            let fault = data_fault(&error);
+            vec![InputError::new(
+                fault.path.under(&FieldPath::root().key("effectiveness")),
+                fault.message,
+            )]
+        })
 }
 
 /// Reads `vehicle` as a v1 vehicle; its fault is located under `/vehicle`.
@@ -679,11 +739,11 @@ fn relocate(errors: InputErrors, source: &Source<'_>) -> InputErrors {
                     .key("points")
                     .index(*index)
                     .key("failures"),
-                ("vehicle", _) => match source {
+                ("vehicle" | "effectiveness", _) => match source {
                     Source::Patch { index, patch, .. } if supplied_by(patch, inner) => {
                         FieldPath::root().key("points").index(*index).key("patch")
                     }
-                    Source::Patch { .. } => FieldPath::root().key("vehicle"),
+                    Source::Patch { .. } => FieldPath::root().key(first.to_string()),
                     Source::Full { index } => FieldPath::root().key("vehicles").index(*index),
                 },
                 _ => return error,

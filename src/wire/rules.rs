@@ -326,19 +326,21 @@ fn rules() -> Vec<(&'static str, String, Value)> {
             "/properties/times".to_string(),
             json!({"maxItems": MAX_BATCH_POINTS}),
         ),
-        // Exactly one of `points` and `vehicles` (a `null` one is absent), and patches need
-        // the vehicle they patch.
+        // Exactly one of `points` and `vehicles` (a `null` one is absent); patches need the
+        // vehicle or the effectiveness matrix they patch, full vehicles neither.
         (
             "BatchRequest",
             "".to_string(),
             json!({
                 "if": present("points", "array"),
-                "then": {
-                    "required": ["vehicle"],
-                    "properties": {"vehicle": {"type": "object"}},
-                    "not": present("vehicles", "array"),
-                },
-                "else": present("vehicles", "array"),
+                "then": {"allOf": [
+                    vehicle_or_effectiveness(),
+                    {"not": present("vehicles", "array")},
+                ]},
+                "else": {"allOf": [
+                    present("vehicles", "array"),
+                    {"not": present("effectiveness", "object")},
+                ]},
             }),
         ),
         (
