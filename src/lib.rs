@@ -1,14 +1,15 @@
 //! mixlogic: flight-vehicle mixing-logic (control-allocation) matrices, after Flixan's
-//! effector combination logic.
+//! effector combination logic, as an HTTP service and a command line.
 //!
-//! - [`domain`]: the pure core (vehicle model, effectiveness, pseudo-inverse, diagnostics,
-//!   saturation). No I/O.
-//! - [`wire`]: the v1 JSON contract: request and result documents and their conversion to
-//!   and from the domain.
-//! - [`cli`]: the `mixlogic compute` command.
-//! - [`format`]: text renderings of a result (Flixan listing, CSV, MATLAB).
+//! The maths is the `mixlogic_core` crate (vehicle model, effectiveness, pseudo-inverse,
+//! diagnostics, saturation, allocation, trajectory continuity, text formats; no I/O). This
+//! crate is everything around it:
+//!
+//! - [`wire`]: the v1 JSON contract: request documents, their conversion into the core's
+//!   checked types, and every response document.
 //! - [`cache`]: the flight-condition cache of results and its canonical key.
 //! - [`http`]: the HTTP service (`mixlogic serve`): routes, errors, metrics, OpenAPI.
+//! - [`cli`]: the `mixlogic compute` command.
 //! - [`config`], [`telemetry`], [`startup`]: the service's settings, logging and lifecycle.
 //! - [`healthcheck`]: `mixlogic healthcheck`, the container's probe of `/healthz`.
 

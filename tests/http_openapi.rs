@@ -4,7 +4,10 @@
 //! `cargo run -- openapi > openapi/openapi.json` or
 //! `MIXLOGIC_UPDATE_OPENAPI=1 cargo test --test http_openapi`.
 
-use serde_json::Value;
+mod common;
+
+use common::{Server, fixture};
+use serde_json::{Value, json};
 use std::path::PathBuf;
 
 fn committed_path() -> PathBuf {
@@ -277,5 +280,80 @@ fn the_limits_and_fields_are_in_the_spec() {
                 .any(|p| p["name"] == "fields" && p["in"] == "query"),
             "{method} {path}: fields"
         );
+    }
+}
+
+/// The properties `name`'s schema requires, through its `allOf` parts and their `$ref`s.
+fn required_properties(schemas: &Value, name: &str) -> Vec<String> {
+    let schema = &schemas[name];
+    let mut required: Vec<String> = schema["required"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|p| p.as_str().map(str::to_string))
+        .collect();
+    for part in schema["allOf"].as_array().into_iter().flatten() {
+        match part["$ref"].as_str() {
+            Some(reference) => required.extend(required_properties(
+                schemas,
+                reference.trim_start_matches("#/components/schemas/"),
+            )),
+            None => required.extend(
+                part["required"]
+                    .as_array()
+                    .into_iter()
+                    .flatten()
+                    .filter_map(|p| p.as_str().map(str::to_string)),
+            ),
+        }
+    }
+    required
+}
+
+/// A `?fields=` answer has every member the spec requires of its schema, so that a client
+/// generated from the spec reads a selection as the type the operation declares.
+#[tokio::test]
+async fn a_selection_has_every_member_the_spec_requires() {
+    let spec: Value =
+        serde_json::from_str(&mixlogic::http::openapi_json().expect("the spec serializes"))
+            .expect("JSON");
+    let schemas = &spec["components"]["schemas"];
+    let result = required_properties(schemas, "MixingResponse");
+    let point = required_properties(schemas, "PointDocument");
+    assert!(result.contains(&"cache_key".to_string()), "{result:?}");
+    let server = Server::default().await;
+    let request = fixture("multi_boost_6dof");
+    for fields in ["matrix", "cached", "diagnostics,warnings"] {
+        let answer = server
+            .post_json(&format!("/v1/mixing?fields={fields}"), request.to_string())
+            .await;
+        assert_eq!(answer.status(), 200, "{fields}");
+        let answer: Value =
+            serde_json::from_slice(&answer.bytes().await.expect("body")).expect("JSON");
+        for name in &result {
+            assert!(answer.get(name).is_some(), "?fields={fields} lacks {name}");
+        }
+        let batch = json!({
+            "dofs": request["dofs"],
+            "vehicle": request["vehicle"],
+            "points": [{"t": 0.0}, {"t": 1.0, "patch": {"mass": 1.0e9}}],
+        });
+        let answer = server
+            .post_json(
+                &format!("/v1/mixing/batch?fields={fields}"),
+                batch.to_string(),
+            )
+            .await;
+        assert_eq!(answer.status(), 200, "{fields}");
+        let answer: Value =
+            serde_json::from_slice(&answer.bytes().await.expect("body")).expect("JSON");
+        for one in answer["results"].as_array().expect("results") {
+            for name in &point {
+                assert!(
+                    one.get(name).is_some(),
+                    "batch ?fields={fields} lacks {name}"
+                );
+            }
+        }
     }
 }

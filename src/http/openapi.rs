@@ -16,6 +16,7 @@ pub fn refine(derived: utoipa::openapi::OpenApi) -> Value {
     let mut spec = serde_json::to_value(derived).unwrap_or_default();
     problems(&mut spec);
     batch_lines(&mut spec);
+    selectable_members(&mut spec["components"]["schemas"]);
     for (_, method, operation) in operations(&mut spec) {
         plain_header_parameters(operation);
         common_responses(method, operation);
@@ -23,6 +24,22 @@ pub fn refine(derived: utoipa::openapi::OpenApi) -> Value {
     }
     crate::wire::rules::state_rules(&mut spec["components"]["schemas"]);
     spec
+}
+
+/// A result answered with `?fields=` carries only the members it names and `cache_key`, so
+/// in the schema of a result only `cache_key` is required, as only `t` is in a batch point's
+/// (`PointDocument`). Without `fields` every member is there.
+fn selectable_members(schemas: &mut Value) {
+    if let Some(document) = schemas["MixingDocument"].as_object_mut() {
+        document.remove("required");
+    }
+    if let Some(parts) = schemas["MixingResponse"]["allOf"].as_array_mut() {
+        for part in parts {
+            if part.get("required").is_some() {
+                part["required"] = json!(["cache_key"]);
+            }
+        }
+    }
 }
 
 /// Every operation of `spec` with its path and method.

@@ -10,7 +10,7 @@ use crate::wire::request::MixingRequest;
 use crate::wire::response::allocation::{AllocateResponse, FailureWhatIfResponse};
 use crate::wire::response::fields::{Fields, Members as _, ResultMember};
 use crate::wire::response::mixing::SaturationResponse;
-use crate::wire::response::writer::{string, write_members, write_result_document};
+use crate::wire::response::writer::{write_members, write_result_document};
 use axum::Json;
 use axum::body::Body;
 use axum::http::{HeaderName, HeaderValue, StatusCode, header};
@@ -296,7 +296,7 @@ pub fn document_body(
             head.push(b'"');
             head.extend_from_slice(member.name().as_bytes());
             head.extend_from_slice(b"\":");
-            string(&mut head, text).map_err(failed)?;
+            serde_json::to_writer(&mut head, text).map_err(failed)?;
         }
     }
     let mut parts = vec![Bytes::from(head)];

@@ -18,6 +18,7 @@ from mixlogic_client.api.mixing import (
     get_mixing_flixan,
     get_mixing_matlab,
     post_batch,
+    post_batch_csv,
     post_batch_ndjson,
     post_mixing,
     post_mixing_csv,
@@ -26,6 +27,7 @@ from mixlogic_client.api.mixing import (
     post_saturation,
 )
 from mixlogic_client.api.operations import healthz, metrics, readyz
+from mixlogic_client.types import UNSET
 from mixlogic_client.models import (
     AllocateRequest,
     AllocateResponse,
@@ -48,6 +50,17 @@ from mixlogic_client.models import (
 )
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
+# A quadrotor's effectiveness (rows roll, pitch, yaw, az; one column per rotor, commands 0 to
+# 9600), stated directly instead of a vehicle.
+QUADROTOR = {
+    "matrix": [
+        [0.0200, -0.0200, -0.0200, 0.0200],
+        [0.0140, 0.0140, -0.0140, -0.0140],
+        [0.0610, -0.0610, 0.0610, -0.0610],
+        [-0.0004, -0.0004, -0.0004, -0.0004],
+    ],
+    "outputs": [{"name": f"M{i}", "min": 0.0, "max": 9600.0, "unit": "pprz"} for i in range(1, 5)],
+}
 parsed = 0
 
 
@@ -85,6 +98,15 @@ def main(url):
     assert typed(fetched, MixingResponse).cache_key == key
     for operation in [get_mixing_csv, get_mixing_matlab, get_mixing_flixan]:
         assert typed(operation.sync_detailed(key, client=client), str)
+    # Asking for less: the members named, and `cache_key`; the others are absent.
+    slim = typed(
+        post_mixing.sync_detailed(client=client, body=request, fields="matrix,diagnostics"),
+        MixingResponse,
+    )
+    assert slim.matrix == result.matrix and slim.cache_key == key
+    assert slim.outputs is UNSET and slim.effectiveness is UNSET
+    slim = typed(get_mixing.sync_detailed(key, client=client, fields="matrix"), MixingResponse)
+    assert slim.matrix == result.matrix and slim.diagnostics is UNSET
     # Preconditions: 304 without content on GET, 412 on POST.
     etag = fetched.headers["etag"]
     not_modified = get_mixing.sync_detailed(key, client=client, if_none_match=etag)
@@ -123,6 +145,48 @@ def main(url):
         {"dofs": base["dofs"], "vehicle": base["vehicle"], "demands": demands, "method": "wls"}
     )
     typed(post_allocate.sync_detailed(client=client, body=allocation), AllocateResponse)
+    # Asymmetric limits: an SSME throttled between 65 % and 109 % of nominal thrust.
+    limited = json.loads(json.dumps(base))
+    for engine in limited["vehicle"]["engines"]:
+        if engine["name"].startswith("SSME"):
+            engine["throttle"] = {"min_fraction": -0.35, "max_fraction": 0.09}
+    asymmetric = typed(
+        post_allocate.sync_detailed(
+            client=client,
+            body=AllocateRequest.from_dict(
+                {"dofs": base["dofs"], "vehicle": limited["vehicle"], "demands": demands}
+            ),
+        ),
+        AllocateResponse,
+    )
+    assert len(asymmetric.results) == 1
+    # A stated effectiveness matrix instead of a vehicle, with limits from 0 up.
+    quadrotor = typed(
+        post_allocate.sync_detailed(
+            client=client,
+            body=AllocateRequest.from_dict(
+                {
+                    "dofs": ["roll", "pitch", "yaw", "az"],
+                    "effectiveness": QUADROTOR,
+                    "method": "wls",
+                    "demands": [[1.0, 0.5, 0.0, -10.0]],
+                }
+            ),
+        ),
+        AllocateResponse,
+    )
+    commands = quadrotor.results[0].commands
+    assert len(commands) == 4 and all(-1e-9 <= c <= 9600.0 + 1e-9 for c in commands), commands
+    mixed_quadrotor = typed(
+        post_mixing.sync_detailed(
+            client=client,
+            body=MixingRequest.from_dict(
+                {"dofs": ["roll", "pitch", "yaw", "az"], "effectiveness": QUADROTOR}
+            ),
+        ),
+        MixingResponse,
+    )
+    assert [output.effector for output in mixed_quadrotor.outputs] == ["M1", "M2", "M3", "M4"]
     what_if = FailureWhatIfRequest.from_dict({"dofs": base["dofs"], "vehicle": base["vehicle"]})
     typed(post_failures.sync_detailed(client=client, body=what_if), FailureWhatIfResponse)
 
@@ -143,6 +207,35 @@ def main(url):
     summary = BatchSummaryLine.from_dict(json.loads(lines[-1]))
     assert [point.t for point in points] == [55.0, 56.0, 57.0]
     assert summary.summary.points == 3 and summary.summary.invalid == 1
+    rows = typed(post_batch_csv.sync_detailed(client=client, body=batch), str).splitlines()
+    assert rows[0].startswith("t,output,") and rows[0].endswith(",error"), rows[0]
+    assert rows[-1].startswith("57,,") or rows[-1].startswith("57.0,,"), rows[-1]
+
+    # Burnout and a failure along a trajectory: an engine off at a point, its rows kept as
+    # zeros; a point with its own failures; members selected per point.
+    engine = base["vehicle"]["engines"][0]["name"]
+    burnout = BatchRequest.from_dict(
+        {
+            "dofs": base["dofs"],
+            "vehicle": base["vehicle"],
+            "points": [
+                {"t": 0.0},
+                {"t": 1.0, "patch": {"engines": [
+                    dict(e, thrust=0.0) if e["name"] == engine else e
+                    for e in base["vehicle"]["engines"]
+                ]}},
+                {"t": 2.0, "failures": [{"effector": engine, "mode": "off"}]},
+            ],
+        }
+    )
+    trajectory = typed(
+        post_batch.sync_detailed(client=client, body=burnout, fields="matrix,outputs"),
+        BatchResponse,
+    )
+    first, off, failed = trajectory.results
+    assert len(off.matrix) == len(first.matrix)
+    assert all(value == 0.0 for value in off.matrix[0]) and off.outputs[0].off is True
+    assert failed.outputs[0].failed is True and failed.diagnostics is UNSET
     print(f"python client: {parsed} calls parsed into their declared types")
 
 

@@ -32,10 +32,15 @@ check((scrape.data ?? "").includes("mixlogic_cache_hits_total"), "metrics");
 
 const request = fixture("multi_boost_6dof");
 const mixed = await client.POST("/v1/mixing", { body: request });
+// Every member is there without `?fields=`; the type leaves each but `cache_key` optional,
+// as a selection may leave it out.
 const result: Schemas["MixingResponse"] | undefined = mixed.data;
-check(result !== undefined && result.matrix.length === result.outputs.length, "mixing");
+check(
+  result?.matrix !== undefined && result.matrix.length === result.outputs?.length,
+  "mixing",
+);
 const key = result?.cache_key ?? "";
-const roll: number | undefined = result?.diagnostics.max_demand.roll;
+const roll: number | undefined = result?.diagnostics?.max_demand.roll;
 check(roll !== undefined && roll > 0, "max_demand by DOF");
 for (const path of ["/v1/mixing/csv", "/v1/mixing/matlab", "/v1/mixing/flixan"] as const) {
   const text = await client.POST(path, { body: request, parseAs: "text" });
@@ -51,6 +56,17 @@ for (const path of [
   const text = await client.GET(path, { params: { path: { cache_key: key } }, parseAs: "text" });
   check(typeof text.data === "string" && text.data.length > 0, path);
 }
+// Asking for less: the members named, and `cache_key`; the others are absent.
+const slim = await client.POST("/v1/mixing", {
+  body: request,
+  params: { query: { fields: "matrix,diagnostics" } },
+});
+check(
+  slim.data?.cache_key === key &&
+    slim.data.matrix?.length === result?.matrix?.length &&
+    slim.data.outputs === undefined,
+  "fields",
+);
 const etag = fetched.response.headers.get("etag") ?? "";
 const notModified = await client.GET("/v1/mixing/{cache_key}", {
   params: { path: { cache_key: key }, header: { "If-None-Match": etag } },
@@ -90,6 +106,29 @@ const allocation = await client.POST("/v1/allocate", {
   body: { dofs: base.dofs, vehicle: base.vehicle, demands, method: "wls" },
 });
 check(allocation.data?.results.length === 1, "allocate");
+// A stated effectiveness matrix instead of a vehicle: a quadrotor, rotor commands 0 to 9600.
+const quadrotor: Schemas["EffectivenessDocument"] = {
+  matrix: [
+    [0.02, -0.02, -0.02, 0.02],
+    [0.014, 0.014, -0.014, -0.014],
+    [0.061, -0.061, 0.061, -0.061],
+    [-0.0004, -0.0004, -0.0004, -0.0004],
+  ],
+  outputs: [1, 2, 3, 4].map((i) => ({ name: `M${i}`, min: 0, max: 9600, unit: "pprz" })),
+};
+const rotors = await client.POST("/v1/allocate", {
+  body: {
+    dofs: ["roll", "pitch", "yaw", "az"],
+    effectiveness: quadrotor,
+    method: "wls",
+    demands: [[1, 0.5, 0, -10]],
+  },
+});
+const rotorCommands: number[] = rotors.data?.results[0]?.commands ?? [];
+check(
+  rotorCommands.length === 4 && rotorCommands.every((c) => c >= -1e-9 && c <= 9600 + 1e-9),
+  "allocate over a stated effectiveness",
+);
 const whatIf = await client.POST("/v1/mixing/failures", {
   body: { dofs: base.dofs, vehicle: base.vehicle },
 });
@@ -112,4 +151,32 @@ const rows = (lines.data ?? "").trim().split("\n");
 const pointLines: Schemas["PointDocument"][] = rows.slice(0, -1).map((line) => JSON.parse(line));
 const summaryLine: Schemas["BatchSummaryLine"] = JSON.parse(rows[rows.length - 1] ?? "{}");
 check(pointLines.length === 3 && summaryLine.summary.invalid === 1, "ndjson");
+const table = await client.POST("/v1/mixing/batch/csv", { body: batch, parseAs: "text" });
+const header = (table.data ?? "").split("\n")[0] ?? "";
+check(header.startsWith("t,output,") && header.endsWith(",error"), "batch csv");
+
+// Burnout along a trajectory: the engine's rows stay, as zeros, marked off; a point with its
+// own failures.
+const engines = base.vehicle?.engines ?? [];
+const first = engines[0]?.name ?? "";
+const burnout = await client.POST("/v1/mixing/batch", {
+  body: {
+    dofs: base.dofs,
+    vehicle: base.vehicle,
+    points: [
+      { t: 0 },
+      { t: 1, patch: { engines: engines.map((e) => (e.name === first ? { ...e, thrust: 0 } : e)) } },
+      { t: 2, failures: [{ effector: first, mode: "off" }] },
+    ],
+  },
+  params: { query: { fields: "matrix,outputs" } },
+});
+const [start, off, failed] = burnout.data?.results ?? [];
+check(
+  off?.matrix?.length === start?.matrix?.length &&
+    (off?.matrix?.[0] ?? [1]).every((value) => value === 0) &&
+    off?.outputs?.[0]?.off === true &&
+    failed?.outputs?.[0]?.failed === true,
+  "engine off and per-point failures",
+);
 console.log(`typescript client: ${parsed} calls parsed into their declared types`);

@@ -238,7 +238,7 @@ pub struct SaturationDocument {
     pub achieved: Vec<f64>,
 }
 
-/// The result of a mixing request.
+/// The result of a mixing request: every member, unless `?fields=` names the ones to send.
 // It borrows the report it is written from: nothing is copied to write it.
 #[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct MixingDocument<'a> {
@@ -527,7 +527,8 @@ impl RankDeficiencyDocument {
 ///
 /// The service stores the document once and writes `cache_key` and `cached` after it per
 /// response ([`with_cache_fields`]); this type is the schema of that body, and a test holds
-/// the two to the same JSON.
+/// the two to the same JSON. Every member is there unless `?fields=` leaves it out;
+/// `cache_key` always is.
 #[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct MixingResponse<'a> {
     /// The result document.

@@ -3,7 +3,8 @@
 //!
 //! - [`mixing`]: the result of a mixing request, its saturation checks and a
 //!   rank-deficiency refusal's diagnostics.
-//! - [`writer`]: the result document written straight into bytes, the service's writer.
+//! - [`writer`]: the result document's members written one by one, with the byte span of
+//!   each, as the cache stores them.
 //! - [`batch`]: trajectory points, their continuity and the summary.
 //! - [`fields`]: `?fields=`, the members an answer carries.
 //! - [`problem`]: RFC 9457 problem documents, the body of every refusal.

@@ -1,5 +1,5 @@
-//! Model build + Kmix + diagnostics for every fixture (`domain::compute`), and the whole
-//! pipeline from request bytes to result JSON as the service runs it on a cache miss.
+//! Model build + Kmix + diagnostics for every fixture (`mixlogic_core::compute`), and the
+//! whole pipeline from request bytes to result JSON as the service runs it on a cache miss.
 //!
 //! The benchmarks allocate through mimalloc, the allocator of the `mixlogic` binary, so that
 //! they measure what the service does.
@@ -96,14 +96,13 @@ fn bytes_to_json(c: &mut Criterion) {
 }
 
 /// Writing the JSON result document of a computed report, as the service does on a cache
-/// miss: by the service's own writer, and by serde_json from the same document into a buffer
-/// of the same size (the writer earns its place only while it is more than 20 % faster).
+/// miss: member by member with the span of each (`write_result_document`, serde_json per
+/// member), and by serde_json as one document. The difference is the price of the spans that
+/// let `?fields=` slice a stored document. (A hand-written writer measured here was within
+/// 20 % of serde_json on most fixtures and gave way to it; the README has the figures.)
 fn result_document(c: &mut Criterion) {
     let mut group = c.benchmark_group("document");
-    for (name, bytes) in fixtures()
-        .into_iter()
-        .filter(|(name, _)| matches!(name.as_str(), "multi_boost_6dof" | "shuttle_ascent_3rot"))
-    {
+    for (name, bytes) in fixtures() {
         let problem = parse_problem::<MixingRequest>(&bytes).expect("fixture parses");
         let report = compute(&problem).expect("full rank");
         let heading = Heading::of(&problem);
