@@ -52,12 +52,8 @@ use mixlogic_core::format::TextFormat;
          )),
         (status = 400, description = "The body is not JSON, or the query string is faulty (an unknown parameter, format or member of `fields`).", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 406, description = "None of JSON, CSV, MATLAB or the Flixan listing is acceptable.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 412, description = "`If-None-Match` names this result: a POST is not answered 304 (RFC 9110 section 13.1.2).", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 413, description = "The body, as sent or decompressed, exceeds the body limit.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 415, description = "The body is not declared `application/json`, or its content coding is neither gzip nor identity.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 422, description = "The request breaks the schema or the rules (every fault in `errors`), or is rank deficient (diagnostics and `unreachable` directions).", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]
 pub async fn post_mixing(
@@ -96,12 +92,8 @@ macro_rules! text_operations {
                      ("X-Cache" = String, description = "`hit` or `miss`."),
                  )),
                 (status = 400, description = "The body is not JSON, or the request has a query string.", body = ProblemDocument, content_type = "application/problem+json"),
-                (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
                 (status = 412, description = "`If-None-Match` names this result (RFC 9110 section 13.1.2).", body = ProblemDocument, content_type = "application/problem+json"),
-                (status = 413, description = "The body, as sent or decompressed, exceeds the body limit.", body = ProblemDocument, content_type = "application/problem+json"),
-                (status = 415, description = "The body is not declared `application/json`, or its content coding is neither gzip nor identity.", body = ProblemDocument, content_type = "application/problem+json"),
                 (status = 422, description = "The request breaks the schema or the rules, or is rank deficient.", body = ProblemDocument, content_type = "application/problem+json"),
-                (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
             ),
         )]
         pub async fn $post(
@@ -134,8 +126,6 @@ macro_rules! text_operations {
                  headers(("ETag" = String, description = "The result's entity tag."))),
                 (status = 400, description = "The request has a query string.", body = ProblemDocument, content_type = "application/problem+json"),
                 (status = 404, description = "No result is cached under this key (or no longer).", body = ProblemDocument, content_type = "application/problem+json"),
-                (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
-                (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
             ),
         )]
         pub async fn $get(
@@ -200,8 +190,6 @@ text_operations!(
         (status = 400, description = "The query string is faulty (an unknown parameter, format or member of `fields`).", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 404, description = "No result is cached under this key (or no longer).", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 406, description = "None of JSON, CSV, MATLAB or the Flixan listing is acceptable.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]
 pub async fn get_mixing(
@@ -272,11 +260,7 @@ pub struct IfNoneMatchParam {
     responses(
         (status = 200, description = "One check per demand.", body = SaturationResponse),
         (status = 400, description = "The body is not JSON.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 413, description = "The body exceeds the body limit.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 415, description = "The body is not declared `application/json`.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 422, description = "The request breaks the schema or the rules, or is rank deficient.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]
 pub async fn post_saturation(
@@ -303,11 +287,7 @@ pub async fn post_saturation(
     responses(
         (status = 200, description = "One allocation per demand and the attainable accelerations.", body = AllocateResponse),
         (status = 400, description = "The body is not JSON.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 413, description = "The body exceeds the body limit.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 415, description = "The body is not declared `application/json`.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 422, description = "The request breaks the schema or the rules (failures at `/failures/INDEX/FIELD`, weights at `/options/effector_weights/NAME`), or the effectors left are rank deficient.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]
 pub async fn post_allocate(
@@ -332,11 +312,7 @@ pub async fn post_allocate(
     responses(
         (status = 200, description = "Every failure case, worst first.", body = FailureWhatIfResponse),
         (status = 400, description = "The body is not JSON.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 413, description = "The body exceeds the body limit.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 415, description = "The body is not declared `application/json`.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 422, description = "The request breaks the schema or the rules, or the intact vehicle is rank deficient.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]
 pub async fn post_failures(
@@ -376,11 +352,7 @@ pub async fn post_failures(
         (status = 200, description = "One result per point, in order, and a summary.", body = BatchResponse),
         (status = 400, description = "The body is not JSON, or the query string is faulty (an unknown parameter, format or member of `fields`).", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 406, description = "None of JSON, NDJSON or CSV is acceptable.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 413, description = "The body, as sent or decompressed, exceeds the batch body limit.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 415, description = "The body is not declared `application/json`, or its content coding is neither gzip nor identity.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 422, description = "The batch breaks the schema or its own rules: more than 100,000 points, times not strictly increasing (a single faulty point does not: it is answered in place).", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]
 pub async fn post_batch(
@@ -408,11 +380,7 @@ pub async fn post_batch(
         (status = 200, description = "One `PointDocument` per line, in order, then a `BatchSummaryLine`.",
          body = String, content_type = "application/x-ndjson"),
         (status = 400, description = "The body is not JSON, or the query string is faulty (an unknown parameter or member of `fields`).", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 413, description = "The body, as sent or decompressed, exceeds the batch body limit.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 415, description = "The body is not declared `application/json`, or its content coding is neither gzip nor identity.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 422, description = "The batch breaks the schema or its own rules: more than 100,000 points, times not strictly increasing (a single faulty point does not: it is answered in place).", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]
 pub async fn post_batch_ndjson(
@@ -440,11 +408,7 @@ pub async fn post_batch_ndjson(
         (status = 200, description = "One row per point and output, in order.",
          body = String, content_type = "text/csv"),
         (status = 400, description = "The body is not JSON, or the request has a query string.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 408, description = "The request timed out.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 413, description = "The body, as sent or decompressed, exceeds the batch body limit.", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 415, description = "The body is not declared `application/json`, or its content coding is neither gzip nor identity.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 422, description = "The batch breaks the schema or its own rules (a single faulty point does not: it is answered in place).", body = ProblemDocument, content_type = "application/problem+json"),
-        (status = 503, description = "Overloaded; retry after `Retry-After` seconds.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]
 pub async fn post_batch_csv(

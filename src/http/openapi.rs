@@ -17,8 +17,9 @@ pub fn refine(derived: utoipa::openapi::OpenApi) -> Value {
     problems(&mut spec);
     batch_lines(&mut spec);
     selectable_members(&mut spec["components"]["schemas"]);
-    for (_, method, operation) in operations(&mut spec) {
+    for (path, method, operation) in operations(&mut spec) {
         plain_header_parameters(operation);
+        limit_responses(&path, operation);
         common_responses(method, operation);
         links(operation);
     }
@@ -128,6 +129,52 @@ fn plain_header_parameters(operation: &mut Value) {
                 parameter["schema"]["type"] = single.clone();
             }
         }
+    }
+}
+
+/// The refusals of the limits layered on every `/v1/` route: the request timeout (408) and
+/// the load shedding (503); and, for an operation with a body, its size limit (413) and its
+/// media type and content coding (415). The probes and metrics are outside these limits.
+fn limit_responses(path: &str, operation: &mut Value) {
+    if !path.starts_with("/v1/") {
+        return;
+    }
+    let limit = if path.starts_with("/v1/mixing/batch") {
+        "batch body limit"
+    } else {
+        "body limit"
+    };
+    let mut refusals = vec![
+        (408, "The request timed out.".to_string()),
+        (
+            503,
+            "Overloaded; retry after `Retry-After` seconds.".to_string(),
+        ),
+    ];
+    if operation.get("requestBody").is_some() {
+        refusals.push((
+            413,
+            format!("The body, as sent or decompressed, exceeds the {limit}."),
+        ));
+        refusals.push((
+            415,
+            "The body is not declared `application/json`, or its content coding is neither \
+             gzip nor identity."
+                .to_string(),
+        ));
+    }
+    let Some(responses) = operation["responses"].as_object_mut() else {
+        return;
+    };
+    for (status, description) in refusals {
+        let kinds: Vec<ProblemKind> = ProblemKind::of_status(status).collect();
+        responses.insert(
+            status.to_string(),
+            json!({
+                "description": description,
+                "content": {"application/problem+json": {"schema": problem_schema(&kinds)}},
+            }),
+        );
     }
 }
 
