@@ -4,26 +4,11 @@
 mod common;
 use common::{fixture, fixture_names};
 
-use common::Server;
+use common::{Server, ok, post};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 
 const METHODS: [&str; 4] = ["pseudo_inverse", "redistributed", "wls", "direct"];
-
-async fn post(server: &Server, path: &str, body: &Value) -> (StatusCode, Value) {
-    let response = server.post_json(path, body.to_string()).await;
-    let status = response.status();
-    let bytes = response.bytes().await.expect("body");
-    let value = serde_json::from_slice(&bytes)
-        .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&bytes)));
-    (status, value)
-}
-
-async fn ok(server: &Server, path: &str, body: &Value) -> Value {
-    let (status, value) = post(server, path, body).await;
-    assert_eq!(status, StatusCode::OK, "{value}");
-    value
-}
 
 fn matrix(value: &Value) -> Vec<Vec<f64>> {
     value

@@ -3,25 +3,10 @@
 //! 0 to 9600, rows roll, pitch, yaw and thrust).
 
 mod common;
-use common::Server;
+use common::{Server, ok, post};
 
 use reqwest::StatusCode;
 use serde_json::{Value, json};
-
-async fn post(server: &Server, path: &str, body: &Value) -> (StatusCode, Value) {
-    let response = server.post_json(path, body.to_string()).await;
-    let status = response.status();
-    let bytes = response.bytes().await.expect("body");
-    let value = serde_json::from_slice(&bytes)
-        .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&bytes)));
-    (status, value)
-}
-
-async fn ok(server: &Server, path: &str, body: &Value) -> Value {
-    let (status, value) = post(server, path, body).await;
-    assert_eq!(status, StatusCode::OK, "{value}");
-    value
-}
 
 /// B of the test, accelerations per unit of rotor command; rows roll, pitch, yaw, thrust
 /// (downward z acceleration, so the thrust row is negative).

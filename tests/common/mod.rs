@@ -108,3 +108,24 @@ pub fn fixture_bytes(name: &str) -> Vec<u8> {
 pub fn fixture(name: &str) -> serde_json::Value {
     serde_json::from_slice(&fixture_bytes(name)).expect("JSON")
 }
+
+/// POSTs `body` as JSON to `path` and reads the answer as JSON, with its status.
+pub async fn post(
+    server: &Server,
+    path: &str,
+    body: &serde_json::Value,
+) -> (reqwest::StatusCode, serde_json::Value) {
+    let response = server.post_json(path, body.to_string()).await;
+    let status = response.status();
+    let bytes = response.bytes().await.expect("body");
+    let value = serde_json::from_slice(&bytes)
+        .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&bytes)));
+    (status, value)
+}
+
+/// POSTs `body` as JSON to `path`, which must answer 200, and reads the answer.
+pub async fn ok(server: &Server, path: &str, body: &serde_json::Value) -> serde_json::Value {
+    let (status, value) = post(server, path, body).await;
+    assert_eq!(status, reqwest::StatusCode::OK, "{value}");
+    value
+}
