@@ -258,12 +258,15 @@ proptest! {
         }
     }
 
-    /// Arbitrary bytes, and truncations of a valid request, never panic.
+    /// Arbitrary bytes are refused, and so is a valid request cut short; none panics.
     #[test]
-    fn arbitrary_bytes_are_refused(bytes in prop::collection::vec(any::<u8>(), 0..200), cut in 0usize..2000) {
-        let _ = parse_problem::<MixingRequest>(&bytes);
+    fn arbitrary_bytes_are_refused(bytes in prop::collection::vec(any::<u8>(), 0..200), cut in 0usize..3200) {
+        prop_assert!(parse_problem::<MixingRequest>(&bytes).is_err());
         let text = std::fs::read(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/reentry_6dof.request.json")).unwrap();
-        let _ = parse_problem::<MixingRequest>(&text[..cut.min(text.len())]);
+        // A fixture cut short is not JSON; cut at or after its last brace it is a request.
+        let cut = cut.min(text.len());
+        let complete = cut >= text.trim_ascii_end().len();
+        prop_assert_eq!(parse_problem::<MixingRequest>(&text[..cut]).is_ok(), complete);
     }
 }
 
