@@ -1,9 +1,7 @@
 //! Constrained allocation, attainable accelerations, failures and weights on the shipped
 //! fixtures and on constructed vehicles.
 
-mod common;
-
-use common::{fixture_bytes, fixture_names};
+use crate::common::{fixture_bytes, fixture_names};
 
 use faer::Mat;
 use mixlogic::wire::parse::parse_problem;

@@ -11,8 +11,7 @@
 //! - Every method's command is checked against the box by the allocator before the answer
 //!   exists (a step outside is an error, so `unwrap` fails), and again here.
 
-mod common;
-use common::fixture_bytes;
+use crate::common::fixture_bytes;
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{

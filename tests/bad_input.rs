@@ -1,9 +1,7 @@
 //! Every way a request can be wrong gets an error naming the field by JSON pointer and what
 //! is wrong with it.
 
-mod common;
-
-use common::fixture;
+use crate::common::fixture;
 
 use mixlogic::wire::parse::{RequestError, parse_problem};
 use mixlogic::wire::request::MixingRequest;

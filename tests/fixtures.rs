@@ -1,9 +1,7 @@
 //! Every shipped example (`fixtures/NAME.request.json`) against the result of an independent
 //! implementation of the same equations (`fixtures/NAME.expected.json`).
 
-mod common;
-
-use common::fixture_names;
+use crate::common::fixture_names;
 
 use mixlogic::wire::parse::parse_problem;
 use mixlogic::wire::request::MixingRequest;

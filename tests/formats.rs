@@ -1,11 +1,9 @@
 //! The text renderings of every shipped example, held to golden files in `fixtures/formats/`:
 //! a change in the text of the CSV table, the MATLAB assignment or the Flixan listing fails
 //! here until the golden file is updated on purpose (`INSTA_UPDATE=always cargo test --test
-//! formats`, then read the diff).
+//! integration formats`, then read the diff).
 
-mod common;
-
-use common::{fixture_bytes, fixture_names};
+use crate::common::{fixture_bytes, fixture_names};
 use mixlogic::wire::parse::parse_problem;
 use mixlogic::wire::request::MixingRequest;
 use mixlogic_core::compute;

@@ -1,10 +1,9 @@
 //! Constrained allocation, failures, weights and the failure what-if over HTTP: the real
 //! server on an ephemeral port, a real client, the shipped fixtures and a constructed vehicle.
 
-mod common;
-use common::{fixture, fixture_names};
+use crate::common::{fixture, fixture_names};
 
-use common::{Server, ok, post};
+use crate::common::{Server, ok, post};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 

@@ -18,10 +18,9 @@ use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::{TcpListener, TcpStream};
 use tokio::sync::oneshot;
 
-mod common;
-use common::{fixture_bytes as fixture, fixture_names};
+use crate::common::{fixture_bytes as fixture, fixture_names};
 
-use common::Server;
+use crate::common::Server;
 
 fn multi_boost() -> Value {
     serde_json::from_slice(&fixture("multi_boost_6dof")).expect("JSON")

@@ -1,9 +1,8 @@
 //! `POST /v1/mixing/batch` end to end: the real server on an ephemeral port, a real client.
 
-mod common;
-use common::fixture;
+use crate::common::fixture;
 
-use common::Server;
+use crate::common::Server;
 use mixlogic::cache::CacheLimits;
 use mixlogic::config::Config;
 use reqwest::StatusCode;

@@ -2,8 +2,7 @@
 //! takes a vehicle: the quadrotor of Paparazzi's `wls_alloc` test (four rotors, commands
 //! 0 to 9600, rows roll, pitch, yaw and thrust).
 
-mod common;
-use common::{Server, ok, post};
+use crate::common::{Server, ok, post};
 
 use reqwest::StatusCode;
 use serde_json::{Value, json};

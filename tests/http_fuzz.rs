@@ -11,8 +11,7 @@ use serde_json::{Value, json};
 use std::sync::OnceLock;
 use tokio::runtime::Runtime;
 
-mod common;
-use common::Server;
+use crate::common::Server;
 
 /// The server every case talks to, on a runtime of its own (proptest cases are not async),
 /// started once.
@@ -40,9 +39,9 @@ fn fuzzed() -> &'static Fuzzed {
 fn fixtures() -> &'static [Value] {
     static FIXTURES: OnceLock<Vec<Value>> = OnceLock::new();
     FIXTURES.get_or_init(|| {
-        common::fixture_names()
+        crate::common::fixture_names()
             .iter()
-            .map(|name| common::fixture(name))
+            .map(|name| crate::common::fixture(name))
             .collect()
     })
 }

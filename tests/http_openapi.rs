@@ -2,11 +2,9 @@
 //!
 //! After changing a route or a documented type, regenerate it with
 //! `cargo run -- openapi > openapi/openapi.json` or
-//! `MIXLOGIC_UPDATE_OPENAPI=1 cargo test --test http_openapi`.
+//! `MIXLOGIC_UPDATE_OPENAPI=1 cargo test --test integration http_openapi`.
 
-mod common;
-
-use common::{Server, fixture};
+use crate::common::{Server, fixture};
 use serde_json::{Value, json};
 use std::path::PathBuf;
 
@@ -28,7 +26,7 @@ fn the_committed_spec_matches_the_code() {
         committed == generated,
         "openapi/openapi.json differs from the code's spec; regenerate it with \
          `cargo run -- openapi > openapi/openapi.json` \
-         (or MIXLOGIC_UPDATE_OPENAPI=1 cargo test --test http_openapi) and review the diff"
+         (or MIXLOGIC_UPDATE_OPENAPI=1 cargo test --test integration http_openapi) and review the diff"
     );
 }
 

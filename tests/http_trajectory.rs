@@ -3,8 +3,7 @@
 //! the batch's own formats and query, time order, honest accounting, named flags and the
 //! point limit.
 
-mod common;
-use common::{Server, fixture};
+use crate::common::{Server, fixture};
 
 use reqwest::StatusCode;
 use serde_json::{Value, json};

@@ -1,9 +1,7 @@
 //! Batches of points: merge-patch expansion, faults placed inside their point, and the
 //! continuity checks on constructed trajectories.
 
-mod common;
-
-use common::fixture;
+use crate::common::fixture;
 
 use mixlogic::wire::batch::{Batch, BatchRequest};
 use mixlogic::wire::parse::{RequestError, parse_document, parse_problem};

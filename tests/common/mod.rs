@@ -1,9 +1,5 @@
 //! What the test suites share: the shipped fixtures, and the real server on an ephemeral
 //! port with a client.
-#![allow(
-    dead_code,
-    reason = "each test crate includes this module and uses only part of it"
-)]
 
 use mixlogic::config::Config;
 use mixlogic::http::app;
