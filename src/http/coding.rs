@@ -6,10 +6,8 @@
 //! a 304 carries the tag a 200 would; [`tag_by_coding`], outside the compression layer, then
 //! sets every tag to the coding the body was really sent in.
 
-use axum::extract::{FromRequestParts, Request};
-use axum::http::{HeaderMap, HeaderValue, StatusCode, header, request::Parts};
-use axum::middleware::Next;
-use axum::response::Response;
+use axum::extract::FromRequestParts;
+use axum::http::{HeaderMap, HeaderValue, Response, StatusCode, header, request::Parts};
 use std::convert::Infallible;
 
 /// The suffix of a gzip representation's entity tag, inside its quotes.
@@ -70,10 +68,9 @@ impl<S: Send + Sync> FromRequestParts<S> for Coding {
     }
 }
 
-/// Middleware outside the compression layer: the `ETag` of every answer with a body names
-/// the coding the body is sent in.
-pub async fn tag_by_coding(request: Request, next: Next) -> Response {
-    let mut response = next.run(request).await;
+/// Outside the compression layer (a response map, no boxing): the `ETag` of every answer
+/// with a body names the coding the body is sent in.
+pub fn tag_by_coding<B>(mut response: Response<B>) -> Response<B> {
     if response.status() == StatusCode::NOT_MODIFIED {
         return response;
     }
@@ -88,9 +85,15 @@ pub async fn tag_by_coding(request: Request, next: Next) -> Response {
     else {
         return response;
     };
-    let identity = tag
-        .strip_suffix(&format!("{GZIP_SUFFIX}\""))
-        .map_or_else(|| tag.to_string(), |open| format!("{open}\""));
+    let gzip_tagged = tag
+        .strip_suffix('"')
+        .and_then(|open| open.strip_suffix(GZIP_SUFFIX));
+    let identity = match (gzip_tagged, gzip) {
+        // Tagged as the coding it is sent in: the usual case, left as it is.
+        (Some(_), true) | (None, false) => return response,
+        (Some(open), false) => format!("{open}\""),
+        (None, true) => tag.to_string(),
+    };
     let coding = if gzip { Coding::Gzip } else { Coding::Identity };
     if let Ok(value) = HeaderValue::from_str(&coding.tag(&identity)) {
         response.headers_mut().insert(header::ETAG, value);

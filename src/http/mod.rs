@@ -203,7 +203,7 @@ pub fn app(config: &Config) -> Router {
         )
         .layer(PropagateRequestIdLayer::new(x_request_id.clone()))
         .option_layer(cors(&config.cors_allow_origins, &x_request_id))
-        .layer(axum::middleware::from_fn(coding::tag_by_coding))
+        .map_response(coding::tag_by_coding)
         .layer(CompressionLayer::new())
         // A gzip body is read decompressed, so the body limit holds after decompression; any
         // other coding reaches the body extractor, which refuses it.
