@@ -355,3 +355,47 @@ async fn a_selection_has_every_member_the_spec_requires() {
         }
     }
 }
+
+/// The members the `fields` parameter's pattern admits, read from it: `^(a|b)(,(a|b))*$`.
+fn admitted_members(spec: &Value, path: &str) -> Vec<String> {
+    let parameters = spec["paths"][path]["post"]["parameters"]
+        .as_array()
+        .expect("parameters");
+    let pattern = parameters
+        .iter()
+        .find(|p| p["name"] == "fields")
+        .and_then(|p| p["schema"]["pattern"].as_str())
+        .expect("a pattern");
+    let alternatives = pattern
+        .strip_prefix("^(")
+        .and_then(|rest| rest.split_once(")(,("))
+        .map(|(names, _)| names)
+        .unwrap_or_else(|| panic!("{pattern} lists no members"));
+    alternatives.split('|').map(str::to_string).collect()
+}
+
+/// Every member name the spec's `fields` pattern admits is one the service accepts: a
+/// schema-valid selection is never refused.
+#[tokio::test]
+async fn every_member_the_spec_admits_is_accepted() {
+    let spec: Value =
+        serde_json::from_str(&mixlogic::http::openapi_json().expect("the spec serializes"))
+            .expect("JSON");
+    let server = Server::default().await;
+    let request = fixture("multi_boost_6dof");
+    let batch = json!({
+        "dofs": request["dofs"],
+        "vehicle": request["vehicle"],
+        "points": [{"t": 0.0}],
+    });
+    for (path, body) in [("/v1/mixing", &request), ("/v1/mixing/batch", &batch)] {
+        let members = admitted_members(&spec, path);
+        assert!(members.len() >= 8, "{path}: {members:?}");
+        for member in members {
+            let answer = server
+                .post_json(&format!("{path}?fields={member}"), body.to_string())
+                .await;
+            assert_eq!(answer.status(), 200, "{path}?fields={member}");
+        }
+    }
+}

@@ -222,7 +222,6 @@ pub struct ResultFieldsParam {
     /// `matrix,diagnostics` (`cache_key` is always sent): name, title, dofs, inputs, outputs,
     /// matrix, normalized_matrix, effectiveness, diagnostics, warnings, saturation,
     /// reconfiguration, cached. An unknown member is a 400 naming it.
-    #[param(pattern = "^[a-z_]+(,[a-z_]+)*$")]
     pub fields: Option<String>,
 }
 
@@ -234,7 +233,6 @@ pub struct PointFieldsParam {
     /// `cache_key` always, `error` on a refused point): t, cache_key, cached, dofs, outputs,
     /// matrix, diagnostics, warnings, continuity, error. An unknown member is a 400 naming
     /// it.
-    #[param(pattern = "^[a-z_]+(,[a-z_]+)*$")]
     pub fields: Option<String>,
 }
 

@@ -3,6 +3,7 @@
 //! the rules) or where a statement holds for every operation (problem documents per status,
 //! `X-Request-Id`, `Retry-After`, 405).
 
+use crate::wire::response::fields::{Fields, PointMember, ResultMember};
 use crate::wire::response::problem::{ProblemBody, ProblemKind, problem_schema};
 use serde_json::{Map, Value, json};
 
@@ -19,6 +20,7 @@ pub fn refine(derived: utoipa::openapi::OpenApi) -> Value {
     selectable_members(&mut spec["components"]["schemas"]);
     for (path, method, operation) in operations(&mut spec) {
         plain_header_parameters(operation);
+        fields_pattern(&path, operation);
         limit_responses(&path, operation);
         common_responses(method, operation);
         links(operation);
@@ -128,6 +130,21 @@ fn plain_header_parameters(operation: &mut Value) {
             if let [single] = kept.as_slice() {
                 parameter["schema"]["type"] = single.clone();
             }
+        }
+    }
+}
+
+/// The `fields` parameter's pattern lists the members its operation knows, so that every
+/// list the spec admits is one the service accepts.
+fn fields_pattern(path: &str, operation: &mut Value) {
+    let pattern = if path.starts_with("/v1/mixing/batch") {
+        Fields::<PointMember>::pattern()
+    } else {
+        Fields::<ResultMember>::pattern()
+    };
+    for parameter in operation["parameters"].as_array_mut().into_iter().flatten() {
+        if parameter["name"] == "fields" && parameter["in"] == "query" {
+            parameter["schema"]["pattern"] = json!(pattern);
         }
     }
 }

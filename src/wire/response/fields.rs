@@ -79,6 +79,17 @@ impl<M: Members> Fields<M> {
         })
     }
 
+    /// The JSON Schema `pattern` of the lists [`Fields::parse`] accepts, written without
+    /// spaces: member names, comma-separated.
+    pub fn pattern() -> String {
+        let names = M::ALL
+            .iter()
+            .map(|member| member.name())
+            .collect::<Vec<_>>()
+            .join("|");
+        format!("^({names})(,({names}))*$")
+    }
+
     /// Whether `member` is selected.
     pub fn contains(self, member: M) -> bool {
         self.bits & member.bit() != 0
