@@ -399,3 +399,31 @@ async fn every_member_the_spec_admits_is_accepted() {
         }
     }
 }
+
+/// No member of the spec is `null`: OpenAPI gives none of its members a null value, and a
+/// refinement that indexes a missing member would leave one behind.
+#[test]
+fn the_spec_has_no_null_member() {
+    fn nulls(value: &Value, at: String, found: &mut Vec<String>) {
+        match value {
+            Value::Null => found.push(at),
+            Value::Object(members) => {
+                for (name, member) in members {
+                    nulls(member, format!("{at}/{name}"), found);
+                }
+            }
+            Value::Array(items) => {
+                for (index, item) in items.iter().enumerate() {
+                    nulls(item, format!("{at}/{index}"), found);
+                }
+            }
+            _ => {}
+        }
+    }
+    let spec: Value =
+        serde_json::from_str(&mixlogic::http::openapi_json().expect("the spec serializes"))
+            .expect("JSON");
+    let mut found = Vec::new();
+    nulls(&spec, String::new(), &mut found);
+    assert!(found.is_empty(), "null members: {found:?}");
+}

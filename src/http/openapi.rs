@@ -142,7 +142,10 @@ fn fields_pattern(path: &str, operation: &mut Value) {
     } else {
         Fields::<ResultMember>::pattern()
     };
-    for parameter in operation["parameters"].as_array_mut().into_iter().flatten() {
+    let parameters = operation
+        .get_mut("parameters")
+        .and_then(Value::as_array_mut);
+    for parameter in parameters.into_iter().flatten() {
         if parameter["name"] == "fields" && parameter["in"] == "query" {
             parameter["schema"]["pattern"] = json!(pattern);
         }
