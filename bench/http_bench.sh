@@ -3,7 +3,9 @@
 # builds in release, starts `mixlogic serve` on a loopback port, and drives it with wrk at
 # 16 connections, (a) every request a different flight condition (cache misses), (b) the
 # same with `?fields=matrix` (misses answering Kmix alone) and (c) the same request (cache
-# hits). Prints each run and the medians of RUNS runs.
+# hits). Prints each run, with the server's CPU time per request (user + system, from
+# /proc), and the medians of RUNS runs. The kinds run in one server process, one after the
+# other: misses fill its cache before the hits run; KINDS=hit measures hits in a fresh one.
 #
 # Settings (environment): PORT (default 18181), RUNS (3), DURATION (10s), THREADS (wrk
 # threads, 2), CONNECTIONS (16), KINDS ("miss miss-fields hit"), MIXLOGIC_BIN (a binary to
@@ -45,19 +47,24 @@ for _ in $(seq 100); do
 done
 curl -fsS "http://${ADDR}/readyz" >/dev/null
 
-# Prints "<requests/s> <p99 ms> <non-2xx>" of one wrk run of KIND.
+# The server's CPU time so far, in clock ticks.
+server_ticks() { awk '{ print $14 + $15 }' "/proc/${SERVER}/stat"; }
+
+# Prints "<requests/s> <p99 ms> <non-2xx> <server CPU µs per request>" of one wrk run of KIND.
 run_wrk() {
-    local kind="$1" script path="/v1/mixing" output
+    local kind="$1" script path="/v1/mixing" output before after
     case "${kind}" in
         miss) script=bench/http_bench_miss.lua ;;
         miss-fields) script=bench/http_bench_miss.lua path="/v1/mixing?fields=matrix" ;;
         hit) script=bench/http_bench_hit.lua ;;
         *) echo "unknown kind ${kind}" >&2; exit 2 ;;
     esac
+    before="$(server_ticks)"
     output="$(MIXLOGIC_BENCH_PATH="${path}" wrk -t"${THREADS}" -c"${CONNECTIONS}" \
         -d"${DURATION}" --latency -s "${script}" "http://${ADDR}/v1/mixing")"
+    after="$(server_ticks)"
     echo "${output}" >&2
-    awk '
+    awk -v ticks="$((after - before))" -v hz="$(getconf CLK_TCK)" '
         /Requests\/sec:/ { rps = $2 }
         /^ +99%/ {
             v = $2
@@ -66,31 +73,34 @@ run_wrk() {
             else if (v ~ /s$/) { sub(/s$/, "", v); p99 = v * 1000 }
         }
         /Non-2xx or 3xx responses:/ { bad = $NF }
-        END { printf "%s %s %d\n", rps, p99, bad }
+        / requests in / { requests = $1 }
+        END { printf "%s %s %d %.1f\n", rps, p99, bad, ticks / hz / requests * 1e6 }
     ' <<<"${output}"
 }
 
 median() { sort -g | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }'; }
 
-declare -A RPS P99
+declare -A RPS P99 CPU
 for kind in ${KINDS}; do
-    rps_list=() p99_list=()
+    rps_list=() p99_list=() cpu_list=()
     for run in $(seq "${RUNS}"); do
         echo "== ${kind} run ${run}/${RUNS}"
-        read -r rps p99 bad < <(run_wrk "${kind}")
+        read -r rps p99 bad cpu < <(run_wrk "${kind}")
         if [ "${bad}" != "0" ]; then
             echo "!! ${bad} responses were not 2xx" >&2
             exit 1
         fi
-        echo "   ${rps} req/s, p99 ${p99} ms"
-        rps_list+=("${rps}") p99_list+=("${p99}")
+        echo "   ${rps} req/s, p99 ${p99} ms, server CPU ${cpu} µs/request"
+        rps_list+=("${rps}") p99_list+=("${p99}") cpu_list+=("${cpu}")
     done
     RPS[$kind]="$(printf '%s\n' "${rps_list[@]}" | median)"
     P99[$kind]="$(printf '%s\n' "${p99_list[@]}" | median)"
+    CPU[$kind]="$(printf '%s\n' "${cpu_list[@]}" | median)"
 done
 
 echo "== medians of ${RUNS} runs (${CONNECTIONS} connections, ${THREADS} wrk threads, ${DURATION})"
 for kind in ${KINDS}; do
-    printf '%-12s %s req/s, p99 %s ms\n' "${kind}:" "${RPS[$kind]}" "${P99[$kind]}"
+    printf '%-12s %s req/s, p99 %s ms, server CPU %s µs/request\n' "${kind}:" "${RPS[$kind]}" \
+        "${P99[$kind]}" "${CPU[$kind]}"
 done
 curl -fsS "http://${ADDR}/metrics" | grep -E '^mixlogic_(cache|computations)' || true
