@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Runs examples/rocketpy_flight.py against the real server: installs RocketPy in a virtualenv
-# under target/, starts `mixlogic serve` (the binary of CARGO_TARGET_DIR, built if missing) on
-# a loopback port, flies the example and stops the server. Writes the plot to $1 (default
-# target/rocketpy_flight_authority.png).
+# under target/, starts `mixlogic serve` (MIXLOGIC_BIN if set, else the debug binary of
+# CARGO_TARGET_DIR, built first) on a loopback port, flies the example and stops the server.
+# Writes the plot to $1 (default target/rocketpy_flight_authority.png).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 plot="${1:-target/rocketpy_flight_authority.png}"
@@ -14,8 +14,12 @@ if [ ! -x "$venv/bin/python" ]; then
     python3 -m venv "$venv"
 fi
 "$venv/bin/pip" install --quiet --disable-pip-version-check -r examples/requirements.txt
-cargo build --locked --quiet --bin mixlogic
-"$target/debug/mixlogic" serve --addr "127.0.0.1:$port" --log-level warn &
+binary="${MIXLOGIC_BIN:-}"
+if [ -z "$binary" ]; then
+    cargo build --locked --quiet --bin mixlogic
+    binary="$target/debug/mixlogic"
+fi
+"$binary" serve --addr "127.0.0.1:$port" --log-level warn &
 server=$!
 trap 'kill "$server" 2>/dev/null || true; wait "$server" 2>/dev/null || true' EXIT
 "$venv/bin/python" - "$port" <<'PY'
