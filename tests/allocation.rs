@@ -12,7 +12,7 @@ use mixlogic_core::allocation::failures::{
 };
 use mixlogic_core::allocation::weights::{Weights, WeightsSpec};
 use mixlogic_core::allocation::what_if::failure_what_if;
-use mixlogic_core::allocation::{AllocationOptions, Allocator, Method};
+use mixlogic_core::allocation::{AllocationOptions, Allocator, GammaScaling, Method};
 use mixlogic_core::dof::{Dof, DofSet};
 use mixlogic_core::effectiveness::{
     Bounds, Effectiveness, EffectorRef, Output, OutputKind, effectiveness,
@@ -31,6 +31,11 @@ const MET_RELATIVE: f64 = 1e-6;
 /// 1/γ = 1e-6 relative with every output free, more once saturated outputs leave a free set
 /// of smaller σ_min.
 const WLS_MET_RELATIVE: f64 = 1e-5;
+/// Weighted least squares' objective at its answer may exceed that at another admissible
+/// command by rounding alone: this share of it (both are sums of a few squares of order 1
+/// computed to about 1e-15, and the other command's demand error, up to 1e-9 from the linear
+/// program, weighs γ·1e-18).
+const WLS_OBJECTIVE_SLACK: f64 = 1e-9;
 /// Required accuracy of A·Kn = I after reconfiguration, absolute.
 const IDENTITY_TOLERANCE: f64 = 1e-10;
 
@@ -954,6 +959,77 @@ fn warm_started_wls_repeats_its_answer_in_one_iteration() {
     }
 }
 
+/// On an attainable demand, weighted least squares' objective ‖u‖² + γ·‖A·u − d‖² (γ as
+/// given, uniform weights) at its answer and at direct's admissible exact command, and
+/// whether the answer converged. Weighted least squares trades demand error for effort (γ
+/// is finite), so it need not meet an attainable demand exactly: near the edge of the
+/// attainable set, where saturated outputs leave a free set of small σ_min, it misses by
+/// more than 1/γ. What it guarantees is its optimum: the first is at most the second.
+fn wls_and_exact_objectives(effectiveness: &Effectiveness, demand: &[f64]) -> (f64, f64, bool) {
+    let options = AllocationOptions {
+        wls_gamma_scaling: GammaScaling::AsGiven,
+        ..AllocationOptions::default()
+    };
+    let allocator = Allocator::new(
+        effectiveness.clone(),
+        &Failures::none(effectiveness),
+        &Weights::uniform(effectiveness),
+        &options,
+    )
+    .expect("full rank");
+    let wls = allocator
+        .wls(demand, allocator.position_setting(), None)
+        .unwrap();
+    let exact = allocator.allocate(Method::Direct, demand).unwrap();
+    assert_eq!(exact.attainable, Some(true));
+    let objective = |allocation: &mixlogic_core::allocation::Allocation| {
+        let effort: f64 = allocation.normalized.iter().map(|u| u * u).sum();
+        let miss: f64 = allocation.error.iter().map(|e| e * e).sum();
+        effort + options.wls_gamma * miss
+    };
+    (objective(&wls), objective(&exact), wls.converged)
+}
+
+/// A random vehicle and demand (found by the property test below) where the demand lies
+/// just inside the attainable set and weighted least squares misses it by 1.5e-5 relative,
+/// more than 1/γ: its answer is still its optimum.
+#[test]
+fn wls_near_the_edge_of_the_attainable_set_is_its_optimum() {
+    let entries = [
+        -0.26748636236238676,
+        0.43388041271822175,
+        -0.6010350261448141,
+        -0.03345174733667652,
+        -0.8616292328717841,
+        0.772978124145191,
+        -0.09436520800052464,
+        0.6628486927045258,
+        0.7514815324989385,
+        0.9014926310894135,
+        0.37199315895764,
+        0.47962834977076985,
+        0.3521279172722698,
+        0.5983055528224053,
+        -0.6686311763402372,
+    ];
+    let demand = [-0.522127210368555, 0.08180586228777956, 1.3682570039437605];
+    let columns: Vec<&[f64]> = entries.chunks(3).collect();
+    let effectiveness = constructed(&[Dof::Roll, Dof::Pitch, Dof::Yaw], &columns);
+    let default = allocator(effectiveness.clone());
+    let miss = relative_miss(
+        &default
+            .wls(&demand, default.position_setting(), None)
+            .unwrap(),
+    );
+    assert!(miss > 1e-6, "the case misses by more than 1/γ: {miss}");
+    let (wls, exact, converged) = wls_and_exact_objectives(&effectiveness, &demand);
+    assert!(converged);
+    assert!(
+        wls <= exact * (1.0 + WLS_OBJECTIVE_SLACK),
+        "wls {wls} above the exact command's {exact}"
+    );
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
@@ -984,9 +1060,13 @@ proptest! {
         for (achieved, wanted) in direct.achieved.iter().zip(&demand) {
             prop_assert!((achieved - scale * wanted).abs() <= 1e-6 * size);
         }
-        if direct.attainable == Some(true) && direct.demand_scale.unwrap() > 1.0 + 1e-3 {
-            let wls = allocator.wls(&demand, allocator.position_setting(), None).unwrap();
-            prop_assert!(relative_miss(&wls) <= 1e-5, "wls misses by {}", relative_miss(&wls));
+        if direct.attainable == Some(true) {
+            let (wls, exact, converged) = wls_and_exact_objectives(allocator.effectiveness(), &demand);
+            prop_assert!(converged);
+            prop_assert!(
+                wls <= exact * (1.0 + WLS_OBJECTIVE_SLACK),
+                "wls {wls} above the exact command's {exact}"
+            );
         }
     }
 }
