@@ -49,15 +49,14 @@ fn fixture_effectiveness(name: &str) -> Effectiveness {
 }
 
 fn allocator(effectiveness: Effectiveness) -> Allocator {
+    allocator_with(effectiveness, &AllocationOptions::default())
+}
+
+/// The allocator of `effectiveness` with no failure, uniform weights and `options`.
+fn allocator_with(effectiveness: Effectiveness, options: &AllocationOptions) -> Allocator {
     let failures = Failures::none(&effectiveness);
     let weights = Weights::uniform(&effectiveness);
-    Allocator::new(
-        effectiveness,
-        &failures,
-        &weights,
-        &AllocationOptions::default(),
-    )
-    .expect("full rank")
+    Allocator::new(effectiveness, &failures, &weights, options).expect("full rank")
 }
 
 fn relative_miss(allocation: &mixlogic_core::allocation::Allocation) -> f64 {
@@ -970,13 +969,7 @@ fn wls_and_exact_objectives(effectiveness: &Effectiveness, demand: &[f64]) -> (f
         wls_gamma_scaling: GammaScaling::AsGiven,
         ..AllocationOptions::default()
     };
-    let allocator = Allocator::new(
-        effectiveness.clone(),
-        &Failures::none(effectiveness),
-        &Weights::uniform(effectiveness),
-        &options,
-    )
-    .expect("full rank");
+    let allocator = allocator_with(effectiveness.clone(), &options);
     let wls = allocator
         .wls(demand, allocator.position_setting(), None)
         .unwrap();
