@@ -202,11 +202,11 @@ impl MixingProblem {
 }
 
 fn check_options(faults: &mut Faults, spec: OptionsSpec) -> MixingOptions {
-    let at = FieldPath::root().key("options");
+    let at = || FieldPath::root().key("options");
     let mut options = MixingOptions::default();
     if let Some(tolerance) = spec.rank_tolerance
         && faults.open_range(
-            || at.clone().key("rank_tolerance"),
+            || at().key("rank_tolerance"),
             tolerance,
             0.0,
             MAX_RANK_TOLERANCE,
@@ -215,13 +215,13 @@ fn check_options(faults: &mut Faults, spec: OptionsSpec) -> MixingOptions {
         options.rank_tolerance = Some(tolerance);
     }
     if let Some(level) = spec.condition_warning
-        && faults.finite(|| at.clone().key("condition_warning"), level)
+        && faults.finite(|| at().key("condition_warning"), level)
     {
         if level > MIN_CONDITION_WARNING {
             options.condition_warning = level;
         } else {
             faults.push(
-                at.key("condition_warning"),
+                at().key("condition_warning"),
                 format!("must be > {MIN_CONDITION_WARNING}, got {level}"),
             );
         }

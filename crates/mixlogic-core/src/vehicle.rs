@@ -161,21 +161,21 @@ impl Vehicle {
         }
         let inertia_inverse = check_inertia(&mut faults, &spec.inertia);
         if let Some(aero) = &spec.aero {
-            let at = root.clone().key("aero");
-            if faults.finite(|| at.clone().key("dynamic_pressure"), aero.dynamic_pressure)
+            let at = || FieldPath::root().key("aero");
+            if faults.finite(|| at().key("dynamic_pressure"), aero.dynamic_pressure)
                 && aero.dynamic_pressure < 0.0
             {
                 faults.push(
-                    at.clone().key("dynamic_pressure"),
+                    at().key("dynamic_pressure"),
                     format!("must be >= 0, got {}", aero.dynamic_pressure),
                 );
             }
-            faults.positive(|| at.clone().key("reference_area"), aero.reference_area);
-            faults.positive(|| at.clone().key("chord"), aero.chord);
-            faults.positive(|| at.clone().key("span"), aero.span);
+            faults.positive(|| at().key("reference_area"), aero.reference_area);
+            faults.positive(|| at().key("chord"), aero.chord);
+            faults.positive(|| at().key("span"), aero.span);
             if let Some(reference) = aero.moment_reference {
                 for (axis, value) in reference.iter().enumerate() {
-                    faults.finite(|| at.clone().key("moment_reference").index(axis), *value);
+                    faults.finite(|| at().key("moment_reference").index(axis), *value);
                 }
             }
         }
@@ -195,14 +195,14 @@ impl Vehicle {
         for (index, engine) in spec.engines.iter().enumerate() {
             check_engine(
                 &mut faults,
-                root.clone().key("engines").index(index),
+                &|| FieldPath::root().key("engines").index(index),
                 engine,
             );
         }
         for (index, surface) in spec.surfaces.iter().enumerate() {
             check_surface(
                 &mut faults,
-                root.clone().key("surfaces").index(index),
+                &|| FieldPath::root().key("surfaces").index(index),
                 surface,
             );
         }
@@ -251,7 +251,7 @@ impl EngineSpec {
 
 /// Checks the moments and that the inertia matrix is positive definite; returns its inverse.
 fn check_inertia(faults: &mut Faults, inertia: &InertiaSpec) -> Option<[[f64; 3]; 3]> {
-    let at = FieldPath::root().key("inertia");
+    let at = || FieldPath::root().key("inertia");
     let moments_ok = [
         ("ixx", inertia.ixx),
         ("iyy", inertia.iyy),
@@ -259,7 +259,7 @@ fn check_inertia(faults: &mut Faults, inertia: &InertiaSpec) -> Option<[[f64; 3]
     ]
     .into_iter()
     .fold(true, |ok, (name, value)| {
-        faults.positive(|| at.clone().key(name), value) && ok
+        faults.positive(|| at().key(name), value) && ok
     });
     let products_ok = [
         ("ixy", inertia.ixy),
@@ -268,7 +268,7 @@ fn check_inertia(faults: &mut Faults, inertia: &InertiaSpec) -> Option<[[f64; 3]
     ]
     .into_iter()
     .fold(true, |ok, (name, value)| {
-        faults.finite(|| at.clone().key(name), value) && ok
+        faults.finite(|| at().key(name), value) && ok
     });
     if !(moments_ok && products_ok) {
         return None;
@@ -276,7 +276,7 @@ fn check_inertia(faults: &mut Faults, inertia: &InertiaSpec) -> Option<[[f64; 3]
     let matrix = inertia.matrix();
     if !is_positive_definite(&matrix) {
         faults.push(
-            at,
+            at(),
             "the inertia matrix [[Ixx,-Ixy,-Ixz],[-Ixy,Iyy,-Iyz],[-Ixz,-Iyz,Izz]] is not positive definite: \
              the products of inertia are too large for the moments",
         );
@@ -324,45 +324,47 @@ fn invert_symmetric_3x3(m: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
     ]
 }
 
-fn check_engine(faults: &mut Faults, at: FieldPath, engine: &EngineSpec) {
+/// Checks one engine; `at` makes the path of the engine, called only for a fault: checks
+/// run on every engine of every request.
+fn check_engine(faults: &mut Faults, at: &dyn Fn() -> FieldPath, engine: &EngineSpec) {
     if engine.name.trim().is_empty() {
-        faults.push(at.clone().key("name"), "must not be empty");
+        faults.push(at().key("name"), "must not be empty");
     }
     // A thrust of 0 is an engine that is off at this flight condition (burnout, shutdown).
-    if faults.finite(|| at.clone().key("thrust"), engine.thrust) && engine.thrust < 0.0 {
+    if faults.finite(|| at().key("thrust"), engine.thrust) && engine.thrust < 0.0 {
         faults.push(
-            at.clone().key("thrust"),
+            at().key("thrust"),
             format!("must be >= 0, got {}", engine.thrust),
         );
     }
     for (axis, value) in engine.position.iter().enumerate() {
-        faults.finite(|| at.clone().key("position").index(axis), *value);
+        faults.finite(|| at().key("position").index(axis), *value);
     }
     for (name, value) in [
         ("elevation_deg", engine.elevation_deg),
         ("azimuth_deg", engine.azimuth_deg),
     ] {
-        if faults.finite(|| at.clone().key(name), value) && value.abs() > MAX_MOUNTING_ANGLE_DEG {
+        if faults.finite(|| at().key(name), value) && value.abs() > MAX_MOUNTING_ANGLE_DEG {
             faults.push(
-                at.clone().key(name),
+                at().key(name),
                 format!("must be within ±{MAX_MOUNTING_ANGLE_DEG}°, got {value}"),
             );
         }
     }
-    let gimbal_at = at.clone().key("gimbal");
+    let gimbal_at = || at().key("gimbal");
     match engine.gimbal {
         Some(GimbalSpec::Double {
             max_pitch_deg,
             max_yaw_deg,
         }) => {
             faults.open_range(
-                || gimbal_at.clone().key("max_pitch_deg"),
+                || gimbal_at().key("max_pitch_deg"),
                 max_pitch_deg,
                 0.0,
                 MAX_DEFLECTION_DEG,
             );
             faults.open_range(
-                || gimbal_at.key("max_yaw_deg"),
+                || gimbal_at().key("max_yaw_deg"),
                 max_yaw_deg,
                 0.0,
                 MAX_DEFLECTION_DEG,
@@ -372,12 +374,12 @@ fn check_engine(faults: &mut Faults, at: FieldPath, engine: &EngineSpec) {
             max_pitch_deg,
             max_yaw_deg,
         }) => {
-            let pitch_ok = faults.finite(|| gimbal_at.clone().key("max_pitch_deg"), max_pitch_deg);
-            let yaw_ok = faults.finite(|| gimbal_at.clone().key("max_yaw_deg"), max_yaw_deg);
+            let pitch_ok = faults.finite(|| gimbal_at().key("max_pitch_deg"), max_pitch_deg);
+            let yaw_ok = faults.finite(|| gimbal_at().key("max_yaw_deg"), max_yaw_deg);
             let magnitude = max_pitch_deg.hypot(max_yaw_deg);
             if pitch_ok && yaw_ok && !(magnitude > 0.0 && magnitude < MAX_DEFLECTION_DEG) {
                 faults.push(
-                    gimbal_at,
+                    gimbal_at(),
                     format!(
                         "a single gimbal's deflection hypot(max_pitch_deg, max_yaw_deg) must be in (0, {MAX_DEFLECTION_DEG}) degrees, got {magnitude}"
                     ),
@@ -387,23 +389,20 @@ fn check_engine(faults: &mut Faults, at: FieldPath, engine: &EngineSpec) {
         None => {}
     }
     if let Some(fraction) = engine.throttle_max_fraction {
-        let path = at.clone().key("throttle").key("max_fraction");
-        if faults.finite(|| path.clone(), fraction)
-            && !(fraction > 0.0 && fraction <= MAX_THROTTLE_FRACTION)
-        {
+        let path = || at().key("throttle").key("max_fraction");
+        if faults.finite(path, fraction) && !(fraction > 0.0 && fraction <= MAX_THROTTLE_FRACTION) {
             faults.push(
-                path,
+                path(),
                 format!("must be in (0, {MAX_THROTTLE_FRACTION}], got {fraction}"),
             );
         }
         if let Some(low) = engine.throttle_min_fraction {
-            let path = at.key("throttle").key("min_fraction");
+            let path = || at().key("throttle").key("min_fraction");
             // u = 0, nominal thrust, is the point eq. 6.4 in docs/method.md linearizes about: it
             // must be admissible.
-            if faults.finite(|| path.clone(), low) && !(MIN_THROTTLE_FRACTION..=0.0).contains(&low)
-            {
+            if faults.finite(path, low) && !(MIN_THROTTLE_FRACTION..=0.0).contains(&low) {
                 faults.push(
-                    path,
+                    path(),
                     format!(
                         "must be in [{MIN_THROTTLE_FRACTION}, 0] (nominal thrust must be admissible), got {low}"
                     ),
@@ -413,23 +412,24 @@ fn check_engine(faults: &mut Faults, at: FieldPath, engine: &EngineSpec) {
     }
 }
 
-fn check_surface(faults: &mut Faults, at: FieldPath, surface: &SurfaceSpec) {
+/// Checks one surface; `at` makes its path, as for [`check_engine`].
+fn check_surface(faults: &mut Faults, at: &dyn Fn() -> FieldPath, surface: &SurfaceSpec) {
     if surface.name.trim().is_empty() {
-        faults.push(at.clone().key("name"), "must not be empty");
+        faults.push(at().key("name"), "must not be empty");
     }
     faults.open_range(
-        || at.clone().key("max_deflection_deg"),
+        || at().key("max_deflection_deg"),
         surface.max_deflection_deg,
         0.0,
         MAX_DEFLECTION_DEG,
     );
     if let Some(low) = surface.min_deflection_deg {
-        let path = at.clone().key("min_deflection_deg");
+        let path = || at().key("min_deflection_deg");
         // Zero deflection, the point eq. 6.4 in docs/method.md linearizes about, must be
         // admissible.
-        if faults.finite(|| path.clone(), low) && !(low > -MAX_DEFLECTION_DEG && low <= 0.0) {
+        if faults.finite(path, low) && !(low > -MAX_DEFLECTION_DEG && low <= 0.0) {
             faults.push(
-                path,
+                path(),
                 format!(
                     "must be in (-{MAX_DEFLECTION_DEG}, 0] (zero deflection must be admissible), got {low}"
                 ),
@@ -444,7 +444,7 @@ fn check_surface(faults: &mut Faults, at: FieldPath, surface: &SurfaceSpec) {
         ("cy", surface.cy),
         ("cz", surface.cz),
     ] {
-        faults.finite(|| at.clone().key(name), value);
+        faults.finite(|| at().key(name), value);
     }
 }
 
