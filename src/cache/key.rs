@@ -42,10 +42,18 @@ impl CacheKey {
     }
 }
 
+impl CacheKey {
+    /// The 64 lower-case hex digits of the digest, on the stack: a key written into a
+    /// document costs no formatter.
+    pub fn hex(&self) -> impl std::ops::Deref<Target = str> {
+        self.0.to_hex()
+    }
+}
+
 /// The 64 lower-case hex digits of the digest (BLAKE3's own encoding, without allocating).
 impl fmt::Display for CacheKey {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0.to_hex())
+        f.write_str(&self.hex())
     }
 }
 

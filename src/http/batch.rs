@@ -21,7 +21,7 @@ use crate::cache::{CacheKey, CachedResult};
 use crate::wire::batch::Batch;
 use crate::wire::response::batch::{BatchSummaryDocument, ContinuityReport, PointDocument};
 use crate::wire::response::fields::{Fields, PointMember};
-use crate::wire::response::mixing::{DiagnosticsDocument, Displayed, OutputDocument, Rows};
+use crate::wire::response::mixing::{DiagnosticsDocument, OutputDocument, Rows};
 use axum::body::{Body, Bytes};
 use axum::http::{HeaderValue, header};
 use axum::response::Response;
@@ -42,9 +42,12 @@ use tokio_stream::wrappers::ReceiverStream;
 pub const CHUNK_POINTS: usize = 256;
 
 /// Chunks computed or waiting to be written at once: two per core, so that every core has
-/// work while the chunk at the head of the line is written.
+/// work while the chunk at the head of the line is written. Read once: the standard library
+/// asks the operating system (and its cgroup files) each time.
 pub fn chunks_in_flight() -> usize {
-    2 * std::thread::available_parallelism().map_or(2, usize::from)
+    static CHUNKS_IN_FLIGHT: LazyLock<usize> =
+        LazyLock::new(|| 2 * std::thread::available_parallelism().map_or(2, usize::from));
+    *CHUNKS_IN_FLIGHT
 }
 
 /// Chunks computed at once across all batches: as many as one batch keeps in flight, so
@@ -475,7 +478,7 @@ impl MixedPoint<'_> {
         let mut serializer = serde_json::Serializer::new(out);
         let mut map = serializer.serialize_map(None)?;
         map.serialize_entry("t", &self.t)?;
-        map.serialize_entry("cache_key", &Displayed(self.key))?;
+        map.serialize_entry("cache_key", &*self.key.hex())?;
         if fields.contains(PointMember::Cached) {
             map.serialize_entry("cached", &self.cached)?;
         }

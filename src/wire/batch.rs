@@ -12,6 +12,7 @@ use mixlogic_core::trajectory::{ContinuityOptions, ContinuitySpec};
 use mixlogic_core::{MixingProblem, ProblemSpec};
 use serde::{Deserialize, Deserializer};
 use serde_json::Value;
+use serde_json::value::RawValue;
 use utoipa::ToSchema;
 
 /// Most points in one batch. A body with more is refused as soon as its parser has read one
@@ -73,9 +74,12 @@ pub struct BatchPoint {
     pub t: f64,
     /// The merge patch of the base vehicle, e.g. `{"mass": 95000, "aero":
     /// {"dynamic_pressure": 610}}`; `{}` (the default) is the base vehicle itself.
+    // Kept as its text, checked to be JSON: the body is read on one thread, and each point's
+    // patch is read into its typed members later by the thread that computes the point,
+    // without a `Value` tree per point.
     #[serde(default = "empty_patch")]
     #[schema(value_type = Object)]
-    pub patch: Value,
+    pub patch: Box<RawValue>,
     /// Failed effectors at this point, as in a single request; they replace the batch's
     /// `failures` at this point only (`[]`: none fails here). Absent: the batch's hold.
     #[serde(default)]
@@ -97,12 +101,15 @@ fn at_most_points<'de, D: serde::Deserializer<'de>, T: Deserialize<'de>>(
         .map(|points| points.map(|AtMostPoints(list)| list))
 }
 
-/// Parses and checks a batch request body. A body long enough to hold more than
-/// [`MAX_BATCH_POINTS`] points (a point takes at least [`MIN_POINT_BYTES`]) has its lists
-/// counted first, without building anything, so that one over the limit is refused at once;
-/// a shorter one cannot be over it.
+/// Parses and checks a batch request body. A body longer than
+/// [`MAX_BATCH_POINTS`] × [`COUNTED_POINT_BYTES`] has its lists counted first, without
+/// building anything, so that one over the limit is refused at once. A shorter one is
+/// parsed straight away: its parser refuses the first item over the limit, after reading
+/// less than that many bytes, and the count would cost every valid trajectory of a few
+/// megabytes a second reading of its body (a tenth of the time before its first point is
+/// computed).
 pub fn parse_batch(bytes: &[u8]) -> Result<Batch, RequestError> {
-    if bytes.len() > MAX_BATCH_POINTS * MIN_POINT_BYTES
+    if bytes.len() > MAX_BATCH_POINTS * COUNTED_POINT_BYTES
         && let Some(fault) = count_points(bytes)
     {
         return Err(RequestError::Invalid(vec![fault]));
@@ -110,9 +117,10 @@ pub fn parse_batch(bytes: &[u8]) -> Result<Batch, RequestError> {
     Batch::new(parse_document(bytes)?)
 }
 
-/// The fewest bytes an item of a list of points takes in a body: a one-digit time of `times`
-/// and its comma.
-pub const MIN_POINT_BYTES: usize = 2;
+/// Bytes per point above which a body's lists are counted before it is parsed: a body of
+/// up to 4 MB (about 36,000 points patching mass, CG and dynamic pressure) is parsed at
+/// once, and one over the limit takes no longer to refuse than such a body to parse.
+pub const COUNTED_POINT_BYTES: usize = 40;
 
 /// The fault of a body whose `points`, `vehicles` or `times` has more than
 /// [`MAX_BATCH_POINTS`] items, found by reading past every item without building it; `None`
@@ -237,8 +245,9 @@ impl<'de, T: Deserialize<'de>> Deserialize<'de> for AtMostPoints<T> {
     }
 }
 
-fn empty_patch() -> Value {
-    Value::Object(serde_json::Map::new())
+fn empty_patch() -> Box<RawValue> {
+    RawValue::from_string("{}".to_string())
+        .unwrap_or_else(|_| unreachable!("an empty object is JSON"))
 }
 
 /// Continuity thresholds; every field optional.
@@ -261,7 +270,7 @@ enum Source<'a> {
     /// `own_failures` when the point states its own failures.
     Patch {
         index: usize,
-        patch: &'a Value,
+        patch: &'a RawValue,
         own_failures: bool,
     },
     /// `vehicles[index]`.
@@ -428,7 +437,7 @@ impl Batch {
                 own_failures: point.failures.is_some(),
             };
             let mut given = base.clone();
-            merge_patch(&mut given, &point.patch);
+            merge_patch(&mut given, &patch_value(&point.patch));
             let given =
                 effectiveness_document(given).map_err(|errors| relocate(errors, &source))?;
             let request = MixingRequest {
@@ -448,7 +457,7 @@ impl Batch {
                     own_failures: points[index].failures.is_some(),
                 };
                 let typed = self.base.as_ref().and_then(|base| {
-                    Object::<VehiclePatch>::deserialize(patch)
+                    serde_json::from_str::<Object<VehiclePatch>>(patch.get())
                         .ok()
                         .and_then(|Object(typed)| typed.applied_to(base))
                 });
@@ -456,7 +465,7 @@ impl Batch {
                     Some(vehicle) => Ok(vehicle),
                     None => {
                         let mut vehicle = self.request.vehicle.clone().unwrap_or(Value::Null);
-                        merge_patch(&mut vehicle, patch);
+                        merge_patch(&mut vehicle, &patch_value(patch));
                         vehicle_document(vehicle)
                     }
                 };
@@ -500,6 +509,13 @@ impl Batch {
             failures: failures.clone(),
         }
     }
+}
+
+/// The JSON of a point's patch. Its text was read as JSON with the body, so it reads again
+/// (the `null` fallback is never taken: a merge patch `null` would remove the vehicle, and
+/// the point would be refused).
+fn patch_value(patch: &RawValue) -> Value {
+    serde_json::from_str(patch.get()).unwrap_or(Value::Null)
 }
 
 /// Checks that the times are finite and strictly increasing: continuity is computed from
@@ -718,6 +734,11 @@ impl AeroPatch {
 /// in the batch request, and those under `/failures` to the point's own failures when it
 /// states them.
 fn relocate(errors: InputErrors, source: &Source<'_>) -> InputErrors {
+    // The patch's JSON, read only for a point with faults.
+    let patch = match source {
+        Source::Patch { patch, .. } => patch_value(patch),
+        Source::Full { .. } => Value::Null,
+    };
     errors
         .into_iter()
         .map(|error| {
@@ -740,7 +761,7 @@ fn relocate(errors: InputErrors, source: &Source<'_>) -> InputErrors {
                     .index(*index)
                     .key("failures"),
                 ("vehicle" | "effectiveness", _) => match source {
-                    Source::Patch { index, patch, .. } if supplied_by(patch, inner) => {
+                    Source::Patch { index, .. } if supplied_by(&patch, inner) => {
                         FieldPath::root().key("points").index(*index).key("patch")
                     }
                     Source::Patch { .. } => FieldPath::root().key(first.to_string()),
@@ -791,11 +812,14 @@ mod tests {
     }
 
     fn batch(vehicle: &Value, patch: &Value) -> Batch {
-        let request: BatchRequest = serde_json::from_value(json!({
-            "dofs": ["roll", "pitch", "yaw"],
-            "vehicle": vehicle,
-            "points": [{"t": 0.0, "patch": patch}],
-        }))
+        let request: BatchRequest = serde_json::from_str(
+            &json!({
+                "dofs": ["roll", "pitch", "yaw"],
+                "vehicle": vehicle,
+                "points": [{"t": 0.0, "patch": patch}],
+            })
+            .to_string(),
+        )
         .expect("a batch request");
         Batch::new(request).expect("a valid batch")
     }
@@ -938,6 +962,12 @@ mod tests {
             };
             assert_eq!(parsed[0].path.to_string(), format!("/{list}"), "{parsed:?}");
             assert_eq!(parsed[0].message, counted.message);
+            // Shorter than the bodies that are counted first: the parser refuses it alone.
+            assert!(bytes.len() <= limit * super::COUNTED_POINT_BYTES);
+            let Err(super::RequestError::Invalid(refused)) = super::parse_batch(&bytes) else {
+                panic!("refused");
+            };
+            assert_eq!(refused, parsed);
         }
         let under = json!({"dofs": ["roll"], "points": vec![json!({"t": 0}); limit]});
         assert!(super::count_points(under.to_string().as_bytes()).is_none());
