@@ -52,11 +52,13 @@ impl Coding {
     }
 
     /// `tag` (quoted, the identity body's) for this coding.
-    pub fn tag(self, tag: &str) -> String {
-        match (self, tag.strip_suffix('"')) {
-            (Coding::Gzip, Some(open)) => format!("{open}{GZIP_SUFFIX}\""),
-            _ => tag.to_string(),
+    pub fn tag(self, mut tag: String) -> String {
+        if matches!(self, Coding::Gzip) && tag.ends_with('"') {
+            tag.pop();
+            tag.push_str(GZIP_SUFFIX);
+            tag.push('"');
         }
+        tag
     }
 }
 
@@ -95,7 +97,7 @@ pub fn tag_by_coding<B>(mut response: Response<B>) -> Response<B> {
         (None, true) => tag.to_string(),
     };
     let coding = if gzip { Coding::Gzip } else { Coding::Identity };
-    if let Ok(value) = HeaderValue::from_str(&coding.tag(&identity)) {
+    if let Ok(value) = HeaderValue::from_str(&coding.tag(identity)) {
         response.headers_mut().insert(header::ETAG, value);
     }
     response
@@ -134,7 +136,7 @@ mod tests {
 
     #[test]
     fn a_gzip_tag_is_its_own() {
-        assert_eq!(Coding::Gzip.tag("\"k\""), "\"k-gzip\"");
-        assert_eq!(Coding::Identity.tag("\"k\""), "\"k\"");
+        assert_eq!(Coding::Gzip.tag("\"k\"".to_string()), "\"k-gzip\"");
+        assert_eq!(Coding::Identity.tag("\"k\"".to_string()), "\"k\"");
     }
 }

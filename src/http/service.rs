@@ -71,8 +71,13 @@ impl MixingService {
         if_none_match: &IfNoneMatch,
     ) -> Result<Response, AppError> {
         let digest = BodyDigest::of(body);
-        if let Some(Remembered { key, heading }) = self.cache.remembered_body(&digest) {
-            let etag = entity_tag(&key, &heading.name, &heading.title, representation, coding);
+        if let Some(Remembered {
+            key,
+            heading,
+            heading_tag,
+        }) = self.cache.remembered_body(&digest)
+        {
+            let etag = entity_tag(&key, &heading_tag, representation, coding);
             if if_none_match.matches(&etag) {
                 return Err(AppError::PreconditionFailed);
             }
@@ -82,7 +87,8 @@ impl MixingService {
         }
         let problem = parse_checked::<MixingRequest>(body)?;
         let key = CacheKey::of(&problem);
-        let etag = entity_tag(&key, &problem.name, &problem.title, representation, coding);
+        let heading_tag = HeadingTag::of(&problem.name, &problem.title);
+        let etag = entity_tag(&key, &heading_tag, representation, coding);
         if if_none_match.matches(&etag) {
             return Err(AppError::PreconditionFailed);
         }
@@ -99,8 +105,14 @@ impl MixingService {
         let response = represent(&key, &result, &heading, cached, representation, etag);
         if cached {
             let heading = Arc::new(heading);
-            self.cache
-                .remember_body(digest, Remembered { key, heading });
+            self.cache.remember_body(
+                digest,
+                Remembered {
+                    key,
+                    heading,
+                    heading_tag,
+                },
+            );
         }
         response
     }
@@ -118,7 +130,8 @@ impl MixingService {
             AppError::NotFound(format!("no result is cached under {key} (or no longer)"))
         })?;
         let heading = &result.heading;
-        let etag = entity_tag(&key, &heading.name, &heading.title, representation, coding);
+        let heading_tag = HeadingTag::of(&heading.name, &heading.title);
+        let etag = entity_tag(&key, &heading_tag, representation, coding);
         if if_none_match.matches(&etag) {
             return Ok(not_modified(&etag));
         }
@@ -178,11 +191,36 @@ impl MixingService {
     }
 }
 
-/// What a request body seen before names: its key and its heading.
+/// What a request body seen before names: its key, its heading and the heading's part of
+/// the entity tag.
 #[derive(Debug, Clone)]
 pub struct Remembered {
     key: CacheKey,
     heading: Arc<Heading>,
+    heading_tag: HeadingTag,
+}
+
+/// Eight hex digits of a BLAKE3 hash of a heading (name, a zero byte, title): the part of
+/// an entity tag that tells apart two answers that differ only in their heading.
+#[derive(Debug, Clone, Copy)]
+struct HeadingTag([u8; 8]);
+
+impl HeadingTag {
+    fn of(name: &str, title: &str) -> Self {
+        let mut hasher = blake3::Hasher::new();
+        hasher.update(name.as_bytes());
+        hasher.update(&[0]);
+        hasher.update(title.as_bytes());
+        let hex = hasher.finalize().to_hex();
+        let mut digits = [0; 8];
+        digits.copy_from_slice(&hex.as_bytes()[..8]);
+        Self(digits)
+    }
+
+    fn as_str(&self) -> &str {
+        // Hex digits are ASCII.
+        std::str::from_utf8(&self.0).unwrap_or_default()
+    }
 }
 
 /// The cache entry of `problem`. A computation takes microseconds, less than handing it to a
@@ -191,33 +229,34 @@ fn compute_entry(problem: &MixingProblem) -> Result<CachedResult, MixingError> {
     compute(problem).map(|report| CachedResult::new(report, Heading::of(problem)))
 }
 
-/// The entity tag of a result's representation headed `name` and `title`: the cache key,
-/// then eight hex digits of a BLAKE3 hash of the name and title (two answers that differ
-/// only in their heading never share a strong tag), then the selected members for a
-/// selection of the JSON document or the format's name for a text rendering, and `-gzip`
-/// for a gzip body.
+/// The entity tag of a result's representation whose heading has `heading_tag`: the cache
+/// key, then the heading's eight hex digits (two answers that differ only in their heading
+/// never share a strong tag), then the selected members for a selection of the JSON
+/// document or the format's name for a text rendering, and `-gzip` for a gzip body.
 fn entity_tag(
     key: &CacheKey,
-    name: &str,
-    title: &str,
+    heading_tag: &HeadingTag,
     representation: Representation,
     coding: Coding,
 ) -> String {
-    let mut hasher = blake3::Hasher::new();
-    hasher.update(name.as_bytes());
-    hasher.update(&[0]);
-    hasher.update(title.as_bytes());
-    let hex = hasher.finalize().to_hex();
-    let of_heading = &hex[..8];
-    coding.tag(&match representation {
-        Representation::Json(fields) if fields.is_all() => format!("\"{key}-{of_heading}\""),
+    let mut tag = String::with_capacity(96);
+    tag.push('"');
+    tag.push_str(&key.hex());
+    tag.push('-');
+    tag.push_str(heading_tag.as_str());
+    match representation {
+        Representation::Json(fields) if fields.is_all() => {}
         Representation::Json(fields) => {
-            format!("\"{key}-{of_heading}-fields-{}\"", fields.names('.'))
+            tag.push_str("-fields-");
+            tag.push_str(&fields.names('.'));
         }
         Representation::Text(_) => {
-            format!("\"{key}-{of_heading}-{}\"", representation.name())
+            tag.push('-');
+            tag.push_str(representation.name());
         }
-    })
+    }
+    tag.push('"');
+    coding.tag(tag)
 }
 
 fn not_modified(etag: &str) -> Response {
