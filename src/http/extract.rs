@@ -341,6 +341,10 @@ fn require_json(headers: &HeaderMap) -> Result<(), AppError> {
     let Some(value) = headers.get(header::CONTENT_TYPE) else {
         return Err(AppError::UnsupportedMediaType { found: None });
     };
+    // The type nearly every client sends, exactly: no parse.
+    if value.as_bytes().eq_ignore_ascii_case(b"application/json") {
+        return Ok(());
+    }
     let text = String::from_utf8_lossy(value.as_bytes());
     let json = MediaType::parse(&text).is_ok_and(|media_type| {
         media_type.ty == names::APPLICATION
@@ -446,12 +450,12 @@ impl IfNoneMatch {
     /// Whether `etag` (quoted, as sent in `ETag`) is among the tags, weakly compared, or the
     /// header is `*`.
     pub fn matches(&self, etag: &str) -> bool {
-        let Ok(etag) = etag.parse::<headers::ETag>() else {
+        // Most requests send none: the tag is then not parsed.
+        let Some(tags) = &self.0 else {
             return false;
         };
-        self.0
-            .as_ref()
-            .is_some_and(|tags| !tags.precondition_passes(&etag))
+        etag.parse::<headers::ETag>()
+            .is_ok_and(|etag| !tags.precondition_passes(&etag))
     }
 }
 

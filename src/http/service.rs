@@ -367,12 +367,21 @@ pub fn document_body(
         write_members(&result.report, fields, &mut out, &mut Vec::new()).map_err(failed)?;
         members(Bytes::from(out));
     }
-    let comma = if first { "" } else { "," };
-    let tail = if fields.contains(ResultMember::Cached) {
-        format!("{comma}\"cache_key\":\"{key}\",\"cached\":{cached}}}")
-    } else {
-        format!("{comma}\"cache_key\":\"{key}\"}}")
-    };
+    let mut tail = String::with_capacity(96);
+    if !first {
+        tail.push(',');
+    }
+    tail.push_str("\"cache_key\":\"");
+    tail.push_str(&key.hex());
+    tail.push('"');
+    if fields.contains(ResultMember::Cached) {
+        tail.push_str(if cached {
+            ",\"cached\":true"
+        } else {
+            ",\"cached\":false"
+        });
+    }
+    tail.push('}');
     parts.push(Bytes::from(tail));
     Ok(DocumentBody { parts, next: 0 })
 }
