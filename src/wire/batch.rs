@@ -437,7 +437,7 @@ impl Batch {
                 own_failures: point.failures.is_some(),
             };
             let mut given = base.clone();
-            merge_patch(&mut given, &patch_value(&point.patch));
+            merge_patch(&mut given, &patch_json(index, &point.patch)?);
             let given =
                 effectiveness_document(given).map_err(|errors| relocate(errors, &source))?;
             let request = MixingRequest {
@@ -465,7 +465,7 @@ impl Batch {
                     Some(vehicle) => Ok(vehicle),
                     None => {
                         let mut vehicle = self.request.vehicle.clone().unwrap_or(Value::Null);
-                        merge_patch(&mut vehicle, &patch_value(patch));
+                        merge_patch(&mut vehicle, &patch_json(index, patch)?);
                         vehicle_document(vehicle)
                     }
                 };
@@ -511,11 +511,16 @@ impl Batch {
     }
 }
 
-/// The JSON of a point's patch. Its text was read as JSON with the body, so it reads again
-/// (the `null` fallback is never taken: a merge patch `null` would remove the vehicle, and
-/// the point would be refused).
-fn patch_value(patch: &RawValue) -> Value {
-    serde_json::from_str(patch.get()).unwrap_or(Value::Null)
+/// The JSON of the patch of point `index`. Its text was read as JSON with the body, but the
+/// body's reading checks a number's spelling, not its range: a number that fits no 64-bit
+/// float is this point's fault, at its pointer (`/points/3/patch/mass`).
+fn patch_json(index: usize, patch: &RawValue) -> Result<Value, InputErrors> {
+    let mut reader = serde_json::Deserializer::from_str(patch.get());
+    serde_path_to_error::deserialize(&mut reader).map_err(|error| {
+        let fault = data_fault(&error);
+        let at = FieldPath::root().key("points").index(index).key("patch");
+        vec![InputError::new(fault.path.under(&at), fault.message)]
+    })
 }
 
 /// Checks that the times are finite and strictly increasing: continuity is computed from
@@ -736,7 +741,8 @@ impl AeroPatch {
 fn relocate(errors: InputErrors, source: &Source<'_>) -> InputErrors {
     // The patch's JSON, read only for a point with faults.
     let patch = match source {
-        Source::Patch { patch, .. } => patch_value(patch),
+        // A patch that is not JSON is refused before any fault is relocated.
+        Source::Patch { index, patch, .. } => patch_json(*index, patch).unwrap_or(Value::Null),
         Source::Full { .. } => Value::Null,
     };
     errors
@@ -971,6 +977,24 @@ mod tests {
         }
         let under = json!({"dofs": ["roll"], "points": vec![json!({"t": 0}); limit]});
         assert!(super::count_points(under.to_string().as_bytes()).is_none());
+    }
+
+    /// The body's reading checks a number's spelling only: one that fits no float is the
+    /// fault of its point alone, at its pointer, and the other points are computed.
+    #[test]
+    fn a_number_out_of_range_is_its_points_fault() {
+        let vehicle = fixture("multi_boost_6dof")["vehicle"].to_string();
+        let body = format!(
+            r#"{{"dofs": ["roll", "pitch", "yaw"], "vehicle": {vehicle},
+                "points": [{{"t": 0, "patch": {{"mass": 95000}}}},
+                           {{"t": 1, "patch": {{"inertia": {{"ixx": 1e400}}}}}}]}}"#
+        );
+        let batch = super::parse_batch(body.as_bytes()).expect("a batch");
+        assert!(batch.problem(0).is_ok());
+        let faults = batch.problem(1).expect_err("out of range");
+        assert_eq!(faults.len(), 1, "{faults:?}");
+        assert_eq!(faults[0].path.to_string(), "/points/1/patch/inertia/ixx");
+        assert!(faults[0].message.contains("out of range"), "{faults:?}");
     }
 
     #[test]
