@@ -161,8 +161,25 @@ fn parse_and_check(c: &mut Criterion) {
     group.finish();
 }
 
+/// The digest of a request body, which every `POST /v1/mixing` computes to find a body seen
+/// before: SHA-256 (the service's) against BLAKE3 (the cache key's), on each fixture's body.
+fn body_digest(c: &mut Criterion) {
+    use sha2::Digest as _;
+    let mut group = c.benchmark_group("body_digest");
+    for (name, bytes) in fixtures() {
+        group.bench_function(format!("{name}/sha256"), |b| {
+            b.iter(|| sha2::Sha256::digest(black_box(&bytes)))
+        });
+        group.bench_function(format!("{name}/blake3"), |b| {
+            b.iter(|| blake3::hash(black_box(&bytes)))
+        });
+    }
+    group.finish();
+}
+
 criterion_group!(
     benches,
+    body_digest,
     compute_every_fixture,
     compute_stages,
     bytes_to_json,

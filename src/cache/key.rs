@@ -66,22 +66,28 @@ impl Hash for CacheKey {
     }
 }
 
-/// A BLAKE3 digest of a request body's bytes, exactly as received: equal bytes make equal
+/// A SHA-256 digest of a request body's bytes, exactly as received: equal bytes make equal
 /// problems, so a body seen before names its [`CacheKey`] without being parsed again.
+///
+/// Every `POST /v1/mixing` hashes its body. For bodies of a few kilobytes SHA-256, with the
+/// processor's SHA instructions, takes about a quarter less time than BLAKE3, whose SIMD
+/// pays off only from several kilobyte-sized chunks on (`cargo bench --bench mixing`,
+/// `body_digest/…`). The digest never leaves the process: the cache key stays BLAKE3.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct BodyDigest(blake3::Hash);
+pub struct BodyDigest([u8; 32]);
 
 impl BodyDigest {
     /// The digest of `body`.
     pub fn of(body: &[u8]) -> Self {
-        Self(blake3::hash(body))
+        use sha2::Digest as _;
+        Self(sha2::Sha256::digest(body).into())
     }
 }
 
 /// Hashes the digest's first 8 bytes, as [`CacheKey`] does.
 impl Hash for BodyDigest {
     fn hash<H: Hasher>(&self, state: &mut H) {
-        state.write_u64(digest_prefix(self.0.as_bytes()));
+        state.write_u64(digest_prefix(&self.0));
     }
 }
 
