@@ -23,10 +23,9 @@ THREADS="${THREADS:-2}"
 CONNECTIONS="${CONNECTIONS:-16}"
 ADDR="127.0.0.1:${PORT}"
 
-if ! command -v wrk >/dev/null; then
-    echo "== installing wrk"
-    apt-get update -qq && apt-get install -y -qq wrk >/dev/null
-fi
+# shellcheck source=bench/wrk_common.sh
+source bench/wrk_common.sh
+ensure_wrk
 
 KINDS="${KINDS:-miss miss-fields hit}"
 BIN="${MIXLOGIC_BIN:-}"
@@ -52,13 +51,8 @@ server_ticks() { awk '{ print $14 + $15 }' "/proc/${SERVER}/stat"; }
 
 # Prints "<requests/s> <p99 ms> <non-2xx> <server CPU µs per request>" of one wrk run of KIND.
 run_wrk() {
-    local kind="$1" script path="/v1/mixing" output before after
-    case "${kind}" in
-        miss) script=bench/http_bench_miss.lua ;;
-        miss-fields) script=bench/http_bench_miss.lua path="/v1/mixing?fields=matrix" ;;
-        hit) script=bench/http_bench_hit.lua ;;
-        *) echo "unknown kind ${kind}" >&2; exit 2 ;;
-    esac
+    local kind="$1" script path output before after
+    wrk_kind "${kind}"
     before="$(server_ticks)"
     output="$(MIXLOGIC_BENCH_PATH="${path}" wrk -t"${THREADS}" -c"${CONNECTIONS}" \
         -d"${DURATION}" --latency -s "${script}" "http://${ADDR}/v1/mixing")"

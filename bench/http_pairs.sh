@@ -24,16 +24,10 @@ THREADS="${THREADS:-2}"
 PORT_A="${PORT_A:-18911}"
 PORT_B="${PORT_B:-18912}"
 
-if ! command -v wrk >/dev/null; then
-    apt-get update -qq && apt-get install -y -qq wrk >/dev/null
-fi
-
-case "${KIND}" in
-    hit) script=bench/http_bench_hit.lua path=/v1/mixing ;;
-    miss) script=bench/http_bench_miss.lua path=/v1/mixing ;;
-    miss-fields) script=bench/http_bench_miss.lua path="/v1/mixing?fields=matrix" ;;
-    *) echo "unknown KIND ${KIND}" >&2; exit 2 ;;
-esac
+# shellcheck source=bench/wrk_common.sh
+source bench/wrk_common.sh
+ensure_wrk
+wrk_kind "${KIND}"
 
 "${A}" serve --addr "127.0.0.1:${PORT_A}" --log-level warn --max-concurrent-requests 4096 &
 SERVER_A=$!

@@ -37,10 +37,9 @@ mkdir -p "${SOAK_DIR}"
 : >"${SOAK_DIR}/server.log"
 FAILED=()
 
-if ! command -v wrk >/dev/null; then
-    echo "== installing wrk"
-    apt-get update -qq && apt-get install -y -qq wrk >/dev/null
-fi
+# shellcheck source=bench/wrk_common.sh
+source bench/wrk_common.sh
+ensure_wrk
 BIN="${MIXLOGIC_BIN:-}"
 if [ -z "${BIN}" ]; then
     echo "== cargo build --release --locked"

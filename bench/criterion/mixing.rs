@@ -5,10 +5,10 @@
 //! they measure what the service does.
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
-use mixlogic::cache::CachedResult;
+use mixlogic::cache::{CacheKey, CachedResult};
 use mixlogic::wire::parse::{Checkable, parse_problem, parse_well_formed};
 use mixlogic::wire::request::MixingRequest;
-use mixlogic::wire::response::mixing::MixingDocument;
+use mixlogic::wire::response::mixing::{MixingDocument, Rows};
 use mixlogic::wire::response::writer::write_result_document;
 use mixlogic_core::format::Heading;
 use mixlogic_core::mixing::mix;
@@ -177,8 +177,40 @@ fn body_digest(c: &mut Criterion) {
     group.finish();
 }
 
+/// The three steps a batch point cannot skip, for `multi_boost_6dof` (24 outputs, 6 DOFs):
+/// computing its result, writing its Kmix (144 numbers in their shortest round-trip form, as
+/// `?fields=matrix` answers it) and hashing its cache key. Their sum times the points, over
+/// the cores, is the least CPU time a cold batch can take, whatever else it does.
+fn batch_point_floor(c: &mut Criterion) {
+    let mut group = c.benchmark_group("batch_point_floor");
+    for (name, bytes) in fixtures()
+        .into_iter()
+        .filter(|(name, _)| name == "multi_boost_6dof")
+    {
+        let problem = parse_problem::<MixingRequest>(&bytes).expect("fixture parses");
+        group.bench_function(format!("{name}/compute"), |b| {
+            b.iter(|| compute(black_box(&problem)).expect("full rank"))
+        });
+        let report = compute(&problem).expect("full rank");
+        let mut out = Vec::with_capacity(4096);
+        group.bench_function(format!("{name}/kmix_json"), |b| {
+            b.iter(|| {
+                out.clear();
+                serde_json::to_writer(&mut out, &Rows(black_box(&report.mixing.matrix)))
+                    .expect("serializes");
+                out.len()
+            })
+        });
+        group.bench_function(format!("{name}/cache_key"), |b| {
+            b.iter(|| CacheKey::of(black_box(&problem)))
+        });
+    }
+    group.finish();
+}
+
 criterion_group!(
     benches,
+    batch_point_floor,
     body_digest,
     compute_every_fixture,
     compute_stages,
