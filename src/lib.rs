@@ -12,7 +12,9 @@
 //! - [`cli`]: the `mixlogic compute` command.
 //! - [`config`], [`telemetry`], [`startup`]: the service's settings, logging and lifecycle.
 //! - [`healthcheck`]: `mixlogic healthcheck`, the container's probe of `/healthz`.
+//! - [`allocator`]: how long mimalloc keeps freed memory.
 
+pub mod allocator;
 pub mod cache;
 pub mod cli;
 pub mod config;

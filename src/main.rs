@@ -47,6 +47,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    mixlogic::allocator::keep_freed_memory();
     let arguments = Arguments::parse();
     match arguments.command {
         Command::Compute { requests, format } => {

@@ -6,6 +6,10 @@
 //! Equations are cited as `eq. 6.4 in docs/method.md`: the numbers of `docs/method.md`, which
 //! follows Flixan's chapter 7, *Effector Combination Logic*.
 
+// No unsafe code in the core, ever (the workspace only denies it: the service makes one
+// exception for its allocator's setting).
+#![forbid(unsafe_code)]
+
 pub mod allocation;
 pub mod canonical;
 pub mod dof;
