@@ -28,21 +28,10 @@ done
 
 python3 - "$PORT" "$SERVER" <<'PY'
 import http.client, json, re, statistics, sys, threading, time
+sys.path.insert(0, "bench")
+from trajectory_batch import BASE as base, VEHICLE as vehicle, trajectory
 
 port, pid = int(sys.argv[1]), int(sys.argv[2])
-base = json.load(open("fixtures/multi_boost_6dof.request.json"))
-vehicle = base["vehicle"]
-# multi_boost has no aero block: the base gets one so that points can patch Q-bar (no surface
-# uses it, but it is part of the flight condition and of the cache key).
-vehicle["aero"] = {"dynamic_pressure": 650.0, "reference_area": 2000.0, "chord": 40.0, "span": 60.0}
-
-def trajectory(points, offset):
-    return {"dofs": base["dofs"], "vehicle": vehicle, "points": [
-        {"t": 0.01 * k, "patch": {
-            "aero": {"dynamic_pressure": 400.0 + 0.05 * k + offset},
-            "mass": 101000.0 - 0.5 * k,
-            "cg": [-96.0 + 1e-4 * k, 0.3, -4.5]}}
-        for k in range(points)]}
 
 def resident():
     with open(f"/proc/{pid}/status") as status:
