@@ -15,6 +15,7 @@ use mixlogic_core::vehicle::{
 use mixlogic_core::{OptionsSpec, ProblemSpec};
 use serde::{Deserialize, Deserializer};
 use std::collections::BTreeMap;
+use std::sync::Arc;
 use utoipa::ToSchema;
 
 /// A controlled direction.
@@ -545,7 +546,8 @@ pub struct AeroDocument {
 #[serde(deny_unknown_fields)]
 pub struct EngineDocument {
     /// Unique among all effectors.
-    pub name: String,
+    #[schema(value_type = String)]
+    pub name: Arc<str>,
     /// Nominal thrust, force, >= 0. At 0 an engine that gimbals or throttles is off at this
     /// flight condition (burnout, shutdown): its rows stay in place as exact zeros, marked
     /// `off` in `outputs`, and the other effectors are solved without it.
@@ -612,7 +614,8 @@ pub struct ThrottleDocument {
 #[serde(deny_unknown_fields)]
 pub struct SurfaceDocument {
     /// Unique among all effectors.
-    pub name: String,
+    #[schema(value_type = String)]
+    pub name: Arc<str>,
     /// Maximum deflection, degrees, in (0, 90).
     pub max_deflection_deg: f64,
     /// Minimum deflection, degrees, in (−90, 0] (default −max_deflection_deg: symmetric; 0
@@ -680,7 +683,7 @@ impl From<VehicleDocument> for VehicleSpec {
 impl From<EngineDocument> for EngineSpec {
     fn from(engine: EngineDocument) -> Self {
         EngineSpec {
-            name: engine.name.into(),
+            name: engine.name,
             thrust: engine.thrust,
             position: engine.position,
             elevation_deg: engine.elevation_deg,
@@ -704,7 +707,7 @@ impl From<EngineDocument> for EngineSpec {
 impl From<SurfaceDocument> for SurfaceSpec {
     fn from(surface: SurfaceDocument) -> Self {
         SurfaceSpec {
-            name: surface.name.into(),
+            name: surface.name,
             max_deflection_deg: surface.max_deflection_deg,
             min_deflection_deg: surface.min_deflection_deg,
             cl: surface.cl,
