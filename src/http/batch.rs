@@ -72,9 +72,11 @@ struct ChunkOutcome {
     /// The other points' documents, each with the framing's separator (JSON: a comma
     /// before the point; NDJSON and CSV: a line break after it).
     written: Vec<u8>,
-    /// Per point after the first: its time, its state and its continuity with the point
-    /// before.
-    states: Vec<(f64, PointState, Continuity)>,
+    /// The summary of the points after the first (their states, and their continuity with
+    /// the point before each), summed up on the chunk's thread.
+    summary: SummaryBuilder,
+    /// The state of the chunk's last point, when that is not its first.
+    last: Option<PointState>,
     cache_hits: usize,
     cache_misses: usize,
 }
@@ -143,7 +145,8 @@ async fn write_batch(
         let ChunkOutcome {
             first,
             written,
-            states,
+            summary: others,
+            last: chunk_last,
             cache_hits,
             cache_misses,
         } = chunk;
@@ -154,14 +157,10 @@ async fn write_batch(
         let mut head = Vec::with_capacity(POINT_BYTES);
         write_point(&mut head, framing, dofs, &first, last.as_ref(), &checks);
         summary.add(first.t, &first.state, &checks);
-        let mut chunk_last = first.state;
-        for (t, state, checks) in states {
-            summary.add(t, &state, &checks);
-            chunk_last = state;
-        }
-        last = Some(chunk_last);
+        summary.append(others);
         hits += cache_hits + first.cached.map_or(0, usize::from);
         misses += cache_misses + first.cached.map_or(0, |cached| usize::from(!cached));
+        last = Some(chunk_last.unwrap_or(first.state));
         if sender.send(Bytes::from(head)).await.is_err()
             || sender.send(Bytes::from(written)).await.is_err()
         {
@@ -202,12 +201,13 @@ fn compute_chunk(
 ) -> ChunkOutcome {
     let first = point(service, batch, asked, range.start, handle);
     let mut written = Vec::new();
-    let mut states: Vec<(f64, PointState, Continuity)> = Vec::with_capacity(range.len());
-    let (mut cache_hits, mut cache_misses) = (0, 0);
     let dofs = batch.dofs();
+    let mut summary = SummaryBuilder::new(dofs);
+    let mut last: Option<PointState> = None;
+    let (mut cache_hits, mut cache_misses) = (0, 0);
     for index in range.start + 1..range.end {
         let point = point(service, batch, asked, index, handle);
-        let before = states.last().map_or(&first.state, |(_, state, _)| state);
+        let before = last.as_ref().unwrap_or(&first.state);
         let checks = continuity(before, &point.state, dofs, &batch.continuity);
         write_point(&mut written, framing, dofs, &point, Some(before), &checks);
         if index == range.start + 1 {
@@ -221,12 +221,14 @@ fn compute_chunk(
             Some(false) => cache_misses += 1,
             None => {}
         }
-        states.push((point.t, point.state, checks));
+        summary.add(point.t, &point.state, &checks);
+        last = Some(point.state);
     }
     ChunkOutcome {
         first,
         written,
-        states,
+        summary,
+        last,
         cache_hits,
         cache_misses,
     }

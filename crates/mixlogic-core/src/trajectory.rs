@@ -488,6 +488,26 @@ pub struct FlagCounts {
 }
 
 impl FlagCounts {
+    /// Adds the counts of `other`.
+    fn add_counts(&mut self, other: &FlagCounts) {
+        let FlagCounts {
+            jump,
+            output_jump,
+            sign_change,
+            rank_drop,
+            rank_recovered,
+            condition_crossed,
+            outputs_changed,
+        } = *other;
+        self.jump += jump;
+        self.output_jump += output_jump;
+        self.sign_change += sign_change;
+        self.rank_drop += rank_drop;
+        self.rank_recovered += rank_recovered;
+        self.condition_crossed += condition_crossed;
+        self.outputs_changed += outputs_changed;
+    }
+
     /// Counts the point whose flags are `flags`, once per kind.
     fn add(&mut self, flags: &[ContinuityFlag]) {
         let Self {
@@ -572,6 +592,46 @@ impl SummaryBuilder {
         }
     }
 
+    /// Adds the points that `later` accumulated, all of which come after this builder's:
+    /// the same summary as adding them here one by one (a later point replaces an extreme
+    /// only when it is strictly beyond it, here as in [`SummaryBuilder::add`]), so that the
+    /// parts of a trajectory can be summed up apart and then in order.
+    pub fn append(&mut self, later: SummaryBuilder) {
+        let TrajectorySummary {
+            points,
+            mixed,
+            rank_deficient,
+            invalid,
+            least_authority,
+            worst_condition,
+            flagged_points,
+            flag_counts,
+        } = later.summary;
+        let summary = &mut self.summary;
+        summary.points += points;
+        summary.mixed += mixed;
+        summary.rank_deficient += rank_deficient;
+        summary.invalid += invalid;
+        summary.flagged_points += flagged_points;
+        summary.flag_counts.add_counts(&flag_counts);
+        if let Some((condition, t)) = worst_condition
+            && summary
+                .worst_condition
+                .is_none_or(|(worst, _)| condition > worst)
+        {
+            summary.worst_condition = Some((condition, t));
+        }
+        if summary.least_authority.is_empty() {
+            summary.least_authority = least_authority;
+        } else {
+            for (least, later) in summary.least_authority.iter_mut().zip(least_authority) {
+                if later.max_demand < least.max_demand {
+                    *least = later;
+                }
+            }
+        }
+    }
+
     pub fn finish(self) -> TrajectorySummary {
         self.summary
     }
@@ -598,6 +658,64 @@ mod tests {
 
     fn roll() -> DofSet {
         DofSet::new(&[Dof::Roll]).unwrap()
+    }
+
+    #[test]
+    fn a_summary_appended_in_parts_is_the_summary_of_the_whole() {
+        let dofs = roll();
+        let options = ContinuityOptions::default();
+        // Ties with earlier extremes (the first stays), a new worst condition and a new least
+        // authority in the later part, a flagged sign change, a refused and a rank-deficient
+        // point.
+        let states = [
+            mixed(vec![vec![1.0], vec![0.5]], 10.0),
+            mixed(vec![vec![1.0], vec![0.5]], 30.0),
+            PointState::Invalid,
+            mixed(vec![vec![1.0], vec![-0.5]], 30.0),
+            PointState::RankDeficient { rank: 0 },
+            mixed(vec![vec![2.0], vec![0.5]], 50.0),
+            mixed(vec![vec![2.0], vec![0.5]], 20.0),
+        ];
+        let mut demands = [1.0, 0.5, 0.0, 0.5, 0.0, 0.25, 0.25];
+        let states: Vec<PointState> = states
+            .into_iter()
+            .zip(demands.iter_mut())
+            .map(|(mut state, demand)| {
+                if let PointState::Mixed { max_demand, .. } = &mut state {
+                    max_demand[0] = *demand;
+                }
+                state
+            })
+            .collect();
+        let checks: Vec<Continuity> = (0..states.len())
+            .map(|k| match k {
+                0 => Continuity::default(),
+                _ => continuity(&states[k - 1], &states[k], dofs, &options),
+            })
+            .collect();
+        let summed = |range: std::ops::Range<usize>| {
+            let mut builder = SummaryBuilder::new(dofs);
+            for k in range {
+                builder.add(0.1 * k as f64, &states[k], &checks[k]);
+            }
+            builder
+        };
+        let whole = summed(0..states.len()).finish();
+        // Point 5 (t = 0.5 s), not the tie after it.
+        assert!(
+            (whole.least_authority[0].t - 0.5).abs() < 1e-12,
+            "{whole:?}"
+        );
+        assert_eq!(whole.worst_condition, Some((50.0, 0.5)));
+        assert!(whole.flagged_points > 0 && whole.invalid == 1 && whole.rank_deficient == 1);
+        for split in 0..=states.len() {
+            for second in split..=states.len() {
+                let mut parts = summed(0..split);
+                parts.append(summed(split..second));
+                parts.append(summed(second..states.len()));
+                assert_eq!(parts.finish(), whole, "split at {split} and {second}");
+            }
+        }
     }
 
     #[test]
