@@ -510,23 +510,16 @@ impl FlagCounts {
 
     /// Counts the point whose flags are `flags`, once per kind.
     fn add(&mut self, flags: &[ContinuityFlag]) {
-        let Self {
-            jump,
-            output_jump,
-            sign_change,
-            rank_drop,
-            rank_recovered,
-            condition_crossed,
-            outputs_changed,
-        } = self;
         let has = |kind: fn(&ContinuityFlag) -> bool| usize::from(flags.iter().any(kind));
-        *jump += has(|flag| matches!(flag, ContinuityFlag::Jump { .. }));
-        *output_jump += has(|flag| matches!(flag, ContinuityFlag::OutputJump { .. }));
-        *sign_change += has(|flag| matches!(flag, ContinuityFlag::SignChange { .. }));
-        *rank_drop += has(|flag| matches!(flag, ContinuityFlag::RankDrop { .. }));
-        *rank_recovered += has(|flag| matches!(flag, ContinuityFlag::RankRecovered { .. }));
-        *condition_crossed += has(|flag| matches!(flag, ContinuityFlag::ConditionCrossed { .. }));
-        *outputs_changed += has(|flag| matches!(flag, ContinuityFlag::OutputsChanged(_)));
+        self.add_counts(&FlagCounts {
+            jump: has(|flag| matches!(flag, ContinuityFlag::Jump { .. })),
+            output_jump: has(|flag| matches!(flag, ContinuityFlag::OutputJump { .. })),
+            sign_change: has(|flag| matches!(flag, ContinuityFlag::SignChange { .. })),
+            rank_drop: has(|flag| matches!(flag, ContinuityFlag::RankDrop { .. })),
+            rank_recovered: has(|flag| matches!(flag, ContinuityFlag::RankRecovered { .. })),
+            condition_crossed: has(|flag| matches!(flag, ContinuityFlag::ConditionCrossed { .. })),
+            outputs_changed: has(|flag| matches!(flag, ContinuityFlag::OutputsChanged(_))),
+        });
     }
 }
 
