@@ -56,12 +56,33 @@ fn set_purge_delay_ms(delay: c_long) {
 mod tests {
     use super::*;
 
-    /// Run in a child process started with the variable set (by
-    /// `option_fifteen_is_the_purge_delay`): the option read is the one the variable sets.
+    /// Runs the ignored test `name` of this binary alone in a child process, with the
+    /// variable set to `variable` (or unset), and asserts that it ran and passed. The
+    /// allocator's options are the process's: each case needs a process of its own.
+    fn in_a_child_process(name: &str, variable: Option<&str>) {
+        let mut child = std::process::Command::new(std::env::current_exe().expect("test binary"));
+        child.args([
+            "--exact",
+            &format!("allocator::tests::{name}"),
+            "--ignored",
+            "--quiet",
+        ]);
+        match variable {
+            Some(value) => child.env(PURGE_DELAY_VARIABLE, value),
+            None => child.env_remove(PURGE_DELAY_VARIABLE),
+        };
+        let child = child.output().expect("the test binary runs");
+        let stdout = String::from_utf8_lossy(&child.stdout);
+        assert!(child.status.success(), "{stdout}");
+        assert!(
+            stdout.contains("1 passed"),
+            "the child ran no test: {stdout}"
+        );
+    }
+
     #[test]
-    #[ignore = "run by option_fifteen_is_the_purge_delay in a child process"]
+    #[ignore = "run in a child process by option_fifteen_is_the_purge_delay"]
     fn child_reads_the_purge_delay_from_its_variable() {
-        assert_eq!(std::env::var(PURGE_DELAY_VARIABLE).as_deref(), Ok("777"));
         assert_eq!(purge_delay_ms(), 777);
         keep_freed_memory();
         assert_eq!(
@@ -73,32 +94,23 @@ mod tests {
 
     #[test]
     fn option_fifteen_is_the_purge_delay() {
-        let child = std::process::Command::new(std::env::current_exe().expect("test binary"))
-            .args([
-                "--exact",
-                "allocator::tests::child_reads_the_purge_delay_from_its_variable",
-                "--ignored",
-                "--quiet",
-            ])
-            .env(PURGE_DELAY_VARIABLE, "777")
-            .output()
-            .expect("the test binary runs");
-        let stdout = String::from_utf8_lossy(&child.stdout);
-        assert!(child.status.success(), "{stdout}");
-        assert!(
-            stdout.contains("1 passed"),
-            "the child ran no test: {stdout}"
+        in_a_child_process("child_reads_the_purge_delay_from_its_variable", Some("777"));
+    }
+
+    #[test]
+    #[ignore = "run in a child process by without_the_variable_the_delay_is_set"]
+    fn child_sets_the_delay() {
+        assert_ne!(
+            purge_delay_ms(),
+            PURGE_DELAY_MS,
+            "mimalloc's own default differs"
         );
+        keep_freed_memory();
+        assert_eq!(purge_delay_ms(), PURGE_DELAY_MS);
     }
 
     #[test]
     fn without_the_variable_the_delay_is_set() {
-        // Test threads share the process: only this test sets the option here, and the
-        // variable is not set in the test environment.
-        if std::env::var_os(PURGE_DELAY_VARIABLE).is_some() {
-            return;
-        }
-        keep_freed_memory();
-        assert_eq!(purge_delay_ms(), PURGE_DELAY_MS);
+        in_a_child_process("child_sets_the_delay", None);
     }
 }
