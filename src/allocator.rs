@@ -5,7 +5,7 @@
 //! frees its written chunks (about a megabyte each) and, once the cache is full, an evicted
 //! entry per new one, all the time: at 10 ms, the next chunk and the next entries get pages
 //! that the system must fault in and zero again. On this service's 2-core machine that was
-//! a fifth of a 10,000-point batch's time (README, benchmarks). A second keeps the pages
+//! about a tenth of a 10,000-point batch's time (README, benchmarks). A second keeps the pages
 //! through any burst of work and still gives memory back within a second of quiet.
 //!
 //! This is the crate's one `unsafe` code: two calls into mimalloc's C API, which take and
