@@ -37,6 +37,16 @@ fn fixtures() -> Vec<(String, Vec<u8>)> {
     found
 }
 
+/// The fixture most of these benchmarks use, `multi_boost_6dof` (24 outputs, 6 DOFs): its
+/// name and its request's bytes.
+fn multi_boost() -> (&'static str, Vec<u8>) {
+    let name = "multi_boost_6dof";
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fixtures")
+        .join(format!("{name}.request.json"));
+    (name, std::fs::read(path).expect("the fixture's request"))
+}
+
 fn compute_every_fixture(c: &mut Criterion) {
     let mut group = c.benchmark_group("compute");
     for (name, bytes) in fixtures() {
@@ -52,46 +62,38 @@ fn compute_every_fixture(c: &mut Criterion) {
 /// the pseudo-inverse with its diagnostics (eq. 6.4 in docs/method.md).
 fn compute_stages(c: &mut Criterion) {
     let mut group = c.benchmark_group("stages");
-    for (name, bytes) in fixtures()
-        .into_iter()
-        .filter(|(name, _)| name == "multi_boost_6dof")
-    {
-        let problem = parse_problem::<MixingRequest>(&bytes).expect("fixture parses");
-        group.bench_function(format!("{name}/effectiveness"), |b| {
-            b.iter(|| black_box(&problem.plant).effectiveness(problem.dofs))
-        });
-        let built = problem.plant.effectiveness(problem.dofs);
-        group.bench_function(format!("{name}/mix"), |b| {
-            b.iter_batched(
-                || built.clone(),
-                |built| mix(built, &problem.options).expect("full rank"),
-                BatchSize::SmallInput,
-            )
-        });
-    }
+    let (name, bytes) = multi_boost();
+    let problem = parse_problem::<MixingRequest>(&bytes).expect("fixture parses");
+    group.bench_function(format!("{name}/effectiveness"), |b| {
+        b.iter(|| black_box(&problem.plant).effectiveness(problem.dofs))
+    });
+    let built = problem.plant.effectiveness(problem.dofs);
+    group.bench_function(format!("{name}/mix"), |b| {
+        b.iter_batched(
+            || built.clone(),
+            |built| mix(built, &problem.options).expect("full rank"),
+            BatchSize::SmallInput,
+        )
+    });
     group.finish();
 }
 
 fn bytes_to_json(c: &mut Criterion) {
     let mut group = c.benchmark_group("bytes_to_json");
-    for (name, bytes) in fixtures()
-        .into_iter()
-        .filter(|(name, _)| name == "multi_boost_6dof")
-    {
-        group.bench_function(&name, |b| {
-            b.iter(|| {
-                let document: MixingRequest = parse_well_formed(black_box(&bytes)).expect("parses");
-                let problem = document.check().expect("valid");
-                let report = compute(&problem).expect("full rank");
-                let result = CachedResult::new(report, Heading::of(&problem));
-                result
-                    .document(write_result_document)
-                    .expect("serializes")
-                    .bytes
-                    .len()
-            })
-        });
-    }
+    let (name, bytes) = multi_boost();
+    group.bench_function(name, |b| {
+        b.iter(|| {
+            let document: MixingRequest = parse_well_formed(black_box(&bytes)).expect("parses");
+            let problem = document.check().expect("valid");
+            let report = compute(&problem).expect("full rank");
+            let result = CachedResult::new(report, Heading::of(&problem));
+            result
+                .document(write_result_document)
+                .expect("serializes")
+                .bytes
+                .len()
+        })
+    });
     group.finish();
 }
 
@@ -144,20 +146,16 @@ fn result_document(c: &mut Criterion) {
 /// domain's rules (`MixingProblem::new`).
 fn parse_and_check(c: &mut Criterion) {
     let mut group = c.benchmark_group("parse_and_check");
-    for (name, bytes) in fixtures()
-        .into_iter()
-        .filter(|(name, _)| name == "multi_boost_6dof")
-    {
-        let document: MixingRequest = serde_json::from_slice(&bytes).expect("parses");
-        group.bench_function(format!("{name}/parse"), |b| {
-            b.iter(|| parse_well_formed::<MixingRequest>(black_box(&bytes)).expect("parses"))
-        });
-        group.bench_function(format!("{name}/check"), |b| {
-            b.iter(|| {
-                MixingProblem::new(ProblemSpec::from(black_box(document.clone()))).expect("valid")
-            })
-        });
-    }
+    let (name, bytes) = multi_boost();
+    let document: MixingRequest = serde_json::from_slice(&bytes).expect("parses");
+    group.bench_function(format!("{name}/parse"), |b| {
+        b.iter(|| parse_well_formed::<MixingRequest>(black_box(&bytes)).expect("parses"))
+    });
+    group.bench_function(format!("{name}/check"), |b| {
+        b.iter(|| {
+            MixingProblem::new(ProblemSpec::from(black_box(document.clone()))).expect("valid")
+        })
+    });
     group.finish();
 }
 
@@ -183,28 +181,24 @@ fn body_digest(c: &mut Criterion) {
 /// the cores, is the least CPU time a cold batch can take, whatever else it does.
 fn batch_point_floor(c: &mut Criterion) {
     let mut group = c.benchmark_group("batch_point_floor");
-    for (name, bytes) in fixtures()
-        .into_iter()
-        .filter(|(name, _)| name == "multi_boost_6dof")
-    {
-        let problem = parse_problem::<MixingRequest>(&bytes).expect("fixture parses");
-        group.bench_function(format!("{name}/compute"), |b| {
-            b.iter(|| compute(black_box(&problem)).expect("full rank"))
-        });
-        let report = compute(&problem).expect("full rank");
-        let mut out = Vec::with_capacity(4096);
-        group.bench_function(format!("{name}/kmix_json"), |b| {
-            b.iter(|| {
-                out.clear();
-                serde_json::to_writer(&mut out, &Rows(black_box(&report.mixing.matrix)))
-                    .expect("serializes");
-                out.len()
-            })
-        });
-        group.bench_function(format!("{name}/cache_key"), |b| {
-            b.iter(|| CacheKey::of(black_box(&problem)))
-        });
-    }
+    let (name, bytes) = multi_boost();
+    let problem = parse_problem::<MixingRequest>(&bytes).expect("fixture parses");
+    group.bench_function(format!("{name}/compute"), |b| {
+        b.iter(|| compute(black_box(&problem)).expect("full rank"))
+    });
+    let report = compute(&problem).expect("full rank");
+    let mut out = Vec::with_capacity(4096);
+    group.bench_function(format!("{name}/kmix_json"), |b| {
+        b.iter(|| {
+            out.clear();
+            serde_json::to_writer(&mut out, &Rows(black_box(&report.mixing.matrix)))
+                .expect("serializes");
+            out.len()
+        })
+    });
+    group.bench_function(format!("{name}/cache_key"), |b| {
+        b.iter(|| CacheKey::of(black_box(&problem)))
+    });
     group.finish();
 }
 
