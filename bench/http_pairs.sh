@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Two builds of `mixlogic serve` against each other under the same load, interleaved: both
 # servers run at once on loopback (one loaded at a time), and short wrk bursts alternate
-# between them, A then B, ROUNDS times. The machine's speed drifts by tens of percent within
-# minutes; a drift then falls on both sides of a pair alike, and the median of the per-pair
-# ratios B/A says which build is faster far more steadily than runs minutes apart.
+# between them, ROUNDS times: A then B in odd rounds, B then A in even ones, so that a steady
+# drift within a pair favours neither build. The machine's speed drifts by tens of percent
+# within minutes; a drift then falls on both sides of a pair alike, and the median of the
+# per-pair ratios B/A says which build is faster far more steadily than runs minutes apart.
 #
 #   bench/http_pairs.sh OLD_BINARY NEW_BINARY
 #
@@ -39,6 +40,10 @@ for port in "${PORT_A}" "${PORT_B}"; do
         if curl -fsS "http://127.0.0.1:${port}/readyz" >/dev/null 2>&1; then break; fi
         sleep 0.1
     done
+    if ! curl -fsS "http://127.0.0.1:${port}/readyz" >/dev/null; then
+        echo "the server on port ${port} never became ready" >&2
+        exit 1
+    fi
 done
 
 # Requests per second of one burst at PORT.
@@ -53,8 +58,13 @@ burst "${PORT_A}" >/dev/null
 burst "${PORT_B}" >/dev/null
 pairs=""
 for round in $(seq "${ROUNDS}"); do
-    a=$(burst "${PORT_A}")
-    b=$(burst "${PORT_B}")
+    if [ $((round % 2)) -eq 1 ]; then
+        a=$(burst "${PORT_A}")
+        b=$(burst "${PORT_B}")
+    else
+        b=$(burst "${PORT_B}")
+        a=$(burst "${PORT_A}")
+    fi
     echo "pair ${round}: A ${a} req/s, B ${b} req/s"
     pairs="${pairs}${a} ${b}\n"
 done
