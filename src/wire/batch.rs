@@ -516,10 +516,21 @@ impl Batch {
 /// float is this point's fault, at its pointer (`/points/3/patch/mass`).
 fn patch_json(index: usize, patch: &RawValue) -> Result<Value, InputErrors> {
     let mut reader = serde_json::Deserializer::from_str(patch.get());
-    serde_path_to_error::deserialize(&mut reader).map_err(|error| {
+    read_under(&mut reader, || {
+        FieldPath::root().key("points").index(index).key("patch")
+    })
+}
+
+/// Reads `from` as a `T`, its fault located under the path `at` makes (made for a fault
+/// only).
+fn read_under<'de, T, D>(from: D, at: impl FnOnce() -> FieldPath) -> Result<T, InputErrors>
+where
+    T: Deserialize<'de>,
+    D: Deserializer<'de, Error = serde_json::Error>,
+{
+    serde_path_to_error::deserialize(from).map_err(|error| {
         let fault = data_fault(&error);
-        let at = FieldPath::root().key("points").index(index).key("patch");
-        vec![InputError::new(fault.path.under(&at), fault.message)]
+        vec![InputError::new(fault.path.under(&at()), fault.message)]
     })
 }
 
@@ -546,28 +557,12 @@ fn check_times(faults: &mut InputErrors, times: &[f64], path: impl Fn(usize) -> 
 /// Reads `given` as an effectiveness matrix document; its fault is located under
 /// `/effectiveness`.
 fn effectiveness_document(given: Value) -> Result<EffectivenessDocument, InputErrors> {
-    serde_path_to_error::deserialize(given)
-        .map(|Object(given)| given)
-        .map_err(|error| {
-            let fault = data_fault(&error);
-            vec![InputError::new(
-                fault.path.under(&FieldPath::root().key("effectiveness")),
-                fault.message,
-            )]
-        })
+    read_under(given, || FieldPath::root().key("effectiveness")).map(|Object(given)| given)
 }
 
 /// Reads `vehicle` as a v1 vehicle; its fault is located under `/vehicle`.
 fn vehicle_document(vehicle: Value) -> Result<VehicleDocument, InputErrors> {
-    serde_path_to_error::deserialize(vehicle)
-        .map(|Object(vehicle)| vehicle)
-        .map_err(|error| {
-            let fault = data_fault(&error);
-            vec![InputError::new(
-                fault.path.under(&FieldPath::root().key("vehicle")),
-                fault.message,
-            )]
-        })
+    read_under(vehicle, || FieldPath::root().key("vehicle")).map(|Object(vehicle)| vehicle)
 }
 
 /// A member of a typed merge patch: `None` when the patch leaves it out (the base's value
