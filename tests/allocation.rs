@@ -1,7 +1,7 @@
 //! Constrained allocation, attainable accelerations, failures and weights on the shipped
 //! fixtures and on constructed vehicles.
 
-use crate::common::{fixture_bytes, fixture_names};
+use crate::common::{allocator_with, fixture_bytes, fixture_names};
 
 use faer::Mat;
 use mixlogic::wire::parse::parse_problem;
@@ -50,13 +50,6 @@ fn fixture_effectiveness(name: &str) -> Effectiveness {
 
 fn allocator(effectiveness: Effectiveness) -> Allocator {
     allocator_with(effectiveness, &AllocationOptions::default())
-}
-
-/// The allocator of `effectiveness` with no failure, uniform weights and `options`.
-fn allocator_with(effectiveness: Effectiveness, options: &AllocationOptions) -> Allocator {
-    let failures = Failures::none(&effectiveness);
-    let weights = Weights::uniform(&effectiveness);
-    Allocator::new(effectiveness, &failures, &weights, options).expect("full rank")
 }
 
 fn relative_miss(allocation: &mixlogic_core::allocation::Allocation) -> f64 {
@@ -846,13 +839,7 @@ fn what_if_on_the_multi_boost_covers_every_effector_worst_first() {
 fn a_heavy_weight_moves_effort_off_an_effector() {
     let effectiveness = multi_boost();
     let failures = Failures::none(&effectiveness);
-    let plain = Allocator::new(
-        effectiveness.clone(),
-        &failures,
-        &Weights::uniform(&effectiveness),
-        &AllocationOptions::default(),
-    )
-    .unwrap();
+    let plain = allocator(effectiveness.clone());
     let heavy = Weights::new(
         &effectiveness,
         &WeightsSpec {

@@ -11,7 +11,7 @@
 //! - Every method's command is checked against the box by the allocator before the answer
 //!   exists (a step outside is an error, so `unwrap` fails), and again here.
 
-use crate::common::fixture_bytes;
+use crate::common::{allocator_with, fixture_bytes};
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -20,12 +20,10 @@ use clarabel::solver::{
 use microlp::{ComparisonOp, OptimizationDirection, Problem};
 use mixlogic::wire::parse::parse_checked;
 use mixlogic::wire::request::AllocateRequest;
-use mixlogic_core::allocation::failures::Failures;
 use mixlogic_core::allocation::problem::AllocationProblem;
 use mixlogic_core::allocation::tolerances::{
     ATTAINABLE_SCALE_SLACK, WLS_FLOOR_MARGIN, WLS_FREE_GRADIENT_LIMIT, WLS_KKT_RELATIVE,
 };
-use mixlogic_core::allocation::weights::Weights;
 use mixlogic_core::allocation::{
     Allocation, AllocationOptions, Allocator, GammaScaling, Method, Setting,
 };
@@ -96,17 +94,11 @@ fn checked(fixture: &str, changes: Value) -> AllocationProblem {
         .unwrap_or_else(|e| panic!("{fixture}: {e:?}"))
 }
 
-fn allocator_of(effectiveness: Effectiveness, options: &AllocationOptions) -> Allocator {
-    let failures = Failures::none(&effectiveness);
-    let weights = Weights::uniform(&effectiveness);
-    Allocator::new(effectiveness, &failures, &weights, options).expect("full rank")
-}
-
 /// The cases of a checked request: one per demand, the settings of `allocate` (rate limits
 /// from `previous` for every demand, not chained, so each case stands alone).
 fn cases_of(label: &str, problem: &AllocationProblem) -> Vec<Case> {
     let effectiveness = problem.problem.plant.effectiveness(problem.problem.dofs);
-    let allocator = allocator_of(effectiveness, &problem.options);
+    let allocator = allocator_with(effectiveness, &problem.options);
     let position = allocator.position_setting().clone();
     let setting = match &problem.rate_limits {
         None => Setting {
@@ -138,7 +130,7 @@ fn cases_of(label: &str, problem: &AllocationProblem) -> Vec<Case> {
 fn far_demands(fixture: &str, factors: &[f64]) -> Vec<Vec<f64>> {
     let problem = checked(fixture, json!({}));
     let effectiveness = problem.problem.plant.effectiveness(problem.problem.dofs);
-    let allocator = allocator_of(effectiveness, &AllocationOptions::default());
+    let allocator = allocator_with(effectiveness, &AllocationOptions::default());
     let limits = &allocator.reconfiguration().diagnostics.max_demand;
     let m = limits.len();
     let mut demands = Vec::new();
@@ -194,7 +186,7 @@ fn ill_conditioned(gamma: f64, scaling: GammaScaling) -> Allocator {
         outputs,
         matrix: faer::Mat::from_fn(3, columns.len(), |row, column| columns[column][row]),
     };
-    allocator_of(
+    allocator_with(
         effectiveness,
         &AllocationOptions {
             wls_gamma: gamma,
@@ -268,7 +260,7 @@ fn hard_cases() -> Vec<Case> {
     // Active rate limits: from a previous command, each output may move 2 %/s of its range
     // over 0.5 s.
     let problem = checked("multi_boost_6dof", json!({}));
-    let plain = allocator_of(
+    let plain = allocator_with(
         problem.problem.plant.effectiveness(problem.problem.dofs),
         &AllocationOptions::default(),
     );

@@ -1,5 +1,5 @@
-//! What the test suites share: the shipped fixtures, and the real server on an ephemeral
-//! port with a client.
+//! What the test suites share: the shipped fixtures, the real server on an ephemeral port
+//! with a client, and the allocator of a plain problem.
 
 use mixlogic::config::Config;
 use mixlogic::http::app;
@@ -124,4 +124,15 @@ pub async fn ok(server: &Server, path: &str, body: &serde_json::Value) -> serde_
     let (status, value) = post(server, path, body).await;
     assert_eq!(status, reqwest::StatusCode::OK, "{value}");
     value
+}
+
+/// The allocator of `effectiveness` with no failure, uniform weights and `options`.
+pub fn allocator_with(
+    effectiveness: mixlogic_core::effectiveness::Effectiveness,
+    options: &mixlogic_core::allocation::AllocationOptions,
+) -> mixlogic_core::allocation::Allocator {
+    let failures = mixlogic_core::allocation::failures::Failures::none(&effectiveness);
+    let weights = mixlogic_core::allocation::weights::Weights::uniform(&effectiveness);
+    mixlogic_core::allocation::Allocator::new(effectiveness, &failures, &weights, options)
+        .expect("full rank")
 }
