@@ -175,17 +175,15 @@ fn body_digest(c: &mut Criterion) {
     group.finish();
 }
 
-/// The three steps a batch point cannot skip, for `multi_boost_6dof` (24 outputs, 6 DOFs):
-/// computing its result, writing its Kmix (144 numbers in their shortest round-trip form, as
-/// `?fields=matrix` answers it) and hashing its cache key. Their sum times the points, over
-/// the cores, is the least CPU time a cold batch can take, whatever else it does.
+/// Two of the three steps a batch point cannot skip, for `multi_boost_6dof` (24 outputs,
+/// 6 DOFs): writing its Kmix (144 numbers in their shortest round-trip form, as
+/// `?fields=matrix` answers it) and hashing its cache key. The third, computing its result,
+/// is `compute/multi_boost_6dof`. Their sum times the points, over the cores, is the least
+/// CPU time a cold batch can take, whatever else it does.
 fn batch_point_floor(c: &mut Criterion) {
     let mut group = c.benchmark_group("batch_point_floor");
     let (name, bytes) = multi_boost();
     let problem = parse_problem::<MixingRequest>(&bytes).expect("fixture parses");
-    group.bench_function(format!("{name}/compute"), |b| {
-        b.iter(|| compute(black_box(&problem)).expect("full rank"))
-    });
     let report = compute(&problem).expect("full rank");
     let mut out = Vec::with_capacity(4096);
     group.bench_function(format!("{name}/kmix_json"), |b| {
