@@ -154,10 +154,9 @@ impl Vehicle {
     /// Checks every rule; faults carry paths relative to the vehicle (`engines/2/thrust`).
     pub fn new(spec: VehicleSpec) -> Result<Self, InputErrors> {
         let mut faults = Faults::default();
-        let root = FieldPath::root();
-        faults.positive(|| root.clone().key("mass"), spec.mass);
+        faults.positive(|| FieldPath::root().key("mass"), spec.mass);
         for (axis, value) in spec.cg.iter().enumerate() {
-            faults.finite(|| root.clone().key("cg").index(axis), *value);
+            faults.finite(|| FieldPath::root().key("cg").index(axis), *value);
         }
         let inertia_inverse = check_inertia(&mut faults, &spec.inertia);
         if let Some(aero) = &spec.aero {
@@ -181,14 +180,14 @@ impl Vehicle {
         }
         if !spec.surfaces.is_empty() && spec.aero.is_none() {
             faults.push(
-                root.clone().key("aero"),
+                FieldPath::root().key("aero"),
                 "is required when the vehicle has surfaces (their moments scale with dynamic pressure, area, chord and span)",
             );
         }
         let effectors = spec.engines.len() + spec.surfaces.len();
         if effectors > MAX_EFFECTORS {
             faults.push(
-                root.clone(),
+                FieldPath::root(),
                 format!("has {effectors} effectors (engines plus surfaces); at most {MAX_EFFECTORS} are accepted"),
             );
         }
