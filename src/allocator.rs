@@ -65,27 +65,24 @@ fn set_purge_delay_ms(delay: c_long) {
 mod tests {
     use super::*;
 
-    /// Set in the child processes of these tests: the child halves check the allocator of a
-    /// process started for them, and do nothing in any other (`--include-ignored`).
-    const CHILD_MARKER: &str = "MIXLOGIC_ALLOCATOR_TEST_CHILD";
+    /// How a parent test tells its child process what to check: the purge delay before and
+    /// after `keep_freed_memory`, ms, as `before,after`. Without it (as under
+    /// `--include-ignored`), the child half checks nothing.
+    const CHILD_EXPECTS: &str = "MIXLOGIC_ALLOCATOR_TEST_EXPECTS";
 
-    fn in_a_child() -> bool {
-        std::env::var_os(CHILD_MARKER).is_some()
-    }
-
-    /// Runs the ignored test `name` of this binary alone in a child process, with the purge
-    /// delay variables unset but for `variable` (a name and its value), and asserts that it
-    /// ran and passed. The allocator's options are the process's: each case needs a process
-    /// of its own.
-    fn in_a_child_process(name: &str, variable: Option<(&str, &str)>) {
+    /// Runs `child_checks_the_delay` alone in a child process of this test binary, with the
+    /// purge delay variables unset but for `variable` (a name and its value), and asserts
+    /// that it ran and found the delay `before` and then `after`. The allocator's options
+    /// are the process's: each case needs a process of its own.
+    fn in_a_child_process(variable: Option<(&str, &str)>, before: c_long, after: c_long) {
         let mut child = std::process::Command::new(std::env::current_exe().expect("test binary"));
         child.args([
             "--exact",
-            &format!("allocator::tests::{name}"),
+            "allocator::tests::child_checks_the_delay",
             "--ignored",
             "--quiet",
         ]);
-        child.env(CHILD_MARKER, "1");
+        child.env(CHILD_EXPECTS, format!("{before},{after}"));
         for unset in PURGE_DELAY_VARIABLES {
             child.env_remove(unset);
         }
@@ -102,63 +99,32 @@ mod tests {
     }
 
     #[test]
-    #[ignore = "run in a child process by option_fifteen_is_the_purge_delay"]
-    fn child_reads_the_purge_delay_from_its_variable() {
-        if !in_a_child() {
+    #[ignore = "run in child processes by the tests below"]
+    fn child_checks_the_delay() {
+        let Ok(expects) = std::env::var(CHILD_EXPECTS) else {
             return;
-        }
-        assert_eq!(purge_delay_ms(), 777);
+        };
+        let (before, after) = expects.split_once(',').expect("before,after");
+        let ms = |text: &str| text.parse::<c_long>().expect("a delay in ms");
+        assert_eq!(purge_delay_ms(), ms(before), "the delay at start");
         keep_freed_memory();
-        assert_eq!(
-            purge_delay_ms(),
-            777,
-            "a delay given by the variable stands"
-        );
+        assert_eq!(purge_delay_ms(), ms(after), "the delay once set");
     }
 
     #[test]
     fn option_fifteen_is_the_purge_delay() {
-        in_a_child_process(
-            "child_reads_the_purge_delay_from_its_variable",
-            Some(("MIMALLOC_PURGE_DELAY", "777")),
-        );
-    }
-
-    #[test]
-    #[ignore = "run in a child process by a_delay_under_the_former_name_stands"]
-    fn child_keeps_the_delay_of_the_former_name() {
-        if !in_a_child() {
-            return;
-        }
-        keep_freed_memory();
-        assert_eq!(purge_delay_ms(), 555);
+        // mimalloc reads option 15 from the variable, and the delay it gives stands.
+        in_a_child_process(Some(("MIMALLOC_PURGE_DELAY", "777")), 777, 777);
     }
 
     #[test]
     fn a_delay_under_the_former_name_stands() {
-        in_a_child_process(
-            "child_keeps_the_delay_of_the_former_name",
-            Some(("MIMALLOC_RESET_DELAY", "555")),
-        );
-    }
-
-    #[test]
-    #[ignore = "run in a child process by without_the_variable_the_delay_is_set"]
-    fn child_sets_the_delay() {
-        if !in_a_child() {
-            return;
-        }
-        assert_ne!(
-            purge_delay_ms(),
-            PURGE_DELAY_MS,
-            "mimalloc's own default differs"
-        );
-        keep_freed_memory();
-        assert_eq!(purge_delay_ms(), PURGE_DELAY_MS);
+        in_a_child_process(Some(("MIMALLOC_RESET_DELAY", "555")), 555, 555);
     }
 
     #[test]
     fn without_the_variable_the_delay_is_set() {
-        in_a_child_process("child_sets_the_delay", None);
+        // From mimalloc's own default, 10 ms.
+        in_a_child_process(None, 10, PURGE_DELAY_MS);
     }
 }
