@@ -430,45 +430,70 @@ impl<'a> MixingDocument<'a> {
     /// The document of `report` answering a request headed `heading`.
     pub fn new(report: &'a MixingReport, heading: &'a Heading) -> Self {
         let mixing = &report.mixing;
-        let dofs = mixing.dofs();
         Self {
             name: &heading.name,
             title: &heading.title,
-            dofs: dofs.iter().map(Dof::name).collect(),
-            inputs: dofs.iter().map(Dof::input_label).collect(),
-            outputs: OutputDocument::all(
-                mixing,
-                report
-                    .reconfiguration
-                    .as_ref()
-                    .map(|reconfigured| &reconfigured.reconfiguration),
-                &report.off,
-            ),
+            dofs: Self::dofs_of(report),
+            inputs: Self::inputs_of(report),
+            outputs: Self::outputs_of(report),
             matrix: Rows(&mixing.matrix),
             normalized_matrix: Rows(&mixing.normalized),
             effectiveness: Rows(&mixing.effectiveness.matrix),
             diagnostics: DiagnosticsDocument::new(mixing),
             warnings: &report.warnings,
-            saturation: (!report.saturation.is_empty()).then(|| {
-                report
-                    .saturation
-                    .iter()
-                    .map(|check| SaturationDocument::new(mixing, check))
-                    .collect()
-            }),
-            reconfiguration: report
+            saturation: Self::saturation_of(report),
+            reconfiguration: Self::reconfiguration_of(report),
+        }
+    }
+
+    /// The `dofs` member of `report`'s document.
+    pub fn dofs_of(report: &MixingReport) -> Vec<&'static str> {
+        report.mixing.dofs().iter().map(Dof::name).collect()
+    }
+
+    /// The `inputs` member of `report`'s document.
+    pub fn inputs_of(report: &MixingReport) -> Vec<&'static str> {
+        report.mixing.dofs().iter().map(Dof::input_label).collect()
+    }
+
+    /// The `outputs` member of `report`'s document.
+    pub fn outputs_of(report: &MixingReport) -> Vec<OutputDocument> {
+        OutputDocument::all(
+            &report.mixing,
+            report
                 .reconfiguration
                 .as_ref()
-                .filter(|reconfigured| stated(report, reconfigured))
-                .map(|reconfigured| {
-                    ReconfigurationDocument::new(
-                        mixing,
-                        &reconfigured.reconfiguration,
-                        &reconfigured.weights,
-                        &report.off,
-                    )
-                }),
-        }
+                .map(|reconfigured| &reconfigured.reconfiguration),
+            &report.off,
+        )
+    }
+
+    /// The `saturation` member of `report`'s document: `None` without demands.
+    pub fn saturation_of(report: &MixingReport) -> Option<Vec<SaturationDocument>> {
+        (!report.saturation.is_empty()).then(|| {
+            report
+                .saturation
+                .iter()
+                .map(|check| SaturationDocument::new(&report.mixing, check))
+                .collect()
+        })
+    }
+
+    /// The `reconfiguration` member of `report`'s document: `None` unless the request
+    /// stated failures or weights.
+    pub fn reconfiguration_of(report: &MixingReport) -> Option<ReconfigurationDocument> {
+        report
+            .reconfiguration
+            .as_ref()
+            .filter(|reconfigured| stated(report, reconfigured))
+            .map(|reconfigured| {
+                ReconfigurationDocument::new(
+                    &report.mixing,
+                    &reconfigured.reconfiguration,
+                    &reconfigured.weights,
+                    &report.off,
+                )
+            })
     }
 }
 

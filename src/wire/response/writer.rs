@@ -2,14 +2,14 @@
 //! buffer, with the byte span of each: a `?fields=` selection of a stored document is then a
 //! few slices of it, never a copy or a second serialization.
 //!
-//! Every member is serialized by serde_json from the [`MixingDocument`] the spec's schema
-//! describes; `bench/criterion/mixing.rs` (`document/…`) keeps the measurement that decided
+//! Every member is serialized by serde_json from the view [`MixingDocument`] (the document
+//! the spec's schema describes) takes it from, made only when the member is selected;
+//! `bench/criterion/mixing.rs` (`document/…`) keeps the measurement that decided
 //! against a hand-written writer, which was within 20 % of serde_json on most fixtures.
 
 use super::fields::{Fields, Members as _, ResultMember};
-use super::mixing::MixingDocument;
+use super::mixing::{DiagnosticsDocument, MixingDocument, Rows};
 use mixlogic_core::MixingReport;
-use mixlogic_core::format::Heading;
 use serde::Serialize;
 use std::ops::Range;
 
@@ -38,59 +38,47 @@ pub fn write_members(
     out: &mut Vec<u8>,
     spans: &mut Vec<Span>,
 ) -> serde_json::Result<()> {
-    // The document's name and title are not written here: an empty heading allocates
-    // nothing.
-    let heading = Heading {
-        name: String::new(),
-        title: String::new(),
-    };
-    members(out, &MixingDocument::new(report, &heading), fields, spans)
-}
-
-/// Writes the selected members of `document` after its title, comma-separated, recording
-/// their spans.
-fn members(
-    out: &mut Vec<u8>,
-    document: &MixingDocument<'_>,
-    fields: Fields<ResultMember>,
-    spans: &mut Vec<Span>,
-) -> serde_json::Result<()> {
-    // Every member is named, so that a member added to the document fails to compile here
-    // until it is written.
-    let MixingDocument {
-        // The request's, written per response.
-        name: _,
-        title: _,
-        dofs,
-        inputs,
-        outputs,
-        matrix,
-        normalized_matrix,
-        effectiveness,
-        diagnostics,
-        warnings,
-        saturation,
-        reconfiguration,
-    } = document;
+    let mixing = &report.mixing;
     let mut writer = MemberWriter {
         out,
         spans,
         fields,
         first: true,
     };
-    writer.member(ResultMember::Dofs, dofs)?;
-    writer.member(ResultMember::Inputs, inputs)?;
-    writer.member(ResultMember::Outputs, outputs)?;
-    writer.member(ResultMember::Matrix, matrix)?;
-    writer.member(ResultMember::NormalizedMatrix, normalized_matrix)?;
-    writer.member(ResultMember::Effectiveness, effectiveness)?;
-    writer.member(ResultMember::Diagnostics, diagnostics)?;
-    writer.member(ResultMember::Warnings, warnings)?;
-    if let Some(saturation) = saturation {
-        writer.member(ResultMember::Saturation, saturation)?;
-    }
-    if let Some(reconfiguration) = reconfiguration {
-        writer.member(ResultMember::Reconfiguration, reconfiguration)?;
+    // In the document's order; each member's view is made only when it is selected
+    // (`?fields=matrix` makes no outputs and no diagnostics). The match names every member,
+    // so that a member added to the document fails to compile here until it is written.
+    for &member in ResultMember::ALL {
+        match member {
+            // The request's (`name`, `title`) and the response's (`cache_key`, `cached`),
+            // written per response.
+            ResultMember::Name
+            | ResultMember::Title
+            | ResultMember::CacheKey
+            | ResultMember::Cached => {}
+            ResultMember::Dofs => writer.member(member, || MixingDocument::dofs_of(report))?,
+            ResultMember::Inputs => writer.member(member, || MixingDocument::inputs_of(report))?,
+            ResultMember::Outputs => {
+                writer.member(member, || MixingDocument::outputs_of(report))?;
+            }
+            ResultMember::Matrix => writer.member(member, || Rows(&mixing.matrix))?,
+            ResultMember::NormalizedMatrix => {
+                writer.member(member, || Rows(&mixing.normalized))?;
+            }
+            ResultMember::Effectiveness => {
+                writer.member(member, || Rows(&mixing.effectiveness.matrix))?;
+            }
+            ResultMember::Diagnostics => {
+                writer.member(member, || DiagnosticsDocument::new(mixing))?;
+            }
+            ResultMember::Warnings => writer.member(member, || &report.warnings)?,
+            ResultMember::Saturation => {
+                writer.optional_member(member, || MixingDocument::saturation_of(report))?;
+            }
+            ResultMember::Reconfiguration => {
+                writer.optional_member(member, || MixingDocument::reconfiguration_of(report))?;
+            }
+        }
     }
     Ok(())
 }
@@ -106,11 +94,35 @@ struct MemberWriter<'a> {
 }
 
 impl MemberWriter<'_> {
-    /// Writes `member` with its `value` when it is selected.
-    fn member(&mut self, member: ResultMember, value: &impl Serialize) -> serde_json::Result<()> {
+    /// Writes `member` with the value `view` makes, when it is selected.
+    fn member<T: Serialize>(
+        &mut self,
+        member: ResultMember,
+        view: impl FnOnce() -> T,
+    ) -> serde_json::Result<()> {
         if !self.fields.contains(member) {
             return Ok(());
         }
+        self.write(member, &view())
+    }
+
+    /// Writes `member` with the value `view` makes, when it is selected and the value is
+    /// there (an absent optional member is left out, as in the document).
+    fn optional_member<T: Serialize>(
+        &mut self,
+        member: ResultMember,
+        view: impl FnOnce() -> Option<T>,
+    ) -> serde_json::Result<()> {
+        if !self.fields.contains(member) {
+            return Ok(());
+        }
+        match view() {
+            Some(value) => self.write(member, &value),
+            None => Ok(()),
+        }
+    }
+
+    fn write(&mut self, member: ResultMember, value: &impl Serialize) -> serde_json::Result<()> {
         if !self.first {
             self.out.push(b',');
         }
@@ -130,6 +142,7 @@ mod tests {
     use crate::wire::parse::parse_problem;
     use crate::wire::request::MixingRequest;
     use mixlogic_core::compute;
+    use mixlogic_core::format::Heading;
     use serde_json::{Value, json};
 
     fn fixture(name: &str) -> Value {
