@@ -200,8 +200,9 @@ fn ill_conditioned(gamma: f64, scaling: GammaScaling) -> Allocator {
 /// Every hard case.
 fn hard_cases() -> Vec<Case> {
     let mut cases = Vec::new();
-    // The demand that used to stop short of its optimum.
-    let issue = json!([[
+    // A demand far outside the attainable set, on which an active set that keeps bounds
+    // with multipliers of the wrong sign stops short of the optimum.
+    let far_outside = json!([[
         -0.288257216974324,
         0.003791831011384284,
         -0.11258494290275675,
@@ -213,7 +214,7 @@ fn hard_cases() -> Vec<Case> {
         "multi_boost_6dof far outside",
         &checked(
             "multi_boost_6dof",
-            json!({"method": "wls", "demands": issue}),
+            json!({"method": "wls", "demands": far_outside}),
         ),
     ));
     for gamma in [1.0, 1e2, 1e4, 1e6, 1e8, 1e10] {
@@ -739,9 +740,9 @@ fn redistribution_can_miss_an_attainable_demand_and_says_so() {
     );
 }
 
-/// The demand that used to stop short of its optimum (effort 22.06 with 21 saturated
-/// outputs, bounds kept with multipliers of the wrong sign): the optimum has effort 18.28
-/// and 16 saturated outputs, with the same achieved accelerations.
+/// A demand on which an active set that keeps bounds with multipliers of the wrong sign
+/// stops short (effort 22.06 with 21 saturated outputs): the optimum has effort 18.28 and
+/// 16 saturated outputs, with the same achieved accelerations.
 #[test]
 fn wls_reaches_the_optimum_far_outside_the_attainable_set() {
     let case = hard_cases()
