@@ -1,0 +1,114 @@
+"""The first batches of fresh processes: each round starts a server of each build given, posts
+two cold 10,000-point batches (full document) to it and stops it; the builds' order alternates
+between rounds. Prints each process's batches (wall time, the server's user and system CPU,
+its minor page faults, read from /proc) and the medians per build.
+
+    python3 bench/fresh_batches.py BINARY [OTHER_BINARY] [ROUNDS]   # ROUNDS: 8
+
+The batch body is trajectory_batch.py's, as in batch_bench.sh, each batch with flight
+conditions of its own. A fresh process's first batch pays for memory the process has never
+had (the cache's entries, the written chunks): this is where that shows.
+"""
+import http.client
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+os.chdir(os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from trajectory_batch import trajectory  # noqa: E402
+
+TICKS = os.sysconf("SC_CLK_TCK")
+
+
+def usage():
+    """The usage line, on standard error, and exit status 2."""
+    print(__doc__.split("\n\n")[1], file=sys.stderr)
+    sys.exit(2)
+
+
+def counters(pid):
+    """Minor faults, user and system CPU seconds of process `pid` so far."""
+    with open(f"/proc/{pid}/stat") as stat:
+        fields = stat.read().rsplit(")", 1)[1].split()
+    return int(fields[7]), int(fields[11]) / TICKS, int(fields[12]) / TICKS
+
+
+def post(port, body):
+    """Posts `body` as a batch and reads the whole answer; its wall time, s."""
+    connection = http.client.HTTPConnection("127.0.0.1", port, timeout=120)
+    start = time.perf_counter()
+    connection.request("POST", "/v1/mixing/batch", body, {"Content-Type": "application/json"})
+    response = connection.getresponse()
+    while response.read(1 << 20):
+        pass
+    if response.status != 200:
+        raise SystemExit(f"batch answered {response.status}")
+    return time.perf_counter() - start
+
+
+def wait_ready(port):
+    for _ in range(200):
+        try:
+            connection = http.client.HTTPConnection("127.0.0.1", port, timeout=1)
+            connection.request("GET", "/readyz")
+            if connection.getresponse().status == 200:
+                return
+        except OSError:
+            pass
+        time.sleep(0.05)
+    raise SystemExit(f"the server on port {port} never became ready")
+
+
+def one_process(binary, port, offset):
+    """The two batches of one fresh server process: (wall, user, system, faults) each."""
+    server = subprocess.Popen([binary, "serve", "--addr", f"127.0.0.1:{port}",
+                               "--log-level", "warn"])
+    try:
+        wait_ready(port)
+        batches = []
+        for index in range(2):
+            body = json.dumps(trajectory(10_000, offset + 1000.0 * index)).encode()
+            faults, user, system = counters(server.pid)
+            wall = post(port, body)
+            faults_after, user_after, system_after = counters(server.pid)
+            batches.append((wall, user_after - user, system_after - system,
+                            faults_after - faults))
+        return batches
+    finally:
+        server.terminate()
+        server.wait()
+
+
+def main():
+    arguments = sys.argv[1:]
+    rounds = 8
+    if arguments and arguments[-1].isdigit():
+        rounds = int(arguments.pop())
+    if not 1 <= len(arguments) <= 2:
+        usage()
+    binaries = [os.path.abspath(binary) for binary in arguments]
+    runs = {binary: [] for binary in binaries}
+    port = 18990
+    for round_index in range(rounds):
+        order = binaries if round_index % 2 == 0 else binaries[::-1]
+        for binary in order:
+            port += 1
+            batches = one_process(binary, port, 7000.0 * (round_index * 2 + order.index(binary)))
+            runs[binary].append(batches)
+            print(f"round {round_index + 1} {os.path.basename(binary)}: " + " | ".join(
+                f"wall {wall:.3f} s, user {user:.2f} s, sys {system:.2f} s, faults {faults}"
+                for wall, user, system, faults in batches), flush=True)
+    for binary, batches in runs.items():
+        first = [process[0] for process in batches]
+        second = [process[1] for process in batches]
+        print(f"{binary}: first batch median {statistics.median(b[0] for b in first):.3f} s "
+              f"(system CPU {statistics.median(b[2] for b in first):.2f} s), second "
+              f"{statistics.median(b[0] for b in second):.3f} s, over {len(batches)} processes")
+
+
+if __name__ == "__main__":
+    main()
