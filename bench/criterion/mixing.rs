@@ -159,12 +159,18 @@ fn parse_and_check(c: &mut Criterion) {
     group.finish();
 }
 
-/// The digest of a request body, which every `POST /v1/mixing` computes to find a body seen
-/// before: SHA-256 (the service's) against BLAKE3 (the cache key's), on each fixture's body.
+/// Finding a request body seen before, on each fixture's body: its fingerprint, which every
+/// `POST /v1/mixing` computes (foldhash, seeded), and its digest, computed only to confirm a
+/// remembered fingerprint: SHA-256 (the service's) against BLAKE3 (the cache key's).
 fn body_digest(c: &mut Criterion) {
     use sha2::Digest as _;
+    use std::hash::BuildHasher as _;
     let mut group = c.benchmark_group("body_digest");
+    let fingerprints = foldhash::quality::RandomState::default();
     for (name, bytes) in fixtures() {
+        group.bench_function(format!("{name}/fingerprint"), |b| {
+            b.iter(|| fingerprints.hash_one(black_box(bytes.as_slice())))
+        });
         group.bench_function(format!("{name}/sha256"), |b| {
             b.iter(|| sha2::Sha256::digest(black_box(&bytes)))
         });

@@ -69,10 +69,13 @@ impl Hash for CacheKey {
 /// A SHA-256 digest of a request body's bytes, exactly as received: equal bytes make equal
 /// problems, so a body seen before names its [`CacheKey`] without being parsed again.
 ///
-/// Every `POST /v1/mixing` hashes its body. For bodies of a few kilobytes SHA-256, with the
-/// processor's SHA instructions, takes about a quarter less time than BLAKE3, whose SIMD
-/// pays off only from several kilobyte-sized chunks on (`cargo bench --bench mixing`,
-/// `body_digest/…`). The digest never leaves the process: the cache key stays BLAKE3.
+/// A body is digested only when its fingerprint is remembered (to confirm it) and when it
+/// is remembered: the cache looks bodies up by a seeded 64-bit fingerprint first, which
+/// takes a fraction of the digest's time ([`super::ResultCache`]). For bodies of a few
+/// kilobytes SHA-256, with the processor's SHA instructions, takes about a quarter less time
+/// than BLAKE3, whose SIMD pays off only from several kilobyte-sized chunks on (`cargo bench
+/// --bench mixing`, `body_digest/…`). The digest never leaves the process: the cache key
+/// stays BLAKE3.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct BodyDigest([u8; 32]);
 

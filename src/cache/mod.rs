@@ -11,6 +11,8 @@ pub mod key;
 pub use entry::{CachedResult, Members};
 pub use key::{BodyDigest, CacheKey};
 
+use std::hash::BuildHasher;
+
 use lru::LruCache;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -177,15 +179,20 @@ impl<V: Weigh> Contents<V> {
 ///
 /// Beside the values it remembers what a request body seen before names, an `R` given by
 /// the caller (its key, and whatever else answering it needs), so that the body need not be
-/// parsed again.
+/// parsed again. A body is looked up by its fingerprint, a 64-bit hash seeded when the
+/// cache is made (`S`, foldhash's by default), and taken for the remembered one only when
+/// its [`BodyDigest`] (SHA-256) matches too: a body never seen, such as every new flight
+/// condition, costs the fingerprint alone, and two bodies sharing a fingerprint cost a
+/// parse, never a wrong answer.
 #[derive(Debug)]
-pub struct ResultCache<V, R = CacheKey> {
+pub struct ResultCache<V, R = CacheKey, S = foldhash::quality::RandomState> {
     limits: CacheLimits,
     contents: Mutex<Contents<V>>,
-    /// What each body digest names, least recently used first, at most `limits.max_entries`
-    /// of them. A key outlives its value harmlessly: a hit then finds no value and the body
-    /// is parsed.
-    bodies: Mutex<LruCache<BodyDigest, R>>,
+    /// What each body fingerprint names, with the digest of the body it was remembered for,
+    /// least recently used first, at most `limits.max_entries` of them. A key outlives its
+    /// value harmlessly: a hit then finds no value and the body is parsed.
+    bodies: Mutex<LruCache<u64, (BodyDigest, R)>>,
+    fingerprints: S,
     stats: CacheStats,
 }
 
@@ -195,7 +202,7 @@ fn lock<T>(mutex: &Mutex<T>) -> MutexGuard<'_, T> {
     mutex.lock().unwrap_or_else(PoisonError::into_inner)
 }
 
-impl<V: Weigh, R: Clone> ResultCache<V, R> {
+impl<V: Weigh, R: Clone, S: BuildHasher + Default> ResultCache<V, R, S> {
     /// An empty cache within `limits` (each limit at least 1).
     pub fn new(limits: CacheLimits) -> Self {
         let limits = CacheLimits {
@@ -212,6 +219,7 @@ impl<V: Weigh, R: Clone> ResultCache<V, R> {
                 computing: HashMap::new(),
             }),
             bodies: Mutex::new(LruCache::unbounded()),
+            fingerprints: S::default(),
             stats: CacheStats::default(),
         }
     }
@@ -227,15 +235,20 @@ impl<V: Weigh, R: Clone> ResultCache<V, R> {
         lock(&self.contents).get(key, now)
     }
 
-    /// What a body with digest `body` was found to name, if remembered.
-    pub fn remembered_body(&self, body: &BodyDigest) -> Option<R> {
-        lock(&self.bodies).get(body).cloned()
+    /// What `body` was found to name, if it is remembered: its fingerprint is, and its
+    /// digest is the remembered body's (computed only then).
+    pub fn remembered_body(&self, body: &[u8]) -> Option<R> {
+        let fingerprint = self.fingerprints.hash_one(body);
+        let (digest, named) = lock(&self.bodies).get(&fingerprint).cloned()?;
+        (BodyDigest::of(body) == digest).then_some(named)
     }
 
-    /// Remembers that a body with digest `body` names `named`.
-    pub fn remember_body(&self, body: BodyDigest, named: R) {
+    /// Remembers that `body` names `named` (in place of a body that shares its fingerprint).
+    pub fn remember_body(&self, body: &[u8], named: R) {
+        let fingerprint = self.fingerprints.hash_one(body);
+        let remembered = (BodyDigest::of(body), named);
         let mut bodies = lock(&self.bodies);
-        bodies.put(body, named);
+        bodies.put(fingerprint, remembered);
         while bodies.len() as u64 > self.limits.max_entries {
             bodies.pop_lru();
         }
@@ -479,5 +492,67 @@ mod tests {
         let snapshot = cache.snapshot();
         assert_eq!(snapshot.computations, 1, "{snapshot:?}");
         assert_eq!((cached, snapshot.hits, snapshot.misses), (7, 7, 1));
+    }
+
+    /// A fingerprint that every body shares.
+    #[derive(Debug, Default)]
+    struct Colliding;
+
+    impl std::hash::Hasher for Colliding {
+        fn finish(&self) -> u64 {
+            0
+        }
+
+        fn write(&mut self, _bytes: &[u8]) {}
+    }
+
+    fn bodies<S: BuildHasher + Default>(max_entries: u64) -> ResultCache<Weighing, u32, S> {
+        ResultCache::new(CacheLimits {
+            max_entries,
+            max_bytes: 1 << 30,
+            time_to_live: None,
+        })
+    }
+
+    #[test]
+    fn a_remembered_body_is_found_and_no_other() {
+        let cache = bodies::<foldhash::quality::RandomState>(10);
+        cache.remember_body(b"{\"mass\": 1}", 1);
+        assert_eq!(cache.remembered_body(b"{\"mass\": 1}"), Some(1));
+        assert_eq!(cache.remembered_body(b"{\"mass\": 2}"), None);
+        assert_eq!(
+            cache.remembered_body(b"{\"mass\":1}"),
+            None,
+            "byte for byte"
+        );
+    }
+
+    /// Bodies that share a fingerprint are told apart by their digests: neither is taken
+    /// for the other, and the one remembered last holds the fingerprint.
+    #[test]
+    fn a_body_sharing_a_fingerprint_is_not_taken_for_the_remembered_one() {
+        let cache = bodies::<std::hash::BuildHasherDefault<Colliding>>(10);
+        cache.remember_body(b"first", 1);
+        assert_eq!(cache.remembered_body(b"second"), None);
+        assert_eq!(cache.remembered_body(b"first"), Some(1));
+        cache.remember_body(b"second", 2);
+        assert_eq!(cache.remembered_body(b"second"), Some(2));
+        assert_eq!(cache.remembered_body(b"first"), None);
+    }
+
+    #[test]
+    fn remembered_bodies_stay_within_the_entry_limit() {
+        let cache = bodies::<foldhash::quality::RandomState>(3);
+        for index in 0..4u32 {
+            cache.remember_body(&index.to_le_bytes(), index);
+        }
+        assert_eq!(
+            cache.remembered_body(&0u32.to_le_bytes()),
+            None,
+            "the oldest goes"
+        );
+        for index in 1..4u32 {
+            assert_eq!(cache.remembered_body(&index.to_le_bytes()), Some(index));
+        }
     }
 }

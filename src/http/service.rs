@@ -4,7 +4,7 @@
 use super::coding::Coding;
 use super::error::AppError;
 use super::extract::{IfNoneMatch, Representation};
-use crate::cache::{BodyDigest, CacheKey, CachedResult, Lookup, ResultCache};
+use crate::cache::{CacheKey, CachedResult, Lookup, ResultCache};
 use crate::wire::parse::parse_checked;
 use crate::wire::request::MixingRequest;
 use crate::wire::response::allocation::{AllocateResponse, FailureWhatIfResponse};
@@ -70,12 +70,11 @@ impl MixingService {
         coding: Coding,
         if_none_match: &IfNoneMatch,
     ) -> Result<Response, AppError> {
-        let digest = BodyDigest::of(body);
         if let Some(Remembered {
             key,
             heading,
             heading_tag,
-        }) = self.cache.remembered_body(&digest)
+        }) = self.cache.remembered_body(body)
         {
             let etag = entity_tag(&key, &heading_tag, representation, coding);
             if if_none_match.matches(&etag) {
@@ -106,7 +105,7 @@ impl MixingService {
         if cached {
             let heading = Arc::new(heading);
             self.cache.remember_body(
-                digest,
+                body,
                 Remembered {
                     key,
                     heading,
