@@ -9,11 +9,11 @@ to both servers. The machine's speed drifts by tens of percent within minutes; a
 falls on both sides of a pair alike. Prints the median time of each build and the median
 ratio NEW/OLD of the pairs.
 """
-import http.client, json, os, socket, statistics, subprocess, sys, time
+import json, os, socket, statistics, subprocess, sys
 
 os.chdir(os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 sys.path.insert(0, "bench")
-from trajectory_batch import trajectory  # noqa: E402
+from trajectory_batch import post_batch, trajectory, wait_ready  # noqa: E402
 
 POINTS = 10_000
 
@@ -22,32 +22,6 @@ def free_port():
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
         return probe.getsockname()[1]
-
-
-def post(port, payload, query):
-    """Seconds from sending the batch to the last byte of its answer."""
-    connection = http.client.HTTPConnection("127.0.0.1", port, timeout=120)
-    start = time.perf_counter()
-    connection.request("POST", "/v1/mixing/batch" + query, payload,
-                       {"Content-Type": "application/json"})
-    response = connection.getresponse()
-    while response.read(1 << 20):
-        pass
-    assert response.status == 200, response.status
-    return time.perf_counter() - start
-
-
-def ready(port):
-    for _ in range(100):
-        try:
-            connection = http.client.HTTPConnection("127.0.0.1", port, timeout=1)
-            connection.request("GET", "/readyz")
-            if connection.getresponse().status == 200:
-                return
-        except OSError:
-            pass
-        time.sleep(0.1)
-    raise SystemExit(f"no server on port {port}")
 
 
 def main():
@@ -59,7 +33,7 @@ def main():
                for binary, port in zip((old, new), ports)]
     try:
         for port in ports:
-            ready(port)
+            wait_ready(port)
         offset = 0.0
         for query in ("?fields=matrix", ""):
             times = []
@@ -67,11 +41,11 @@ def main():
                 offset += 1000.0
                 payload = json.dumps(trajectory(POINTS, offset)).encode()
                 if k % 2 == 0:
-                    a = post(ports[0], payload, query)
-                    b = post(ports[1], payload, query)
+                    a = post_batch(ports[0], payload, query)
+                    b = post_batch(ports[1], payload, query)
                 else:
-                    b = post(ports[1], payload, query)
-                    a = post(ports[0], payload, query)
+                    b = post_batch(ports[1], payload, query)
+                    a = post_batch(ports[0], payload, query)
                 times.append((a, b))
             print(f"{POINTS:,} points, {query or 'full document'}: "
                   f"OLD median {statistics.median(a for a, _ in times):.3f} s, "

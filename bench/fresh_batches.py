@@ -9,17 +9,15 @@ The batch body is trajectory_batch.py's, as in batch_bench.sh, each batch with f
 conditions of its own. A fresh process's first batch pays for memory the process has never
 had (the cache's entries, the written chunks): this is where that shows.
 """
-import http.client
 import json
 import os
 import statistics
 import subprocess
 import sys
-import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 os.chdir(os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from trajectory_batch import trajectory  # noqa: E402
+from trajectory_batch import post_batch, trajectory, wait_ready  # noqa: E402
 
 TICKS = os.sysconf("SC_CLK_TCK")
 
@@ -37,32 +35,6 @@ def counters(pid):
     return int(fields[7]), int(fields[11]) / TICKS, int(fields[12]) / TICKS
 
 
-def post(port, body):
-    """Posts `body` as a batch and reads the whole answer; its wall time, s."""
-    connection = http.client.HTTPConnection("127.0.0.1", port, timeout=120)
-    start = time.perf_counter()
-    connection.request("POST", "/v1/mixing/batch", body, {"Content-Type": "application/json"})
-    response = connection.getresponse()
-    while response.read(1 << 20):
-        pass
-    if response.status != 200:
-        raise SystemExit(f"batch answered {response.status}")
-    return time.perf_counter() - start
-
-
-def wait_ready(port):
-    for _ in range(200):
-        try:
-            connection = http.client.HTTPConnection("127.0.0.1", port, timeout=1)
-            connection.request("GET", "/readyz")
-            if connection.getresponse().status == 200:
-                return
-        except OSError:
-            pass
-        time.sleep(0.05)
-    raise SystemExit(f"the server on port {port} never became ready")
-
-
 def one_process(binary, port, offset):
     """The two batches of one fresh server process: (wall, user, system, faults) each."""
     server = subprocess.Popen([binary, "serve", "--addr", f"127.0.0.1:{port}",
@@ -73,7 +45,7 @@ def one_process(binary, port, offset):
         for index in range(2):
             body = json.dumps(trajectory(10_000, offset + 1000.0 * index)).encode()
             faults, user, system = counters(server.pid)
-            wall = post(port, body)
+            wall = post_batch(port, body)
             faults_after, user_after, system_after = counters(server.pid)
             batches.append((wall, user_after - user, system_after - system,
                             faults_after - faults))
