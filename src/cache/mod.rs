@@ -9,12 +9,12 @@ mod entry;
 pub mod key;
 
 pub use entry::{CachedResult, Members};
-pub use key::{BodyDigest, CacheKey};
+pub use key::CacheKey;
 
-use std::hash::BuildHasher;
-
+use key::BodyDigest;
 use lru::LruCache;
 use std::collections::HashMap;
+use std::hash::BuildHasher;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::time::{Duration, Instant};
