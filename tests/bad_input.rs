@@ -169,6 +169,32 @@ fn cases() -> Vec<Case> {
             "/vehicle/engines/1/position",
             "invalid length 2",
         ),
+        // JSON throughout, so a field fault: serde_json finds the fourth number after the
+        // third, as trailing characters.
+        case(
+            "shuttle_ascent_3rot",
+            vec![Set(
+                "/vehicle/engines/1/position",
+                json!([1.0, 2.0, 3.0, 4.0]),
+            )],
+            "/vehicle/engines/1/position",
+            "has more elements than it takes",
+        ),
+        case(
+            "shuttle_ascent_3rot",
+            vec![Set("/vehicle/cg", json!([1.0, 2.0, 3.0, 4.0]))],
+            "/vehicle/cg",
+            "has more elements than it takes",
+        ),
+        case(
+            "rocket_plane_surfaces_moment_ref",
+            vec![Set(
+                "/vehicle/aero/moment_reference",
+                json!([1.0, 2.0, 3.0, 4.0, 5.0]),
+            )],
+            "/vehicle/aero/moment_reference",
+            "has more elements than it takes",
+        ),
         case(
             "shuttle_ascent_3rot",
             vec![Set("/vehicle/engines/0/thrust_lbf", json!(1.0))],
@@ -396,6 +422,28 @@ fn every_faulty_request_names_its_field_and_its_fault() {
         }
     }
     assert!(missed.is_empty(), "{}", missed.join("\n"));
+}
+
+#[test]
+fn a_repeated_member_is_named_by_its_own_pointer() {
+    let request = fixture("shuttle_ascent_3rot").to_string();
+    let vehicle = request.find("\"vehicle\":{").expect("a vehicle") + "\"vehicle\":{".len();
+    let twice_the_mass = format!(
+        "{}\"mass\":1.0,{}",
+        &request[..vehicle],
+        &request[vehicle..]
+    );
+    let found = faults_of(parse_text(&twice_the_mass));
+    assert_eq!(
+        found,
+        vec![(
+            "/vehicle/mass".to_string(),
+            "duplicate field `mass`".to_string()
+        )]
+    );
+    let twice_the_dofs = request.replacen('{', "{\"dofs\":[\"roll\"],", 1);
+    let found = faults_of(parse_text(&twice_the_dofs));
+    assert_eq!(found[0].0, "/dofs", "{found:?}");
 }
 
 #[test]

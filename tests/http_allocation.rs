@@ -795,3 +795,32 @@ async fn an_engine_at_zero_thrust_is_off_in_allocation_and_what_if() {
         assert!((a - b).abs() <= 1e-9 * b.abs(), "{dof}: {a} vs {b}");
     }
 }
+
+/// An engine at zero thrust is off, not failed, in an allocation as in a mixing result: its
+/// outputs say `off`, and without stated failures or weights there is no reconfiguration;
+/// with a failure stated for another engine, only that one is listed as failed.
+#[tokio::test]
+async fn an_engine_off_is_not_a_failure_of_the_allocation() {
+    let server = Server::default().await;
+    let mut request = allocate_request(
+        "multi_boost_6dof_engine_off",
+        "wls",
+        json!([[0.1, 0.2, 0.1, 0.5, 0.0, 0.1]]),
+    );
+    let answer = ok(&server, "/v1/allocate", &request).await;
+    assert!(answer.get("reconfiguration").is_none(), "{answer}");
+    let outputs = answer["outputs"].as_array().expect("outputs");
+    let off: Vec<&Value> = outputs.iter().filter(|o| o["off"] == true).collect();
+    assert!(!off.is_empty(), "{outputs:?}");
+    assert!(
+        outputs.iter().all(|o| o.get("failed").is_none()),
+        "{outputs:?}"
+    );
+    request["failures"] = json!([{"effector": "SSME-2", "mode": "off"}]);
+    let answer = ok(&server, "/v1/allocate", &request).await;
+    assert_eq!(
+        answer["reconfiguration"]["failed_effectors"],
+        json!(["SSME-2"]),
+        "{answer}"
+    );
+}

@@ -409,12 +409,15 @@ async fn every_point_counts_once() {
 }
 
 /// A point's own failures replace the batch's at that point only, and their faults point
-/// into the point.
+/// into the point. Each point says which outputs failed (its `outputs` again wherever they
+/// differ from the point before) and what its failures did (`reconfiguration`, as a single
+/// result has it: a stuck engine's disturbance and the offset that cancels it).
 #[tokio::test]
 async fn a_point_carries_its_own_failures() {
     let server = Server::default().await;
     let base = fixture("multi_boost_6dof");
     let off = |name: &str| json!([{"effector": name, "mode": "off"}]);
+    let stuck = json!([{"effector": "SSME-2", "mode": "stuck", "pitch_deg": 2.0}]);
     let batch = json!({
         "dofs": base["dofs"], "vehicle": base["vehicle"], "failures": off("SSME-1"),
         "points": [
@@ -422,21 +425,120 @@ async fn a_point_carries_its_own_failures() {
             {"t": 1.0, "failures": []},
             {"t": 2.0, "failures": off("Booster-4")},
             {"t": 3.0, "failures": off("Nothing")},
+            {"t": 4.0, "failures": stuck},
+            {"t": 5.0, "failures": stuck},
         ],
     });
     let answer = json_of(post(&server, "/v1/mixing/batch", &batch).await).await;
     let results = answer["results"].as_array().unwrap();
-    for (k, failures) in [(0, off("SSME-1")), (1, json!([])), (2, off("Booster-4"))] {
+    let singles = [
+        (0, off("SSME-1")),
+        (1, json!([])),
+        (2, off("Booster-4")),
+        (4, stuck.clone()),
+        (5, stuck.clone()),
+    ];
+    for (k, failures) in singles {
         let mut single = base.clone();
         single["failures"] = failures;
         let alone = json_of(post(&server, "/v1/mixing", &single).await).await;
         assert_eq!(results[k]["matrix"], alone["matrix"], "point {k}");
         assert_eq!(results[k]["cache_key"], alone["cache_key"], "point {k}");
+        assert_eq!(
+            results[k].get("reconfiguration"),
+            alone.get("reconfiguration"),
+            "point {k}"
+        );
+        // Every point here fails other outputs than the one before, but for the last.
+        let outputs = if k == 5 { None } else { alone.get("outputs") };
+        assert_eq!(results[k].get("outputs"), outputs, "point {k}");
     }
+    assert!(results[1].get("reconfiguration").is_none());
+    let reconfiguration = &results[4]["reconfiguration"];
+    assert_eq!(reconfiguration["failed_effectors"], json!(["SSME-2"]));
+    assert!(
+        reconfiguration["disturbance"]
+            .as_array()
+            .expect("a disturbance per DOF")
+            .iter()
+            .any(|acceleration| acceleration.as_f64() != Some(0.0)),
+        "{reconfiguration}"
+    );
     assert_eq!(
         results[3]["error"]["errors"][0]["pointer"],
         "/points/3/failures/0/effector"
     );
+}
+
+/// Rows correspond between points only when they are the same outputs of the same effectors
+/// by name: swapping two engines in the list, or renaming one, sends `outputs` again, flags
+/// the change by name and compares no rows; a new limit sends `outputs` again too.
+#[tokio::test]
+async fn swapped_renamed_or_relimited_effectors_send_their_outputs_again() {
+    let server = Server::default().await;
+    let base = fixture("multi_boost_6dof");
+    let engines = base["vehicle"]["engines"]
+        .as_array()
+        .expect("engines")
+        .clone();
+    let mut swapped = engines.clone();
+    swapped.swap(0, 1);
+    let mut renamed = engines.clone();
+    renamed[8]["name"] = json!("Booster-9B");
+    let mut relimited = engines.clone();
+    relimited[0]["gimbal"]["max_pitch_deg"] = json!(7.5);
+    let points = json!([
+        {"t": 0.0},
+        {"t": 1.0, "patch": {"engines": swapped}},
+        {"t": 2.0, "patch": {"engines": engines}},
+        {"t": 3.0, "patch": {"engines": renamed}},
+        {"t": 4.0, "patch": {"engines": engines}},
+        {"t": 5.0, "patch": {"engines": relimited}},
+        {"t": 6.0, "patch": {"engines": relimited}},
+    ]);
+    let batch = json!({"dofs": base["dofs"], "vehicle": base["vehicle"], "points": points});
+    let answer = json_of(post(&server, "/v1/mixing/batch", &batch).await).await;
+    let results = answer["results"].as_array().expect("results");
+    let sent: Vec<bool> = results
+        .iter()
+        .map(|point| point.get("outputs").is_some())
+        .collect();
+    assert_eq!(sent, [true, true, true, true, true, true, false]);
+    let change = |k: usize| {
+        results[k]["continuity"]["flags"]
+            .as_array()
+            .expect("flags")
+            .iter()
+            .find(|flag| flag["kind"] == "outputs_changed")
+            .cloned()
+    };
+    let swap = change(1).expect("the swap is flagged");
+    assert_eq!(
+        swap["effectors"]["changed"],
+        json!(["SSME-2", "SSME-1"]),
+        "{swap}"
+    );
+    let rename = change(3).expect("the rename is flagged");
+    assert_eq!(
+        rename["effectors"]["appeared"],
+        json!(["Booster-9B"]),
+        "{rename}"
+    );
+    assert_eq!(
+        rename["effectors"]["disappeared"],
+        json!(["Booster-9"]),
+        "{rename}"
+    );
+    for k in [1, 2, 3, 4] {
+        assert!(
+            results[k]["continuity"]["relative_change"].is_null(),
+            "point {k}: rows of other effectors are not compared"
+        );
+    }
+    let first = results[0]["outputs"][0]["max"].as_f64().expect("max");
+    let relimited = results[5]["outputs"][0]["max"].as_f64().expect("max");
+    assert!((relimited - 7.5f64.to_radians()).abs() < 1e-15);
+    assert!((relimited - first).abs() > 1e-3, "{first} rad before");
 }
 
 /// Times must increase strictly: 422 at the first entry that does not.

@@ -21,7 +21,7 @@ use crate::cache::{CacheKey, CachedResult};
 use crate::wire::batch::Batch;
 use crate::wire::response::batch::{BatchSummaryDocument, ContinuityReport, PointDocument};
 use crate::wire::response::fields::{Fields, PointMember};
-use crate::wire::response::mixing::{DiagnosticsDocument, OutputDocument, Rows};
+use crate::wire::response::mixing::{DiagnosticsDocument, MixingDocument, OutputDocument, Rows};
 use axum::body::{Body, Bytes};
 use axum::http::{HeaderValue, header};
 use axum::response::Response;
@@ -75,8 +75,8 @@ struct ChunkOutcome {
     /// The summary of the points after the first (their states, and their continuity with
     /// the point before each), summed up on the chunk's thread.
     summary: SummaryBuilder,
-    /// The state of the chunk's last point, when that is not its first.
-    last: Option<PointState>,
+    /// The chunk's last point, when that is not its first.
+    last: Option<Point>,
     cache_hits: usize,
     cache_misses: usize,
 }
@@ -118,7 +118,7 @@ async fn write_batch(
     }
     let mut in_flight = VecDeque::new();
     let mut next = 0;
-    let mut last: Option<PointState> = None;
+    let mut last: Option<Point> = None;
     loop {
         while in_flight.len() < chunks_in_flight() && next < batch.len() {
             let range = next..(next + CHUNK_POINTS).min(batch.len());
@@ -152,7 +152,7 @@ async fn write_batch(
         } = chunk;
         let checks = last
             .as_ref()
-            .map(|before| continuity(before, &first.state, dofs, &batch.continuity))
+            .map(|before| continuity(&before.state, &first.state, dofs, &batch.continuity))
             .unwrap_or_default();
         let mut head = Vec::with_capacity(POINT_BYTES);
         write_point(&mut head, framing, dofs, &first, last.as_ref(), &checks);
@@ -160,7 +160,7 @@ async fn write_batch(
         summary.append(others);
         hits += cache_hits + first.cached.map_or(0, usize::from);
         misses += cache_misses + first.cached.map_or(0, |cached| usize::from(!cached));
-        last = Some(chunk_last.unwrap_or(first.state));
+        last = Some(chunk_last.unwrap_or(first));
         if sender.send(Bytes::from(head)).await.is_err()
             || sender.send(Bytes::from(written)).await.is_err()
         {
@@ -203,12 +203,12 @@ fn compute_chunk(
     let mut written = Vec::new();
     let dofs = batch.dofs();
     let mut summary = SummaryBuilder::new(dofs);
-    let mut last: Option<PointState> = None;
+    let mut last: Option<Point> = None;
     let (mut cache_hits, mut cache_misses) = (0, 0);
     for index in range.start + 1..range.end {
         let point = point(service, batch, asked, index, handle);
-        let before = last.as_ref().unwrap_or(&first.state);
-        let checks = continuity(before, &point.state, dofs, &batch.continuity);
+        let before = last.as_ref().unwrap_or(&first);
+        let checks = continuity(&before.state, &point.state, dofs, &batch.continuity);
         write_point(&mut written, framing, dofs, &point, Some(before), &checks);
         if index == range.start + 1 {
             // The chunk's other points take about as much as this one: one buffer of that
@@ -222,7 +222,7 @@ fn compute_chunk(
             None => {}
         }
         summary.add(point.t, &point.state, &checks);
-        last = Some(point.state);
+        last = Some(point);
     }
     ChunkOutcome {
         first,
@@ -320,13 +320,13 @@ fn point(
 }
 
 /// Appends `point` to `out` in `framing`, with its continuity `checks` with the point
-/// before, whose state is `before` (none for the batch's first point).
+/// `before` (none for the batch's first point).
 fn write_point(
     out: &mut Vec<u8>,
     framing: Framing,
     dofs: DofSet,
     point: &Point,
-    before: Option<&PointState>,
+    before: Option<&Point>,
     checks: &Continuity,
 ) {
     if let Framing::Csv = framing {
@@ -343,12 +343,14 @@ fn write_point(
         Ok(Found { key, result }) => {
             let outputs = &result.report.mixing.effectiveness.outputs;
             // The outputs are the same from point to point unless a patch changes the
-            // effectors (or an engine goes off or on): they are written on the first point
-            // and wherever they change, not at every point.
+            // effectors or their limits, an engine goes off or on, or the point's failures
+            // differ: they are written on the first point and wherever they change, not at
+            // every point.
             let outputs_unchanged = before
-                .and_then(PointState::outputs)
-                .is_some_and(|known| Some(known) == point.state.outputs())
-                && before.is_some_and(|known| off_of(known) == off_of(&point.state));
+                .and_then(|before| before.found.as_ref().ok())
+                .is_some_and(|known| {
+                    OutputDocument::same_for(&known.result.report, &result.report)
+                });
             let continuity = continuity.map(|checks| ContinuityReport::new(checks, outputs));
             MixedPoint {
                 t: point.t,
@@ -371,6 +373,7 @@ fn write_point(
                 matrix: None,
                 diagnostics: None,
                 warnings: None,
+                reconfiguration: None,
                 continuity: continuity.map(|checks| ContinuityReport::new(checks, &[])),
                 error: Some(error.document()),
             };
@@ -382,14 +385,6 @@ fn write_point(
     }
     if let Framing::NdJson(_) = framing {
         out.push(b'\n');
-    }
-}
-
-/// Per output row of a mixed point, whether its engine is off.
-fn off_of(state: &PointState) -> Option<&[bool]> {
-    match state {
-        PointState::Mixed { off, .. } => Some(off),
-        _ => None,
     }
 }
 
@@ -505,6 +500,11 @@ impl MixedPoint<'_> {
         if fields.contains(PointMember::Warnings) {
             map.serialize_entry("warnings", &report.warnings)?;
         }
+        if fields.contains(PointMember::Reconfiguration)
+            && let Some(reconfiguration) = MixingDocument::reconfiguration_of(report)
+        {
+            map.serialize_entry("reconfiguration", &reconfiguration)?;
+        }
         if let Some(continuity) = self.continuity {
             map.serialize_entry("continuity", continuity)?;
         }
@@ -521,7 +521,9 @@ mod tests {
     use crate::wire::request::MixingRequest;
     use crate::wire::response::batch::ContinuityReport;
     use crate::wire::response::fields::{Fields, PointMember};
-    use crate::wire::response::mixing::{DiagnosticsDocument, OutputDocument, rows_of};
+    use crate::wire::response::mixing::{
+        DiagnosticsDocument, MixingDocument, OutputDocument, rows_of,
+    };
     use mixlogic_core::compute;
     use mixlogic_core::dof::Dof;
     use mixlogic_core::format::Heading;
@@ -606,6 +608,9 @@ mod tests {
                         .then(|| DiagnosticsDocument::new(mixing)),
                     warnings: selected(PointMember::Warnings)
                         .then(|| result.report.warnings.clone()),
+                    reconfiguration: selected(PointMember::Reconfiguration)
+                        .then(|| MixingDocument::reconfiguration_of(&result.report))
+                        .flatten(),
                     continuity: continuity.cloned(),
                     error: None,
                 };

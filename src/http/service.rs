@@ -173,10 +173,7 @@ impl MixingService {
             AllocateError::Mixing(error) => AppError::from(error),
             AllocateError::Allocation(error) => AppError::Internal(error.to_string()),
         })?;
-        Ok(Json(AllocateResponse::new(
-            &report,
-            problem.problem.adjustments.is_some(),
-        )))
+        Ok(Json(AllocateResponse::new(&report)))
     }
 
     /// Every failure case of `problem`'s vehicle, worst first; not cached.

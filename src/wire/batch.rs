@@ -24,14 +24,16 @@ pub const MAX_BATCH_POINTS: usize = 100_000;
 #[derive(Debug, Clone, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BatchRequest {
-    /// Short name of every point's matrix (default `Kmix`).
+    /// Short name of every point's matrix (default `Kmix`). The points' documents carry no
+    /// heading: this is the name that `GET /v1/mixing/{cache_key}` answers with for a point
+    /// this batch computed (and its `/matlab` and `/flixan` forms write).
     pub name: Option<String>,
-    /// Title of every point's matrix.
+    /// Title of every point's matrix, in the same way as `name`.
     pub title: Option<String>,
     /// The controlled directions, as in a single request.
     pub dofs: Vec<DofName>,
     /// The base vehicle that `points` patch (a v1 vehicle); with `points`, this or
-    /// `effectiveness` is required.
+    /// `effectiveness` is required, with `vehicles` it is refused.
     #[schema(value_type = Option<super::request::VehicleDocument>)]
     pub vehicle: Option<Value>,
     /// Instead of `vehicle`, the base effectiveness matrix that `points` patch (as in
@@ -59,7 +61,8 @@ pub struct BatchRequest {
     #[serde(default, deserialize_with = "at_most_points")]
     #[schema(value_type = Option<Vec<super::request::VehicleDocument>>, max_items = 100_000)]
     pub vehicles: Option<Vec<Value>>,
-    /// Times of the `vehicles`, s, one each, strictly increasing.
+    /// Times of the `vehicles`, s, one each, strictly increasing; refused with `points`,
+    /// which state their own `t`.
     #[serde(default, deserialize_with = "at_most_points")]
     #[schema(max_items = 100_000)]
     pub times: Option<Vec<f64>>,
@@ -310,6 +313,12 @@ impl Batch {
                     )),
                     _ => {}
                 }
+                if request.times.is_some() {
+                    faults.push(InputError::new(
+                        root.clone().key("times"),
+                        "is the times of `vehicles`; each of `points` states its own `t`",
+                    ));
+                }
                 let times: Vec<f64> = points.iter().map(|point| point.t).collect();
                 check_times(&mut faults, &times, |index| {
                     root.clone().key("points").index(index).key("t")
@@ -317,9 +326,15 @@ impl Batch {
                 points.len()
             }
             (None, Some(vehicles)) => {
-                if request.effectiveness.is_some() {
+                for base in [
+                    request.vehicle.as_ref().map(|_| "vehicle"),
+                    request.effectiveness.as_ref().map(|_| "effectiveness"),
+                ]
+                .into_iter()
+                .flatten()
+                {
                     faults.push(InputError::new(
-                        root.clone().key("effectiveness"),
+                        root.clone().key(base),
                         "is the base that `points` patch; `vehicles` are full vehicles",
                     ));
                 }
@@ -972,6 +987,38 @@ mod tests {
         }
         let under = json!({"dofs": ["roll"], "points": vec![json!({"t": 0}); limit]});
         assert!(super::count_points(under.to_string().as_bytes()).is_none());
+    }
+
+    /// A member that the batch's form does not read is refused at its pointer, not ignored:
+    /// `times` beside `points`, which state their own, and a base beside `vehicles`.
+    #[test]
+    fn a_member_the_form_does_not_read_is_refused() {
+        let vehicle = fixture("multi_boost_6dof")["vehicle"].clone();
+        for (request, pointer) in [
+            (
+                json!({"dofs": ["roll"], "vehicle": vehicle, "points": [{"t": 0}], "times": [3]}),
+                "/times",
+            ),
+            (
+                json!({"dofs": ["roll"], "vehicle": {"mass": "heavy"}, "vehicles": [vehicle]}),
+                "/vehicle",
+            ),
+            (
+                json!({"dofs": ["roll"], "effectiveness": {}, "vehicles": [vehicle]}),
+                "/effectiveness",
+            ),
+        ] {
+            let Err(super::RequestError::Invalid(faults)) =
+                super::parse_batch(request.to_string().as_bytes())
+            else {
+                panic!("refused: {request}");
+            };
+            let pointers: Vec<String> = faults.iter().map(|f| f.path.to_string()).collect();
+            assert_eq!(pointers, [pointer], "{faults:?}");
+        }
+        let null_members = json!({"dofs": ["roll"], "vehicle": null, "effectiveness": null,
+                                  "vehicles": [vehicle], "times": [0.5]});
+        assert!(super::parse_batch(null_members.to_string().as_bytes()).is_ok());
     }
 
     /// The body's reading checks a number's spelling only: one that fits no float is the

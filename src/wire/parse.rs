@@ -136,11 +136,9 @@ fn message_without_position(error: &serde_json::Error) -> String {
     }
 }
 
+/// The fault of a body that is JSON as a whole (checked before) but not of the expected
+/// shape: whatever serde_json classifies it as, it lies in a field.
 fn located(error: serde_path_to_error::Error<serde_json::Error>) -> RequestError {
-    let inner = error.inner();
-    if inner.classify() != Category::Data && !is_out_of_range(inner) {
-        return syntax(inner);
-    }
     RequestError::Invalid(vec![data_fault(&error)])
 }
 
@@ -151,10 +149,11 @@ fn is_out_of_range(error: &serde_json::Error) -> bool {
 /// The fault of a document that is JSON but not of the expected shape, at the pointer of the
 /// offending field.
 pub(crate) fn data_fault(error: &serde_path_to_error::Error<serde_json::Error>) -> InputError {
-    let message = message_without_position(error.inner());
+    let inner = error.inner();
+    let message = message_without_position(inner);
     let mut path = field_path(error.path());
-    // A missing or unknown field is reported at its parent; name the field itself.
-    for prefix in ["missing field `", "unknown field `"] {
+    // A missing, unknown or repeated field is reported at its parent; name the field itself.
+    for prefix in ["missing field `", "unknown field `", "duplicate field `"] {
         if let Some(rest) = message.strip_prefix(prefix)
             && let Some(name) = rest.split('`').next()
             && !path_ends_with(&path, name)
@@ -162,8 +161,12 @@ pub(crate) fn data_fault(error: &serde_path_to_error::Error<serde_json::Error>) 
             path = path.key(name.to_string());
         }
     }
-    let message = if is_out_of_range(error.inner()) {
+    let message = if is_out_of_range(inner) {
         "number out of range: it does not fit a 64-bit float".to_string()
+    } else if inner.classify() == Category::Syntax {
+        // In a body that is JSON, serde_json's one syntax error is an array longer than the
+        // fixed-size one it fills (a 3-vector of 4 numbers), found after its last element.
+        "has more elements than it takes".to_string()
     } else {
         message
     };

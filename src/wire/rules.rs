@@ -327,7 +327,8 @@ fn rules() -> Vec<(&'static str, String, Value)> {
             json!({"maxItems": MAX_BATCH_POINTS}),
         ),
         // Exactly one of `points` and `vehicles` (a `null` one is absent); patches need the
-        // vehicle or the effectiveness matrix they patch, full vehicles neither.
+        // vehicle or the effectiveness matrix they patch and state their own times, full
+        // vehicles take neither base and may have `times`.
         (
             "BatchRequest",
             "".to_string(),
@@ -336,9 +337,11 @@ fn rules() -> Vec<(&'static str, String, Value)> {
                 "then": {"allOf": [
                     vehicle_or_effectiveness(),
                     {"not": present("vehicles", "array")},
+                    {"not": present("times", "array")},
                 ]},
                 "else": {"allOf": [
                     present("vehicles", "array"),
+                    {"not": present("vehicle", "object")},
                     {"not": present("effectiveness", "object")},
                 ]},
             }),

@@ -345,7 +345,10 @@ pub fn continuity(
             after: *condition_after,
         });
     }
-    let comparable = outputs_before == outputs_after;
+    // Rows correspond when each is the same output of the same effector, by name too: a
+    // patch that renames an engine, or swaps two in the vehicle's list, keeps the pairs of
+    // index and kind but moves the rows to other effectors.
+    let comparable = outputs_before == outputs_after && effectors_before == effectors_after;
     if !comparable || off_before != off_after {
         let change = outputs_change(
             Rows {
@@ -815,6 +818,63 @@ mod tests {
         assert_eq!(
             (counts.outputs_changed, counts.output_jump, counts.rank_drop),
             (1, 1, 0)
+        );
+    }
+
+    #[test]
+    fn swapped_or_renamed_effectors_are_not_compared_row_by_row() {
+        let a = mixed(vec![vec![1.0], vec![0.5], vec![0.2]], 10.0);
+        let PointState::Mixed {
+            outputs,
+            effectors,
+            limits,
+            max_demand,
+            ..
+        } = a.clone()
+        else {
+            unreachable!()
+        };
+        let with_effectors = |effectors: Vec<Arc<str>>| PointState::Mixed {
+            outputs: outputs.clone(),
+            effectors,
+            off: Vec::new(),
+            limits: limits.clone(),
+            matrix: vec![0.5, 1.0, 0.2],
+            condition_number: 10.0,
+            max_demand: max_demand.clone(),
+            rank: 1,
+        };
+        let swapped = with_effectors(vec![
+            Arc::clone(&effectors[1]),
+            Arc::clone(&effectors[0]),
+            Arc::clone(&effectors[2]),
+        ]);
+        let flags = continuity(&a, &swapped, roll(), &ContinuityOptions::default()).flags;
+        let expected = OutputsChange {
+            changed: vec!["E1".into(), "E0".into()],
+            ..OutputsChange::default()
+        };
+        assert_eq!(
+            flags,
+            vec![ContinuityFlag::OutputsChanged(Box::new(expected))],
+            "the rows moved to other engines: no row is compared"
+        );
+        let renamed = with_effectors(vec!["E0".into(), "E1".into(), "Z2".into()]);
+        let flags = continuity(&a, &renamed, roll(), &ContinuityOptions::default()).flags;
+        let expected = OutputsChange {
+            appeared: vec!["Z2".into()],
+            disappeared: vec!["E2".into()],
+            ..OutputsChange::default()
+        };
+        assert!(
+            flags.contains(&ContinuityFlag::OutputsChanged(Box::new(expected))),
+            "{flags:?}"
+        );
+        assert!(
+            !flags
+                .iter()
+                .any(|flag| matches!(flag, ContinuityFlag::OutputJump { .. })),
+            "{flags:?}"
         );
     }
 

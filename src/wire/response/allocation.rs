@@ -5,7 +5,9 @@
 //! vector that follows the result's `dofs` (a demand, what was achieved, the error) is an
 //! array in that order; a vector over the outputs is an array in the order of `outputs`.
 
-use super::mixing::{OutputDocument, PerDof, ReconfigurationDocument, per_dof, per_dof_numbers};
+use super::mixing::{
+    OutputDocument, PerDof, ReconfigurationDocument, per_dof, per_dof_numbers, stated,
+};
 use mixlogic_core::allocation::attainable::AxisAuthority;
 use mixlogic_core::allocation::problem::{AllocationReport, Attainable};
 use mixlogic_core::allocation::what_if::{FailureCase, FailureWhatIf};
@@ -201,9 +203,9 @@ impl AttainableSetDocument {
 }
 
 impl AllocateResponse {
-    /// The document of `report`; `reconfigured` says whether the request gave failures or
-    /// weights (and so gets the reconfiguration section).
-    pub fn new(report: &AllocationReport, reconfigured: bool) -> Self {
+    /// The document of `report`, with the reconfiguration section when the request stated
+    /// failures or weights (an engine off is said by `outputs`, as in a mixing result).
+    pub fn new(report: &AllocationReport) -> Self {
         let allocator = &report.allocator;
         let reconfiguration = allocator.reconfiguration();
         // The reconfigured pseudo-inverse as a mixing, for the output and label documents.
@@ -226,8 +228,19 @@ impl AllocateResponse {
                 .attainable
                 .as_ref()
                 .map(|attainable| AttainableSetDocument::new(mixing.dofs(), attainable)),
-            reconfiguration: reconfigured.then(|| {
-                ReconfigurationDocument::new(&mixing, reconfiguration, allocator.weights(), &[])
+            reconfiguration: stated(
+                reconfiguration,
+                allocator.weights(),
+                &mixing.effectiveness,
+                &report.off,
+            )
+            .then(|| {
+                ReconfigurationDocument::new(
+                    &mixing,
+                    reconfiguration,
+                    allocator.weights(),
+                    &report.off,
+                )
             }),
         }
     }

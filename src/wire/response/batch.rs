@@ -1,7 +1,7 @@
 //! The documents of `POST /v1/mixing/batch`: one per point, the continuity of each with the
 //! point before, and the summary over the trajectory.
 
-use super::mixing::{DiagnosticsDocument, OutputDocument, PerDof};
+use super::mixing::{DiagnosticsDocument, OutputDocument, PerDof, ReconfigurationDocument};
 use super::problem::ProblemBody;
 use mixlogic_core::effectiveness::Output;
 use mixlogic_core::trajectory::{
@@ -28,8 +28,9 @@ pub struct PointDocument {
     /// The controlled directions in canonical order: the columns of `matrix`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub dofs: Option<Vec<&'static str>>,
-    /// One per row of `matrix`: given on the first point with a matrix and wherever the
-    /// effectors change (a patch replaced `engines`); otherwise the last ones given hold.
+    /// One per row of `matrix`: given on the first point with a matrix and wherever they
+    /// change from the point before (its effectors, their names, order or limits, an engine
+    /// off or on, the failed ones); otherwise the last ones given hold.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub outputs: Option<Vec<OutputDocument>>,
     /// Kmix: rows = outputs, columns = dofs; rad or fraction per unit demand.
@@ -42,6 +43,10 @@ pub struct PointDocument {
     /// Sentences about the vehicle and the matrix worth a look.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub warnings: Option<Vec<String>>,
+    /// What the point's failures and weights (its own or the batch's) did to the mixing
+    /// logic, as in a single result: absent when neither was stated.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reconfiguration: Option<ReconfigurationDocument>,
     /// The change from the point before (absent on the first point).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub continuity: Option<ContinuityReport>,
@@ -109,7 +114,8 @@ pub struct EffectorsChange {
     #[serde(skip_serializing_if = "Vec::is_empty")]
     #[schema(value_type = Vec<String>)]
     pub disappeared: Vec<Arc<str>>,
-    /// Effectors at both points whose outputs differ.
+    /// Effectors at both points whose outputs differ: other rows (another place in the
+    /// vehicle's lists), another gimbal, a throttle added or removed.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     #[schema(value_type = Vec<String>)]
     pub changed: Vec<Arc<str>>,

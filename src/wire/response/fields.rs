@@ -203,6 +203,7 @@ pub enum PointMember {
     Matrix,
     Diagnostics,
     Warnings,
+    Reconfiguration,
     Continuity,
     Error,
 }
@@ -217,6 +218,7 @@ impl Members for PointMember {
         Self::Matrix,
         Self::Diagnostics,
         Self::Warnings,
+        Self::Reconfiguration,
         Self::Continuity,
         Self::Error,
     ];
@@ -231,6 +233,7 @@ impl Members for PointMember {
             Self::Matrix => "matrix",
             Self::Diagnostics => "diagnostics",
             Self::Warnings => "warnings",
+            Self::Reconfiguration => "reconfiguration",
             Self::Continuity => "continuity",
             Self::Error => "error",
         }

@@ -2,15 +2,15 @@
 //! of a rank-deficiency refusal.
 
 use faer::Mat;
+use mixlogic_core::MixingReport;
 use mixlogic_core::allocation::Reconfiguration;
 use mixlogic_core::allocation::failures::OutputState;
 use mixlogic_core::allocation::weights::Weights;
 use mixlogic_core::dof::{Dof, DofSet};
-use mixlogic_core::effectiveness::OutputLabel;
+use mixlogic_core::effectiveness::{Effectiveness, OutputLabel};
 use mixlogic_core::format::Heading;
 use mixlogic_core::mixing::{Direction, Mixing, RankReport};
 use mixlogic_core::saturation::SaturationCheck;
-use mixlogic_core::{MixingReport, Reconfigured};
 use serde::Serialize;
 use serde::ser::{SerializeMap, SerializeSeq};
 use std::sync::Arc;
@@ -389,6 +389,26 @@ impl OutputDocument {
             })
             .collect()
     }
+
+    /// Whether the `outputs` of `a` and `b` are the same documents: the same outputs (each
+    /// effector by name, kind, limits and unit, in the same rows), failed and off alike.
+    /// Compared without writing either.
+    pub fn same_for(a: &MixingReport, b: &MixingReport) -> bool {
+        fn flags(report: &MixingReport) -> impl Iterator<Item = (bool, bool)> + '_ {
+            let states = report
+                .reconfiguration
+                .as_ref()
+                .map(|reconfigured| &reconfigured.reconfiguration.states);
+            let off = &report.off;
+            (0..report.mixing.effectiveness.outputs.len()).map(move |index| {
+                (
+                    states.is_some_and(|states| failed(&states[index], off, index)),
+                    off.get(index).copied().unwrap_or(false),
+                )
+            })
+        }
+        a.mixing.effectiveness.outputs == b.mixing.effectiveness.outputs && flags(a).eq(flags(b))
+    }
 }
 
 impl DiagnosticsDocument {
@@ -485,7 +505,14 @@ impl<'a> MixingDocument<'a> {
         report
             .reconfiguration
             .as_ref()
-            .filter(|reconfigured| stated(report, reconfigured))
+            .filter(|reconfigured| {
+                stated(
+                    &reconfigured.reconfiguration,
+                    &reconfigured.weights,
+                    &report.mixing.effectiveness,
+                    &report.off,
+                )
+            })
             .map(|reconfigured| {
                 ReconfigurationDocument::new(
                     &report.mixing,
@@ -497,15 +524,22 @@ impl<'a> MixingDocument<'a> {
     }
 }
 
-/// Whether the request stated failures or weights (an engine off alone reconfigures the
-/// pseudo-inverse too, but is said by `outputs`).
-fn stated(report: &MixingReport, reconfigured: &Reconfigured) -> bool {
-    let states = &reconfigured.reconfiguration.states;
-    states
+/// Whether the request stated failures or weights that `reconfiguration` and `weights`
+/// apply to `effectiveness`, with `off` marking the outputs of engines that are off: an
+/// engine off alone reconfigures the pseudo-inverse too, but is said by `outputs`. The one
+/// rule of whether an answer has a `reconfiguration` member.
+pub(crate) fn stated(
+    reconfiguration: &Reconfiguration,
+    weights: &Weights,
+    effectiveness: &Effectiveness,
+    off: &[bool],
+) -> bool {
+    reconfiguration
+        .states
         .iter()
         .enumerate()
-        .any(|(index, state)| failed(state, &report.off, index))
-        || reconfigured.weights != Weights::uniform(&report.mixing.effectiveness)
+        .any(|(index, state)| failed(state, off, index))
+        || *weights != Weights::uniform(effectiveness)
 }
 
 /// The diagnostics carried by a rank-deficiency refusal.
