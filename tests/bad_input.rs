@@ -338,7 +338,7 @@ fn cases() -> Vec<Case> {
             "reentry_6dof",
             vec![Set("/vehicle/surfaces/1/name", json!("Main-1"))],
             "/vehicle/surfaces/1/name",
-            "duplicate effector name `Main-1`",
+            "duplicate effector name `Main-1` (first used by engine 1)",
         ),
         case(
             "reentry_6dof",
@@ -422,6 +422,28 @@ fn every_faulty_request_names_its_field_and_its_fault() {
         }
     }
     assert!(missed.is_empty(), "{}", missed.join("\n"));
+}
+
+/// Entries of subnormal size (below 2.2e-308, whose reciprocals overflow) are numbers like
+/// any other: an effectiveness that small is rank deficient, a vehicle with one such entry
+/// is mixed; neither fails to converge.
+#[test]
+fn subnormal_entries_are_computed_like_any_other() {
+    let outputs = json!([{"name": "p", "min": -1, "max": 1}, {"name": "y", "min": -1, "max": 1}]);
+    for tiny in [1e-309, 5e-324, -3e-320] {
+        let stated = json!({"dofs": ["az", "ax"],
+            "effectiveness": {"matrix": [[-0.873, 0.0], [0.0, tiny]], "outputs": outputs}});
+        let problem = parse_problem::<MixingRequest>(stated.to_string().as_bytes()).expect("valid");
+        assert!(
+            matches!(compute(&problem), Err(MixingError::RankDeficient { .. })),
+            "{tiny}"
+        );
+    }
+    let mut vehicle = fixture("multi_boost_6dof");
+    vehicle["vehicle"]["engines"][0]["azimuth_deg"] = json!(1e-307);
+    let problem = parse_problem::<MixingRequest>(vehicle.to_string().as_bytes()).expect("valid");
+    let report = compute(&problem).expect("mixed");
+    assert!(report.mixing.diagnostics.identity_residual < 1e-9);
 }
 
 #[test]

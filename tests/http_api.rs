@@ -289,9 +289,10 @@ async fn a_miss_then_a_hit_under_the_same_key() {
     let first = json_of(first).await;
     assert_eq!(first["cached"], false);
     let key = first["cache_key"].as_str().expect("key").to_string();
-    // The key and eight hex digits of the heading.
+    // Weak, since the same result reads `"cached": true` when served again: the key and
+    // eight hex digits of the heading.
     let heading_tag = etag
-        .strip_prefix(&format!("\"{key}-"))
+        .strip_prefix(&format!("W/\"{key}-"))
         .and_then(|rest| rest.strip_suffix('"'))
         .unwrap_or_else(|| panic!("{etag}"));
     assert!(
@@ -390,8 +391,12 @@ async fn if_none_match_answers_304_on_get_and_412_on_post() {
     );
     assert_eq!(
         csv_etag,
-        format!("{}-csv\"", etag.trim_end_matches('"')),
-        "a text rendering's tag is the JSON document's and its format"
+        format!(
+            "{}-csv\"",
+            etag.trim_start_matches("W/").trim_end_matches('"')
+        ),
+        "a text rendering's tag is the JSON document's and its format, strong: it has no \
+         `cached` member"
     );
     let cases = [
         // (method, path, If-None-Match, status)
@@ -431,10 +436,11 @@ async fn if_none_match_answers_304_on_get_and_412_on_post() {
             format!("\"other\", {etag}"),
             StatusCode::NOT_MODIFIED,
         ),
+        // The tag spelled strong: If-None-Match compares weakly.
         (
             "GET",
             format!("/v1/mixing/{key}"),
-            format!("W/{etag}"),
+            etag.trim_start_matches("W/").to_string(),
             StatusCode::NOT_MODIFIED,
         ),
         (
@@ -1136,7 +1142,7 @@ async fn gzip_and_identity_answers_have_their_own_entity_tags() {
         gzip_tag,
         format!("{}-gzip\"", identity.trim_end_matches('"'))
     );
-    assert!(gzip_tag.starts_with(&format!("\"{key}-")), "{gzip_tag}");
+    assert!(gzip_tag.starts_with(&format!("W/\"{key}-")), "{gzip_tag}");
     assert_ne!(gzip_tag, identity);
     let cases = [
         // (Accept-Encoding, If-None-Match, status, ETag)

@@ -296,6 +296,11 @@ async fn fields_select_the_members_of_a_result() {
         };
         assert_eq!(response.status(), StatusCode::OK, "{path}");
         assert_ne!(header(&response, "etag"), whole_tag);
+        assert!(
+            !header(&response, "etag").starts_with("W/") && whole_tag.starts_with("W/"),
+            "a selection without `cached` is the same bytes computed or served again: \
+             strongly tagged, unlike the whole document"
+        );
         let selected = json_of(response).await;
         let members: Vec<&String> = selected.as_object().unwrap().keys().collect();
         // serde_json's objects list their members sorted.

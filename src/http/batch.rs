@@ -303,7 +303,11 @@ fn point(
                 MixingError::RankDeficient { report, .. } => {
                     PointState::RankDeficient { rank: report.rank }
                 }
-                MixingError::NoConvergence => PointState::Invalid,
+                MixingError::NoConvergence => {
+                    // A bug, as on a single request, where the error response logs it.
+                    tracing::error!(index, %error, "a batch point could not be computed");
+                    PointState::Invalid
+                }
             };
             Point {
                 index,

@@ -47,7 +47,7 @@ use mixlogic_core::format::TextFormat;
     responses(
         (status = 200, description = "The mixing logic.", body = MixingResponse,
          headers(
-             ("ETag" = String, description = "The `cache_key`, `-` and eight hex digits of a hash of the answer's name and title, and `-fields-` with the members of a selection, quoted (`-gzip` appended inside the quotes for a gzip body): answers that differ only in their heading have their own tags."),
+             ("ETag" = String, description = "The `cache_key`, `-` and eight hex digits of a hash of the answer's name and title, and `-fields-` with the members of a selection, quoted (`-gzip` appended inside the quotes for a gzip body): answers that differ only in their heading have their own tags. Weak (`W/` before the quotes) when the answer has its `cached` member, which reads false when the result is computed and true when it is served again."),
              ("X-Cache" = String, description = "`hit` when the result came from the cache, `miss` when it was computed for this request."),
          )),
         (status = 400, description = "The body is not JSON, or the query string is faulty (an unknown parameter, format or member of `fields`).", body = ProblemDocument, content_type = "application/problem+json"),
@@ -182,7 +182,7 @@ text_operations!(
     responses(
         (status = 200, description = "The cached result.", body = MixingResponse,
          headers(
-             ("ETag" = String, description = "The `cache_key`, `-` and eight hex digits of a hash of the answer's name and title, and `-fields-` with the members of a selection, quoted (`-gzip` appended inside the quotes for a gzip body): answers that differ only in their heading have their own tags."),
+             ("ETag" = String, description = "The `cache_key`, `-` and eight hex digits of a hash of the answer's name and title, and `-fields-` with the members of a selection, quoted (`-gzip` appended inside the quotes for a gzip body): answers that differ only in their heading have their own tags. Weak (`W/` before the quotes) when the answer has its `cached` member, which reads false when the result is computed and true when it is served again."),
              ("X-Cache" = String, description = "Always `hit`."),
          )),
         (status = 304, description = "The result named by `If-None-Match` is unchanged: no content.",

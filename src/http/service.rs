@@ -227,8 +227,13 @@ fn compute_entry(problem: &MixingProblem) -> Result<CachedResult, MixingError> {
 
 /// The entity tag of a result's representation whose heading has `heading_tag`: the cache
 /// key, then the heading's eight hex digits (two answers that differ only in their heading
-/// never share a strong tag), then the selected members for a selection of the JSON
-/// document or the format's name for a text rendering, and `-gzip` for a gzip body.
+/// never share a tag), then the selected members for a selection of the JSON document or
+/// the format's name for a text rendering, and `-gzip` for a gzip body.
+///
+/// A JSON answer with its `cached` member is weakly tagged (`W/`): the same result reads
+/// `"cached": false` when computed and `true` when served again, two bodies that are the
+/// same result but not the same bytes, which a strong tag must tell apart (RFC 9110 §8.8.1).
+/// Every other representation is the same bytes whenever it is the same result.
 fn entity_tag(
     key: &CacheKey,
     heading_tag: &HeadingTag,
@@ -236,6 +241,11 @@ fn entity_tag(
     coding: Coding,
 ) -> String {
     let mut tag = String::with_capacity(96);
+    if let Representation::Json(fields) = representation
+        && fields.contains(ResultMember::Cached)
+    {
+        tag.push_str("W/");
+    }
     tag.push('"');
     tag.push_str(&key.hex());
     tag.push('-');

@@ -488,12 +488,16 @@ fn check_unique_names(faults: &mut Faults, spec: &VehicleSpec) {
             .map(|(_, p)| *p)
             .min()
             .unwrap_or(earlier);
+        // The first use in words: a pointer here would be the vehicle's own, not the
+        // request's, in which the vehicle is a member.
+        let first_use = if first < spec.engines.len() {
+            format!("engine {}", first + 1)
+        } else {
+            format!("surface {}", first - spec.engines.len() + 1)
+        };
         faults.push(
             path_of(position),
-            format!(
-                "duplicate effector name `{name}` (first used at {})",
-                path_of(first)
-            ),
+            format!("duplicate effector name `{name}` (first used by {first_use})"),
         );
     }
 }

@@ -29,26 +29,49 @@ pub(crate) fn norm(x: &[f64]) -> f64 {
     if largest == 0.0 || !largest.is_finite() {
         return largest;
     }
-    let inverse = 1.0 / largest;
-    largest * x.iter().map(|v| (v * inverse).powi(2)).sum::<f64>().sqrt()
+    // Divided, not multiplied by 1/largest: the reciprocal of a subnormal overflows.
+    largest * x.iter().map(|v| (v / largest).powi(2)).sum::<f64>().sqrt()
 }
+
+/// Below this |β| a reflector is made of its column scaled up by [`REFLECTOR_RESCALE`], as
+/// LAPACK's `dlarfg` does: for a column this small (subnormal entries), 1/(α − β) would
+/// overflow. A power of two, so scaling is exact.
+const REFLECTOR_SAFE_MINIMUM: f64 = f64::MIN_POSITIVE / f64::EPSILON;
+/// 1 / [`REFLECTOR_SAFE_MINIMUM`], 2⁹⁷⁰.
+const REFLECTOR_RESCALE: f64 = f64::EPSILON / f64::MIN_POSITIVE;
 
 /// Turns `x` into (β, v₁, …) with H·x = β·e₀ for H = I − τ·v·vᵀ, v = (1, v₁, …), as LAPACK's
 /// `dlarfg`; returns τ (0 when x is already a multiple of e₀, H = I).
 pub(crate) fn make_reflector(x: &mut [f64]) -> f64 {
     let (head, tail) = x.split_first_mut().expect("a column has an entry");
-    let tail_norm = norm(tail);
+    let mut tail_norm = norm(tail);
     if tail_norm == 0.0 {
         return 0.0;
     }
-    let alpha = *head;
-    let beta = -alpha.signum() * alpha.hypot(tail_norm);
+    let mut alpha = *head;
+    let mut beta = -alpha.signum() * alpha.hypot(tail_norm);
+    // A column of subnormal size is scaled up until β is safe (at most twice, from the
+    // smallest subnormal), and β scaled back at the end; v and τ are the same for any scale.
+    let mut rescaled = 0;
+    while beta.abs() < REFLECTOR_SAFE_MINIMUM && rescaled < 2 {
+        for entry in tail.iter_mut() {
+            *entry *= REFLECTOR_RESCALE;
+        }
+        alpha *= REFLECTOR_RESCALE;
+        rescaled += 1;
+        tail_norm = norm(tail);
+        beta = -alpha.signum() * alpha.hypot(tail_norm);
+    }
     let scale = 1.0 / (alpha - beta);
     for entry in tail.iter_mut() {
         *entry *= scale;
     }
+    let tau = (beta - alpha) / beta;
+    for _ in 0..rescaled {
+        beta *= REFLECTOR_SAFE_MINIMUM;
+    }
     *head = beta;
-    (beta - alpha) / beta
+    tau
 }
 
 /// y ← (I − τ·v·vᵀ)·y for the reflector stored in `reflector` (v₀ = 1 implied: the stored
@@ -89,6 +112,33 @@ mod tests {
             assert!((norm(&x) - expected).abs() <= 4.0 * f64::EPSILON * expected);
         }
         assert!(norm(&[0.0, 0.0]).abs() < f64::MIN_POSITIVE);
+        // Subnormal entries, whose reciprocal overflows.
+        let tiny = 5e-324;
+        assert!((norm(&[3.0 * tiny, 4.0 * tiny]) - 5.0 * tiny).abs() <= tiny);
+        assert!((norm(&[1e-309, 0.0]) - 1e-309).abs() <= 1e-309 * 1e-6);
+    }
+
+    #[test]
+    fn a_column_of_subnormal_size_gets_a_finite_reflector() {
+        for original in [
+            [3e-309, 4e-309],
+            [0.0, 1e-309],
+            [5e-324, 5e-324],
+            [-2e-310, 1e-311],
+        ] {
+            let mut x = original;
+            let tau = make_reflector(&mut x);
+            assert!(tau.is_finite() && x.iter().all(|v| v.is_finite()), "{x:?}");
+            let expected = norm(&original);
+            assert!(
+                (x[0].abs() - expected).abs() <= 1e-6 * expected,
+                "{original:?}: β = {}",
+                x[0]
+            );
+            let mut y = original;
+            reflect(&x, tau, &mut y);
+            assert!(y[1].abs() <= 1e-6 * expected, "{original:?}: {y:?}");
+        }
     }
 
     #[test]
