@@ -71,12 +71,13 @@ fn problems(spec: &mut Value) {
     for kind in ProblemKind::ALL {
         schemas.insert(kind.schema_name().to_string(), kind.schema(&schemas));
     }
-    let mut refusal = problem_schema(&ProblemBody::REFUSALS);
-    refusal["description"] = json!(
-        "The problem of a refused request: `invalid-request` (the faults in `errors`) or \
-         `rank-deficient` (the rank diagnostics), told apart by `type`."
+    let mut point_problem = problem_schema(&ProblemBody::POINT_PROBLEMS);
+    point_problem["description"] = json!(
+        "The problem of a batch point: `invalid-request` (the faults in `errors`), \
+         `rank-deficient` (the rank diagnostics) or `internal` (a bug, logged), told apart \
+         by `type`."
     );
-    schemas.insert("ProblemBody".to_string(), refusal);
+    schemas.insert("ProblemBody".to_string(), point_problem);
     // Their members are in every kind's schema; no operation refers to them.
     schemas.remove("ProblemDocument");
     schemas.remove("RankDeficiencyDocument");

@@ -51,8 +51,8 @@ pub struct PointDocument {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub continuity: Option<ContinuityReport>,
     /// Why this point has no matrix: its request broke the rules (the pointers lead into
-    /// this point of the batch) or its effectors are rank deficient. Other points are
-    /// unaffected.
+    /// this point of the batch), its effectors are rank deficient, or (a bug, logged) its
+    /// computation failed. Other points are unaffected.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<ProblemBody>,
 }

@@ -261,8 +261,8 @@ pub struct RankDeficientProblem {
     pub diagnostics: RankDeficiencyDocument,
 }
 
-/// The body of an error response. In the spec, a refused request's problem (a batch point's
-/// `error`): `invalid-request` or `rank-deficient`, told apart by `type`.
+/// The body of an error response. In the spec, a batch point's `error`: `invalid-request`,
+/// `rank-deficient` or `internal`, told apart by `type`.
 #[derive(Debug, Clone, Serialize)]
 #[serde(untagged)]
 pub enum ProblemBody {
@@ -273,7 +273,7 @@ pub enum ProblemBody {
 }
 
 /// A placeholder the spec's builder replaces by [`problem_schema`] of
-/// [`ProblemBody::REFUSALS`]; it brings in the schemas the kinds' schemas are made of.
+/// [`ProblemBody::POINT_PROBLEMS`]; it brings in the schemas the kinds' schemas are made of.
 impl utoipa::PartialSchema for ProblemBody {
     fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
         utoipa::openapi::schema::ObjectBuilder::new().into()
@@ -303,9 +303,13 @@ impl ToSchema for ProblemBody {
 }
 
 impl ProblemBody {
-    /// The kinds a refused request's problem is one of.
-    pub const REFUSALS: [ProblemKind; 2] =
-        [ProblemKind::InvalidRequest, ProblemKind::RankDeficient];
+    /// The kinds a batch point's problem is one of: its request refused, or (a bug, logged)
+    /// its computation failed.
+    pub const POINT_PROBLEMS: [ProblemKind; 3] = [
+        ProblemKind::InvalidRequest,
+        ProblemKind::RankDeficient,
+        ProblemKind::Internal,
+    ];
 
     /// The problem members.
     pub fn problem(&self) -> &ProblemDocument {
