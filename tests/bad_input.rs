@@ -58,12 +58,21 @@ fn the_base_requests_are_valid() {
 
 #[test]
 fn malformed_json_is_a_syntax_error_with_a_position() {
+    let lone_surrogate = fixture("shuttle_ascent_3rot").to_string().replacen(
+        "\"name\":\"Kmix1\"",
+        "\"name\":\"\\uDC00\"",
+        1,
+    );
+    assert!(lone_surrogate.contains("uDC00"));
     for text in [
         "{\"dofs\": [\"roll\",",
         "not json",
         "",
         "{} {}",
         "{\"a\":1,}",
+        // Not JSON either, though a reading that skips strings does not see it: a lone
+        // surrogate escape, in a member of the right type.
+        lone_surrogate.as_str(),
     ] {
         match parse_text(text) {
             Err(RequestError::Syntax { message, .. }) => assert!(!message.is_empty()),
@@ -425,8 +434,8 @@ fn every_faulty_request_names_its_field_and_its_fault() {
 }
 
 /// Entries of subnormal size (below 2.2e-308, whose reciprocals overflow) are numbers like
-/// any other: an effectiveness that small is rank deficient, a vehicle with one such entry
-/// is mixed; neither fails to converge.
+/// any other: an effectiveness direction that small is rank deficient, a full-rank one with
+/// such entries is mixed; neither fails to converge.
 #[test]
 fn subnormal_entries_are_computed_like_any_other() {
     let outputs = json!([{"name": "p", "min": -1, "max": 1}, {"name": "y", "min": -1, "max": 1}]);
@@ -439,11 +448,19 @@ fn subnormal_entries_are_computed_like_any_other() {
             "{tiny}"
         );
     }
-    let mut vehicle = fixture("multi_boost_6dof");
-    vehicle["vehicle"]["engines"][0]["azimuth_deg"] = json!(1e-307);
-    let problem = parse_problem::<MixingRequest>(vehicle.to_string().as_bytes()).expect("valid");
-    let report = compute(&problem).expect("mixed");
-    assert!(report.mixing.diagnostics.identity_residual < 1e-9);
+    let outputs = json!([{"name": "p", "min": -1, "max": 1}, {"name": "y", "min": -1, "max": 1},
+                         {"name": "r", "min": -1, "max": 1}]);
+    for tiny in [1e-309, 5e-324] {
+        assert!(tiny < f64::MIN_POSITIVE);
+        let stated = json!({"dofs": ["az", "ax"],
+            "effectiveness": {"matrix": [[-0.873, tiny, 0.0], [tiny, 0.0, 0.4]], "outputs": outputs}});
+        let problem = parse_problem::<MixingRequest>(stated.to_string().as_bytes()).expect("valid");
+        let report = compute(&problem).expect("mixed");
+        assert!(
+            report.mixing.diagnostics.identity_residual < 1e-12,
+            "{tiny}"
+        );
+    }
 }
 
 #[test]

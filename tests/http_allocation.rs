@@ -823,4 +823,8 @@ async fn an_engine_off_is_not_a_failure_of_the_allocation() {
         json!(["SSME-2"]),
         "{answer}"
     );
+    // A failure stated for the engine that is off: off takes its place.
+    request["failures"] = json!([{"effector": "Booster-9", "mode": "stuck", "pitch_deg": 1.0}]);
+    let answer = ok(&server, "/v1/allocate", &request).await;
+    assert!(answer.get("reconfiguration").is_none(), "{answer}");
 }

@@ -1112,8 +1112,8 @@ async fn gzip_request_bodies_are_read_within_the_limit() {
 }
 
 /// A gzip answer and an identity answer are different representations with different
-/// strong entity tags, and a precondition compares against the representation the request
-/// would get.
+/// entity tags, and a precondition compares against the representation the request would
+/// get.
 #[tokio::test]
 async fn gzip_and_identity_answers_have_their_own_entity_tags() {
     let server = Server::default().await;

@@ -249,7 +249,7 @@ async fn two_titles_one_key() {
     for round in 0..3 {
         let b = post(&server, "/v1/mixing", &second).await;
         assert_eq!(header(&b, "x-cache"), "hit", "round {round}");
-        // The bodies differ in their heading, so their strong tags differ too.
+        // The bodies differ in their heading, so their tags differ too.
         assert_ne!(header(&b, "etag"), a_tag, "round {round}");
         let b = json_of(b).await;
         assert_eq!(a["cache_key"], b["cache_key"]);
@@ -429,9 +429,9 @@ async fn a_point_carries_its_own_failures() {
             {"t": 0.0},
             {"t": 1.0, "failures": []},
             {"t": 2.0, "failures": off("Booster-4")},
-            {"t": 3.0, "failures": off("Nothing")},
+            {"t": 3.0, "failures": stuck},
             {"t": 4.0, "failures": stuck},
-            {"t": 5.0, "failures": stuck},
+            {"t": 5.0, "failures": off("Nothing")},
         ],
     });
     let answer = json_of(post(&server, "/v1/mixing/batch", &batch).await).await;
@@ -440,8 +440,8 @@ async fn a_point_carries_its_own_failures() {
         (0, off("SSME-1")),
         (1, json!([])),
         (2, off("Booster-4")),
+        (3, stuck.clone()),
         (4, stuck.clone()),
-        (5, stuck.clone()),
     ];
     for (k, failures) in singles {
         let mut single = base.clone();
@@ -454,12 +454,12 @@ async fn a_point_carries_its_own_failures() {
             alone.get("reconfiguration"),
             "point {k}"
         );
-        // Every point here fails other outputs than the one before, but for the last.
-        let outputs = if k == 5 { None } else { alone.get("outputs") };
+        // Each point fails other outputs than the one before it, but for the second stuck.
+        let outputs = if k == 4 { None } else { alone.get("outputs") };
         assert_eq!(results[k].get("outputs"), outputs, "point {k}");
     }
     assert!(results[1].get("reconfiguration").is_none());
-    let reconfiguration = &results[4]["reconfiguration"];
+    let reconfiguration = &results[3]["reconfiguration"];
     assert_eq!(reconfiguration["failed_effectors"], json!(["SSME-2"]));
     assert!(
         reconfiguration["disturbance"]
@@ -470,8 +470,44 @@ async fn a_point_carries_its_own_failures() {
         "{reconfiguration}"
     );
     assert_eq!(
-        results[3]["error"]["errors"][0]["pointer"],
-        "/points/3/failures/0/effector"
+        results[5]["error"]["errors"][0]["pointer"],
+        "/points/5/failures/0/effector"
+    );
+}
+
+/// A change of outputs is seen across the cut between two chunks of the batch as within one:
+/// at the first point of a chunk (checked against the last of the chunk before) and at the
+/// point after it.
+#[tokio::test]
+async fn outputs_are_sent_again_across_a_chunk_boundary() {
+    let server = Server::default().await;
+    let base = fixture("shuttle_ascent_3rot");
+    let first_of_second_chunk = mixlogic::http::batch::CHUNK_POINTS;
+    let mut relimited = base["vehicle"]["engines"].clone();
+    relimited[0]["gimbal"]["max_pitch_deg"] = json!(6.25);
+    let points: Vec<Value> = (0..first_of_second_chunk + 40)
+        .map(|k| {
+            let mut point = json!({"t": k as f64, "patch": {"mass": 99_000.0 - k as f64}});
+            if k == first_of_second_chunk {
+                point["patch"]["engines"] = relimited.clone();
+            }
+            point
+        })
+        .collect();
+    let batch = json!({"dofs": base["dofs"], "vehicle": base["vehicle"], "points": points});
+    let answer = json_of(post(&server, "/v1/mixing/batch", &batch).await).await;
+    let sent: Vec<usize> = answer["results"]
+        .as_array()
+        .expect("results")
+        .iter()
+        .enumerate()
+        .filter(|(_, point)| point.get("outputs").is_some())
+        .map(|(k, _)| k)
+        .collect();
+    assert_eq!(
+        sent,
+        [0, first_of_second_chunk, first_of_second_chunk + 1],
+        "the limit changes at the first point of the second chunk and back at the next"
     );
 }
 

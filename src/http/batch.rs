@@ -463,7 +463,8 @@ struct MixedPoint<'a> {
     key: &'a CacheKey,
     result: &'a CachedResult,
     cached: bool,
-    /// Whether `outputs` is written (the first point, or the effectors changed).
+    /// Whether `outputs` is written (the first point, or they differ from the point
+    /// before's).
     outputs: bool,
     continuity: Option<&'a ContinuityReport>,
     fields: Fields<PointMember>,

@@ -1,5 +1,6 @@
 //! Content codings: a gzip response is another representation than its identity body, so
-//! it has its own strong entity tag (`"<key>-gzip"`, RFC 9110 section 8.8.3).
+//! it has its own entity tag (`"<key>-gzip"`, weak as the identity body's is, RFC 9110
+//! section 8.8.3).
 //!
 //! The compression layer decides the coding after the handler has answered. The handler
 //! tags its answer by the coding it expects ([`Coding`], read from `Accept-Encoding`), so that
@@ -138,5 +139,6 @@ mod tests {
     fn a_gzip_tag_is_its_own() {
         assert_eq!(Coding::Gzip.tag("\"k\"".to_string()), "\"k-gzip\"");
         assert_eq!(Coding::Identity.tag("\"k\"".to_string()), "\"k\"");
+        assert_eq!(Coding::Gzip.tag("W/\"k\"".to_string()), "W/\"k-gzip\"");
     }
 }

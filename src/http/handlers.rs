@@ -231,8 +231,8 @@ pub struct ResultFieldsParam {
 pub struct PointFieldsParam {
     /// Comma-separated members of each point to send, e.g. `matrix,diagnostics` (`t` and
     /// `cache_key` always, `error` on a refused point): t, cache_key, cached, dofs, outputs,
-    /// matrix, diagnostics, warnings, continuity, error. An unknown member is a 400 naming
-    /// it.
+    /// matrix, diagnostics, warnings, reconfiguration, continuity, error. An unknown member
+    /// is a 400 naming it.
     pub fields: Option<String>,
 }
 

@@ -136,10 +136,22 @@ fn message_without_position(error: &serde_json::Error) -> String {
     }
 }
 
-/// The fault of a body that is JSON as a whole (checked before) but not of the expected
-/// shape: whatever serde_json classifies it as, it lies in a field.
+/// The fault of a body that passed the whole-document check but is not of the expected
+/// shape, at its field; a syntax error that check does not see (a lone surrogate, nesting
+/// too deep for the typed reading) stays one.
 fn located(error: serde_path_to_error::Error<serde_json::Error>) -> RequestError {
+    let inner = error.inner();
+    if inner.classify() != Category::Data && !is_out_of_range(inner) && !is_too_long(inner) {
+        return syntax(inner);
+    }
     RequestError::Invalid(vec![data_fault(&error)])
+}
+
+/// Whether `error` is an array longer than the fixed-size one it fills (a 3-vector of 4
+/// numbers): serde_json finds the element after the last as trailing characters, a syntax
+/// error, though the document is JSON.
+fn is_too_long(error: &serde_json::Error) -> bool {
+    error.classify() == Category::Syntax && message_without_position(error) == "trailing characters"
 }
 
 fn is_out_of_range(error: &serde_json::Error) -> bool {
@@ -163,9 +175,7 @@ pub(crate) fn data_fault(error: &serde_path_to_error::Error<serde_json::Error>) 
     }
     let message = if is_out_of_range(inner) {
         "number out of range: it does not fit a 64-bit float".to_string()
-    } else if inner.classify() == Category::Syntax {
-        // In a body that is JSON, serde_json's one syntax error is an array longer than the
-        // fixed-size one it fills (a 3-vector of 4 numbers), found after its last element.
+    } else if is_too_long(inner) {
         "has more elements than it takes".to_string()
     } else {
         message

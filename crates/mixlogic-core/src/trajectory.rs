@@ -86,7 +86,8 @@ impl Default for ContinuityOptions {
 pub enum PointState {
     /// A full-rank mixing.
     Mixed {
-        /// Identity of each output row, to tell whether two points' rows correspond.
+        /// Identity of each output row: two points' rows correspond when their identities
+        /// and their `effectors` are the same.
         outputs: Vec<Identity>,
         /// The effector of each output row, by name.
         effectors: Vec<Arc<str>>,
@@ -144,14 +145,6 @@ impl PointState {
             condition_number: mixing.diagnostics.condition_number,
             max_demand: mixing.diagnostics.max_demand.clone(),
             rank: mixing.diagnostics.rank.rank,
-        }
-    }
-
-    /// The identity of each output row, when the point has a matrix.
-    pub fn outputs(&self) -> Option<&[(EffectorRef, OutputKind)]> {
-        match self {
-            PointState::Mixed { outputs, .. } => Some(outputs),
-            _ => None,
         }
     }
 

@@ -35,7 +35,8 @@ pub struct AllocateResponse {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub attainable_set: Option<AttainableSetDocument>,
     /// The failures' held positions, disturbance and cancelling offset, and the weights;
-    /// absent when the request gave neither failures nor weights.
+    /// absent when the request gave neither failures (but for engines that are off, which
+    /// `outputs` marks) nor weights other than 1.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reconfiguration: Option<ReconfigurationDocument>,
 }

@@ -33,10 +33,10 @@ pub(crate) fn norm(x: &[f64]) -> f64 {
     largest * x.iter().map(|v| (v / largest).powi(2)).sum::<f64>().sqrt()
 }
 
-/// Below this |β| a reflector is made of its column scaled up by [`REFLECTOR_RESCALE`], as
-/// LAPACK's `dlarfg` does: for a column this small (subnormal entries), 1/(α − β) would
-/// overflow. A power of two, so scaling is exact.
-const REFLECTOR_SAFE_MINIMUM: f64 = f64::MIN_POSITIVE / f64::EPSILON;
+/// Below this |β| (2⁻⁹⁷⁰, LAPACK's safmin/ε) a reflector is made of its column scaled up
+/// by [`REFLECTOR_RESCALE`], as LAPACK's `dlarfg` does: near subnormal size, 1/(α − β)
+/// overflows. A power of two, so scaling is exact.
+const REFLECTOR_SAFE_MINIMUM: f64 = NORM_SCALING_BELOW;
 /// 1 / [`REFLECTOR_SAFE_MINIMUM`], 2⁹⁷⁰.
 const REFLECTOR_RESCALE: f64 = f64::EPSILON / f64::MIN_POSITIVE;
 
@@ -50,15 +50,15 @@ pub(crate) fn make_reflector(x: &mut [f64]) -> f64 {
     }
     let mut alpha = *head;
     let mut beta = -alpha.signum() * alpha.hypot(tail_norm);
-    // A column of subnormal size is scaled up until β is safe (at most twice, from the
-    // smallest subnormal), and β scaled back at the end; v and τ are the same for any scale.
-    let mut rescaled = 0;
-    while beta.abs() < REFLECTOR_SAFE_MINIMUM && rescaled < 2 {
+    // A column this small is scaled up once (from the smallest subnormal, 2⁻¹⁰⁷⁴, to 2⁻¹⁰⁴,
+    // well above the threshold) and β scaled back at the end; v and τ do not depend on
+    // the scale.
+    let rescaled = beta.abs() < REFLECTOR_SAFE_MINIMUM;
+    if rescaled {
         for entry in tail.iter_mut() {
             *entry *= REFLECTOR_RESCALE;
         }
         alpha *= REFLECTOR_RESCALE;
-        rescaled += 1;
         tail_norm = norm(tail);
         beta = -alpha.signum() * alpha.hypot(tail_norm);
     }
@@ -67,10 +67,11 @@ pub(crate) fn make_reflector(x: &mut [f64]) -> f64 {
         *entry *= scale;
     }
     let tau = (beta - alpha) / beta;
-    for _ in 0..rescaled {
-        beta *= REFLECTOR_SAFE_MINIMUM;
-    }
-    *head = beta;
+    *head = if rescaled {
+        beta * REFLECTOR_SAFE_MINIMUM
+    } else {
+        beta
+    };
     tau
 }
 
