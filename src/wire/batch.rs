@@ -6,6 +6,7 @@ use super::request::{
     AeroDocument, DofName, EffectivenessDocument, EngineDocument, FailureDocument, InertiaDocument,
     MixingRequest, Object, OptionsDocument, SurfaceDocument, VehicleDocument, optional_object,
 };
+use super::unique_value::{UniqueValue, optional_unique};
 use mixlogic_core::dof::{Dof, DofSet};
 use mixlogic_core::input_error::{FieldPath, InputError, InputErrors, PathSegment};
 use mixlogic_core::trajectory::{ContinuityOptions, ContinuitySpec};
@@ -34,11 +35,13 @@ pub struct BatchRequest {
     pub dofs: Vec<DofName>,
     /// The base vehicle that `points` patch (a v1 vehicle); with `points`, this or
     /// `effectiveness` is required, with `vehicles` it is refused.
+    #[serde(default, deserialize_with = "optional_unique")]
     #[schema(value_type = Option<super::request::VehicleDocument>)]
     pub vehicle: Option<Value>,
     /// Instead of `vehicle`, the base effectiveness matrix that `points` patch (as in
     /// `/v1/mixing`): each point's patch merges into it, its `matrix` and `outputs`
     /// replaced whole, e.g. `{"matrix": [[...], ...]}` for the matrix at that time.
+    #[serde(default, deserialize_with = "optional_unique")]
     #[schema(value_type = Option<super::request::EffectivenessDocument>)]
     pub effectiveness: Option<Value>,
     /// Numerical settings and weights for every point.
@@ -58,7 +61,7 @@ pub struct BatchRequest {
     pub points: Option<Vec<BatchPoint>>,
     /// The trajectory as full vehicles, in time order; point k has `t` = k unless `times`
     /// gives the times. At most `MAX_BATCH_POINTS` (100,000).
-    #[serde(default, deserialize_with = "at_most_points")]
+    #[serde(default, deserialize_with = "at_most_unique_points")]
     #[schema(value_type = Option<Vec<super::request::VehicleDocument>>, max_items = 100_000)]
     pub vehicles: Option<Vec<Value>>,
     /// Times of the `vehicles`, s, one each, strictly increasing; refused with `points`,
@@ -102,6 +105,14 @@ fn at_most_points<'de, D: serde::Deserializer<'de>, T: Deserialize<'de>>(
 ) -> Result<Option<Vec<T>>, D::Error> {
     Option::<AtMostPoints<T>>::deserialize(deserializer)
         .map(|points| points.map(|AtMostPoints(list)| list))
+}
+
+/// [`at_most_points`] of free-form values with no object member twice.
+fn at_most_unique_points<'de, D: serde::Deserializer<'de>>(
+    deserializer: D,
+) -> Result<Option<Vec<Value>>, D::Error> {
+    at_most_points::<D, UniqueValue>(deserializer)
+        .map(|list| list.map(|list| list.into_iter().map(|UniqueValue(value)| value).collect()))
 }
 
 /// Parses and checks a batch request body. A body longer than
@@ -534,6 +545,7 @@ fn patch_json(index: usize, patch: &RawValue) -> Result<Value, InputErrors> {
     read_under(&mut reader, || {
         FieldPath::root().key("points").index(index).key("patch")
     })
+    .map(|UniqueValue(patch)| patch)
 }
 
 /// Reads `from` as a `T`, its fault located under the path `at` makes (made for a fault
@@ -1019,6 +1031,53 @@ mod tests {
         let null_members = json!({"dofs": ["roll"], "vehicle": null, "effectiveness": null,
                                   "vehicles": [vehicle], "times": [0.5]});
         assert!(super::parse_batch(null_members.to_string().as_bytes()).is_ok());
+    }
+
+    /// A member given twice is refused at its pointer wherever it is, as in a typed
+    /// document: in the base vehicle, a full vehicle, a typed patch or a patch merged as
+    /// JSON into a base effectiveness matrix. Nothing is kept of the first.
+    #[test]
+    fn a_member_given_twice_is_refused_at_its_pointer() {
+        let vehicle = fixture("multi_boost_6dof")["vehicle"].to_string();
+        let twice = vehicle.replacen('{', r#"{"mass": 1.0,"#, 1);
+        for (body, pointer) in [
+            (
+                format!(r#"{{"dofs": ["roll"], "vehicle": {twice}, "points": [{{"t": 0}}]}}"#),
+                "/vehicle/mass",
+            ),
+            (
+                format!(r#"{{"dofs": ["roll"], "vehicles": [{vehicle}, {twice}]}}"#),
+                "/vehicles/1/mass",
+            ),
+        ] {
+            let Err(super::RequestError::Invalid(faults)) = super::parse_batch(body.as_bytes())
+            else {
+                panic!("refused: {pointer}");
+            };
+            let pointers: Vec<String> = faults.iter().map(|f| f.path.to_string()).collect();
+            assert_eq!(pointers, [pointer], "{faults:?}");
+            assert!(
+                faults[0].message.contains("duplicate field `mass`"),
+                "{faults:?}"
+            );
+        }
+        let typed = format!(
+            r#"{{"dofs": ["roll"], "vehicle": {vehicle},
+                "points": [{{"t": 0}}, {{"t": 1, "patch": {{"mass": 9e4, "mass": 8e4}}}}]}}"#
+        );
+        let stated = r#"{"dofs": ["roll"],
+            "effectiveness": {"matrix": [[1.0]], "outputs": [{"name": "a", "min": -1.0, "max": 1.0}]},
+            "points": [{"t": 0}, {"t": 1, "patch": {"matrix": [[2.0]], "matrix": [[3.0]]}}]}"#;
+        for (body, pointer) in [
+            (typed.as_str(), "/points/1/patch/mass"),
+            (stated, "/points/1/patch/matrix"),
+        ] {
+            let batch = super::parse_batch(body.as_bytes()).expect("a batch");
+            assert!(batch.problem(0).is_ok(), "{pointer}");
+            let faults = batch.problem(1).expect_err("refused");
+            let pointers: Vec<String> = faults.iter().map(|f| f.path.to_string()).collect();
+            assert_eq!(pointers, [pointer], "{faults:?}");
+        }
     }
 
     /// The body's reading checks a number's spelling only: one that fits no float is the

@@ -7,3 +7,4 @@ pub mod parse;
 pub mod request;
 pub mod response;
 pub mod rules;
+pub mod unique_value;
