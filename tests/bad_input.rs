@@ -343,6 +343,37 @@ fn cases() -> Vec<Case> {
             "/vehicle/aero",
             "is required when the vehicle has surfaces",
         ),
+        // Written into the text formats, where a line break ends a MATLAB comment.
+        case(
+            "reentry_6dof",
+            vec![Set("/vehicle/engines/1/name", json!("Main-2\nsystem('x')"))],
+            "/vehicle/engines/1/name",
+            "must not contain control characters",
+        ),
+        case(
+            "reentry_6dof",
+            vec![Set("/vehicle/surfaces/0/name", json!("Flap\t1"))],
+            "/vehicle/surfaces/0/name",
+            "must not contain control characters",
+        ),
+        case(
+            "reentry_6dof",
+            vec![Set("/vehicle/title", json!("Re-entry\r\nSize = 1 X 1"))],
+            "/vehicle/title",
+            "must not contain control characters",
+        ),
+        case(
+            "reentry_6dof",
+            vec![Set("/name", json!("K\nevil = 1;"))],
+            "/name",
+            "must not contain control characters",
+        ),
+        case(
+            "reentry_6dof",
+            vec![Set("/title", json!("line1\u{7f}"))],
+            "/title",
+            "must not contain control characters",
+        ),
         case(
             "reentry_6dof",
             vec![Set("/vehicle/surfaces/1/name", json!("Main-1"))],

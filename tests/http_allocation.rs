@@ -828,3 +828,55 @@ async fn an_engine_off_is_not_a_failure_of_the_allocation() {
     let answer = ok(&server, "/v1/allocate", &request).await;
     assert!(answer.get("reconfiguration").is_none(), "{answer}");
 }
+
+/// A command toward a limit of exactly 0 (a jet asked to pull) saturates at once, whichever
+/// sign the 0 is written with: the two spellings are one cache key, so they must be one
+/// answer, and the scale to the first saturation is 0.
+#[tokio::test]
+async fn a_command_toward_a_limit_of_zero_saturates_at_once() {
+    let server = Server::default().await;
+    for zero in [json!(0.0), json!(-0.0)] {
+        let request = json!({"dofs": ["roll", "pitch"],
+            "effectiveness": {"matrix": [[1.0, 0.0, 1.0], [0.0, 1.0, -1.0]], "outputs": [
+                {"name": "a", "min": -1.0, "max": 1.0}, {"name": "b", "min": -1.0, "max": 1.0},
+                {"name": "c", "min": zero, "max": 1.0}]},
+            "demands": [[-0.3, 0.3]]});
+        let answer = ok(&server, "/v1/saturation", &request).await;
+        let check = &answer["saturation"][0];
+        assert_eq!(check["saturated"], json!(["c"]), "min {zero}: {check}");
+        assert_eq!(
+            check["saturated_limit"],
+            json!(["min"]),
+            "min {zero}: {check}"
+        );
+        assert_eq!(
+            check["scale_to_first_saturation"],
+            json!(0.0),
+            "min {zero}: {check}"
+        );
+    }
+}
+
+/// WLS on a well-conditioned matrix of tiny entries: its dimensionless γ' = γ/σ_min²
+/// overflows, and the solver, which works with √γ', gives what it gives for the same
+/// matrix and demand at unit scale, as the dimensionless weight makes it.
+#[tokio::test]
+async fn wls_allocates_on_a_matrix_of_tiny_entries() {
+    let server = Server::default().await;
+    let at_scale = |scale: f64| {
+        json!({"dofs": ["roll", "pitch"], "method": "wls",
+            "effectiveness": {"matrix": [[scale, 0.0, scale], [0.0, scale, -scale]], "outputs": [
+                {"name": "a", "min": -1.0, "max": 1.0}, {"name": "b", "min": -1.0, "max": 1.0},
+                {"name": "c", "min": -1.0, "max": 1.0}]},
+            "demands": [[0.0, 0.5 * scale]]})
+    };
+    let tiny = ok(&server, "/v1/allocate", &at_scale(1e-155)).await;
+    let unit = ok(&server, "/v1/allocate", &at_scale(1.0)).await;
+    let (tiny, unit) = (&tiny["results"][0], &unit["results"][0]);
+    assert_eq!(tiny["converged"], true, "{tiny}");
+    let (commands, expected) = (numbers(&tiny["commands"]), numbers(&unit["commands"]));
+    assert_eq!(commands.len(), 3);
+    for (command, expected) in commands.iter().zip(&expected) {
+        assert!((command - expected).abs() <= 1e-9, "{tiny} against {unit}");
+    }
+}

@@ -192,6 +192,7 @@ async fn a_faulty_matrix_is_located() {
     bad["effectiveness"]["matrix"][1] = json!([0.1, 0.2]);
     bad["effectiveness"]["outputs"][0]["min"] = json!(10.0);
     bad["effectiveness"]["outputs"][2]["name"] = json!("M2");
+    bad["effectiveness"]["outputs"][3]["unit"] = json!("N\n% not a comment");
     let (status, body) = post(&server, "/v1/allocate", &{
         let mut b = bad.clone();
         b["demands"] = json!([[0.0, 0.0, 0.0, 0.0]]);
@@ -211,7 +212,8 @@ async fn a_faulty_matrix_is_located() {
         [
             "/effectiveness/matrix/1",
             "/effectiveness/outputs/0/min",
-            "/effectiveness/outputs/2/name"
+            "/effectiveness/outputs/2/name",
+            "/effectiveness/outputs/3/unit"
         ],
         "{body}"
     );

@@ -273,7 +273,7 @@ pub async fn post_saturation(
 /// Per demand: the commands (output-row order, rad or fraction), the accelerations they
 /// achieve, the error, the saturated effectors, the iterations and whether the demand was
 /// attainable at all; with the attainable accelerations of the vehicle per DOF (and for 2 or
-/// 3 DOFs the attainable area or volume) unless `options.attainable` is false. Failures and
+/// 3 DOFs the attainable area or volume) unless `options.check_attainability` is false. Failures and
 /// weights reconfigure the allocation as in `POST /v1/mixing`.
 #[utoipa::path(
     post,

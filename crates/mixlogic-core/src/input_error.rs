@@ -155,6 +155,19 @@ impl Faults {
         self.record(path, finite_problem(value))
     }
 
+    /// Checks that a name, title or unit has no control character, recording a fault at
+    /// `path()` otherwise: it is written into the text formats, where a line break would end
+    /// a MATLAB comment (and start code) or split a Flixan header line.
+    pub(crate) fn plain_text(&mut self, path: impl FnOnce() -> FieldPath, text: &str) {
+        if text.chars().any(char::is_control) {
+            self.push(
+                path(),
+                "must not contain control characters (a line break, a tab): it is written \
+                 into the text formats",
+            );
+        }
+    }
+
     /// Checks `low < value < high` (exclusive bounds) after [`Faults::finite`].
     pub(crate) fn open_range(
         &mut self,

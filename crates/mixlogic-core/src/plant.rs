@@ -110,6 +110,10 @@ impl GivenEffectiveness {
                 );
             }
             names.push(&output.name);
+            faults.plain_text(|| output_at.clone().key("name"), &output.name);
+            if let Some(unit) = &output.unit {
+                faults.plain_text(|| output_at.clone().key("unit"), unit);
+            }
             let min_ok = faults.finite(|| output_at.clone().key("min"), output.min);
             let max_ok = faults.finite(|| output_at.clone().key("max"), output.max);
             if min_ok && output.min > 0.0 {

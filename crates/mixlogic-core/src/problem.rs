@@ -155,6 +155,11 @@ impl MixingProblem {
                 }
             }
         }
+        for (member, text) in [("name", &spec.name), ("title", &spec.title)] {
+            if let Some(text) = text {
+                faults.plain_text(|| root.clone().key(member), text);
+            }
+        }
         let name = spec.name.unwrap_or_else(|| "Kmix".to_string());
         let title = spec.title.unwrap_or_else(|| {
             if vehicle_title.trim().is_empty() {

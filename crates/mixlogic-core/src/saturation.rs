@@ -91,10 +91,12 @@ impl Mixing {
             .zip(&self.effectiveness.outputs)
             .map(|(&u, output)| {
                 let bounds = output.bounds;
+                // Both quotients are ≥ 0; abs() makes a limit of 0 of either sign give +∞
+                // (−0.2 / +0.0 is −∞), so that 0 and −0.0, one cache key, are one answer.
                 if u > 0.0 {
-                    u / bounds.upper
+                    (u / bounds.upper).abs()
                 } else if u < 0.0 {
-                    u / bounds.lower
+                    (u / bounds.lower).abs()
                 } else {
                     0.0
                 }

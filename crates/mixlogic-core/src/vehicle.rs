@@ -154,6 +154,7 @@ impl Vehicle {
     /// Checks every rule; faults carry paths relative to the vehicle (`engines/2/thrust`).
     pub fn new(spec: VehicleSpec) -> Result<Self, InputErrors> {
         let mut faults = Faults::default();
+        faults.plain_text(|| FieldPath::root().key("title"), &spec.title);
         faults.positive(|| FieldPath::root().key("mass"), spec.mass);
         for (axis, value) in spec.cg.iter().enumerate() {
             faults.finite(|| FieldPath::root().key("cg").index(axis), *value);
@@ -329,6 +330,7 @@ fn check_engine(faults: &mut Faults, at: &dyn Fn() -> FieldPath, engine: &Engine
     if engine.name.trim().is_empty() {
         faults.push(at().key("name"), "must not be empty");
     }
+    faults.plain_text(|| at().key("name"), &engine.name);
     // A thrust of 0 is an engine that is off at this flight condition (burnout, shutdown).
     if faults.finite(|| at().key("thrust"), engine.thrust) && engine.thrust < 0.0 {
         faults.push(
@@ -416,6 +418,7 @@ fn check_surface(faults: &mut Faults, at: &dyn Fn() -> FieldPath, surface: &Surf
     if surface.name.trim().is_empty() {
         faults.push(at().key("name"), "must not be empty");
     }
+    faults.plain_text(|| at().key("name"), &surface.name);
     faults.open_range(
         || at().key("max_deflection_deg"),
         surface.max_deflection_deg,

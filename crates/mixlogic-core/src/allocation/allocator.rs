@@ -150,9 +150,10 @@ pub struct Allocator {
     pub(crate) reconfiguration: Reconfiguration,
     /// The free (allocatable) outputs, ascending.
     pub(crate) free: Vec<usize>,
-    /// γ' of weighted least squares, the demand-error weight the solver uses (see
-    /// [`super::wls`]).
-    pub(crate) wls_gamma_effective: f64,
+    /// √γ' of weighted least squares, the square root of the demand-error weight the
+    /// solver uses (see [`super::wls`]); kept as the root, which the solver multiplies by,
+    /// since γ' itself overflows for a matrix whose σ_min is below about 1e-154.
+    pub(crate) wls_gamma_root: f64,
     /// Position limits, u_p = 0, u₀ = 0.
     pub(crate) position: Setting,
 }
@@ -237,8 +238,8 @@ impl Allocator {
         let free: Vec<usize> = (0..effectiveness.outputs.len())
             .filter(|&i| !reconfiguration.states[i].is_failed())
             .collect();
-        let wls_gamma_effective = match options.wls_gamma_scaling {
-            GammaScaling::AsGiven => options.wls_gamma,
+        let wls_gamma_root = match options.wls_gamma_scaling {
+            GammaScaling::AsGiven => options.wls_gamma.sqrt(),
             GammaScaling::Dimensionless => {
                 // σ_min(A_F·W_u⁻¹) > 0 since the reconfiguration succeeded with full row rank.
                 let sigma_min = reconfiguration
@@ -249,7 +250,8 @@ impl Allocator {
                     .copied()
                     .unwrap_or(1.0);
                 let smallest_dof_weight = weights.dof.iter().copied().fold(f64::INFINITY, f64::min);
-                options.wls_gamma / (smallest_dof_weight * sigma_min).powi(2)
+                // √(γ / (w·σ)²) without the square, which underflows to 0.
+                options.wls_gamma.sqrt() / (smallest_dof_weight * sigma_min)
             }
         };
         let position = Setting::position(&effectiveness);
@@ -259,7 +261,7 @@ impl Allocator {
             options: *options,
             reconfiguration,
             free,
-            wls_gamma_effective,
+            wls_gamma_root,
             position,
         })
     }
@@ -286,9 +288,10 @@ impl Allocator {
     }
 
     /// γ', the demand-error weight weighted least squares uses (γ itself with
-    /// [`GammaScaling::AsGiven`]).
+    /// [`GammaScaling::AsGiven`]); +∞ where it overflows, which the solver, working with
+    /// its root, never meets.
     pub fn wls_gamma_effective(&self) -> f64 {
-        self.wls_gamma_effective
+        self.wls_gamma_root.powi(2)
     }
 
     /// The position limits with u_p = 0 and u₀ = 0, the setting of [`Allocator::allocate`].

@@ -221,7 +221,7 @@ impl Allocator {
 
         // A_ls = [G; D] with G = √γ'·W_v·A_F (m × k, column by column) and D = diag(W_u)
         // on the free outputs; b_ls = [b_d; b_u].
-        let root_gamma = self.wls_gamma_effective.sqrt();
+        let root_gamma = self.wls_gamma_root;
         let a = &self.effectiveness.matrix;
         let effort_sqrt = &self.weights.effort_sqrt;
         let dof = &self.weights.dof;

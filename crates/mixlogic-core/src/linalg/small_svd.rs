@@ -12,6 +12,12 @@ use crate::tolerances::{JACOBI_MAX_SWEEPS, JACOBI_ORTHOGONALITY};
 /// Beyond this |ζ|, tan θ = 1/(2ζ) to working precision and ζ² would overflow.
 const JACOBI_LARGE_ZETA: f64 = 1e150;
 
+/// Beyond this magnitude of its largest entry (either way, 2^±256) a matrix is scaled by a
+/// power of two near 1 before its rotations: they work with squared norms, which for
+/// entries below about 1e-154 are subnormal (and lose the small singular values, which
+/// rank decisions need) and above about 1e154 overflow.
+const JACOBI_UNSCALED_RANGE: f64 = 1.157_920_892_373_162e77;
+
 /// R = U·Σ·Vᵀ, with the singular values in nonincreasing order and V's columns matching.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SmallSvd {
@@ -60,7 +66,23 @@ pub fn small_svd(columns: &[[f64; MAX_ORDER]], vectors: RightVectors) -> Option<
 /// [`small_svd`] of an M × M matrix.
 fn jacobi<const M: usize>(columns: &[[f64; MAX_ORDER]], vectors: RightVectors) -> Option<SmallSvd> {
     let norm_squared = |column: &[f64; M]| column.iter().map(|x| x * x).sum::<f64>();
-    let given: [[f64; M]; M] = std::array::from_fn(|j| std::array::from_fn(|i| columns[j][i]));
+    let mut given: [[f64; M]; M] = std::array::from_fn(|j| std::array::from_fn(|i| columns[j][i]));
+    let largest = given.iter().flatten().fold(0.0_f64, |m, x| m.max(x.abs()));
+    // Two factors, each a representable power of two (2^1074 is not), whose product brings
+    // the largest entry near 1; exact, and undone on the singular values.
+    let scale = (largest > 0.0
+        && largest.is_finite()
+        && !(1.0 / JACOBI_UNSCALED_RANGE..=JACOBI_UNSCALED_RANGE).contains(&largest))
+    .then(|| {
+        let exponent = largest.log2().round() as i32;
+        let half = -exponent / 2;
+        [2.0_f64.powi(half), 2.0_f64.powi(-exponent - half)]
+    });
+    if let Some([first, second]) = scale {
+        for entry in given.iter_mut().flatten() {
+            *entry = *entry * first * second;
+        }
+    }
     // Columns in order of decreasing norm converge in fewer sweeps (de Rijk, 1989); V starts
     // as the matching permutation.
     let given_norms: [f64; M] = std::array::from_fn(|k| norm_squared(&given[k]));
@@ -113,7 +135,10 @@ fn jacobi<const M: usize>(columns: &[[f64; MAX_ORDER]], vectors: RightVectors) -
     if !converged {
         return None;
     }
-    let norms: [f64; M] = std::array::from_fn(|k| norm_squared(&w[k]).sqrt());
+    let norms: [f64; M] = std::array::from_fn(|k| {
+        let norm = norm_squared(&w[k]).sqrt();
+        scale.map_or(norm, |[first, second]| norm / first / second)
+    });
     let mut order: [usize; M] = std::array::from_fn(|k| k);
     order.sort_by(|&a, &b| norms[b].total_cmp(&norms[a]));
     Some(SmallSvd {
@@ -190,6 +215,39 @@ mod tests {
                     }
                 });
                 check_against_faer(&upper);
+            }
+        }
+    }
+
+    /// Scaling a matrix by s scales its singular values by s, down to entries of subnormal
+    /// size and up to 1e300, where the squared norms the rotations use would underflow or
+    /// overflow.
+    #[test]
+    fn singular_values_scale_with_the_matrix_at_any_magnitude() {
+        let unit: [[f64; MAX_ORDER]; 3] = [
+            [2.0, -1.0, 0.5, 0.0, 0.0, 0.0],
+            [0.3, 1.5, -0.7, 0.0, 0.0, 0.0],
+            [0.0, 0.2, 0.9, 0.0, 0.0, 0.0],
+        ];
+        let expected = small_svd(&unit, RightVectors::NotWanted).expect("converges");
+        for scale in [1e-155, 1e-200, 1e-300, 1e-310, 1e100, 1e200, 1e300] {
+            let scaled: Vec<[f64; MAX_ORDER]> = unit
+                .iter()
+                .map(|column| column.map(|x| x * scale))
+                .collect();
+            let ours = small_svd(&scaled, RightVectors::NotWanted).expect("converges");
+            // Subnormal entries hold fewer digits: 1e-310 keeps about 13.
+            let tolerance = if scale < f64::MIN_POSITIVE {
+                1e-9
+            } else {
+                1e-13
+            };
+            for (sigma, reference) in ours.singular_values.iter().zip(&expected.singular_values) {
+                let relative = (sigma / scale - reference).abs() / reference;
+                assert!(
+                    relative < tolerance,
+                    "scale {scale}: {sigma} against {reference}"
+                );
             }
         }
     }
