@@ -880,3 +880,50 @@ async fn wls_allocates_on_a_matrix_of_tiny_entries() {
         assert!((command - expected).abs() <= 1e-9, "{tiny} against {unit}");
     }
 }
+
+/// A gain or command of round-off size (cos 90° of a jet that points up) takes no part in
+/// the sign decisions: a vehicle whose jets have 1e-19 of yaw effectiveness has the linear
+/// limits, warnings and saturation checks of the same vehicle with exact zeros there.
+#[tokio::test]
+async fn round_off_gains_decide_no_limit() {
+    let server = Server::default().await;
+    let with_yaw_of_jets = |yaw: f64| {
+        json!({"dofs": ["roll", "pitch", "yaw"],
+            "effectiveness": {"matrix": [[1.0, 0.0, 0.0, 0.5, -0.5], [0.0, 1.0, 0.0, 0.3, 0.3],
+                                         [0.0, 0.0, 1.0, yaw, -yaw]],
+                "outputs": [{"name": "r", "min": -1.0, "max": 1.0},
+                            {"name": "p", "min": -1.0, "max": 1.0},
+                            {"name": "y", "min": -1.0, "max": 1.0},
+                            {"name": "jet-l", "min": 0.0, "max": 1.0},
+                            {"name": "jet-r", "min": 0.0, "max": 1.0}]},
+            "demands": [[0.0, 0.0, 0.4], [0.0, 0.0, -0.4]]})
+    };
+    let exact = ok(&server, "/v1/mixing", &with_yaw_of_jets(0.0)).await;
+    let round_off = ok(&server, "/v1/mixing", &with_yaw_of_jets(4.9e-19)).await;
+    for member in ["max_demand", "max_demand_negative"] {
+        let (exact, round_off) = (
+            &exact["diagnostics"][member]["yaw"],
+            &round_off["diagnostics"][member]["yaw"],
+        );
+        let (a, b) = (
+            exact.as_f64().expect("yaw"),
+            round_off.as_f64().expect("yaw"),
+        );
+        assert!(
+            a > 0.0 && (a - b).abs() <= 1e-12 * a,
+            "{member}: {a} against {b}"
+        );
+    }
+    assert_eq!(exact["warnings"], round_off["warnings"]);
+    for k in 0..2 {
+        let (exact, round_off) = (&exact["saturation"][k], &round_off["saturation"][k]);
+        assert_eq!(exact["saturated"], round_off["saturated"], "demand {k}");
+        let (a, b) = (
+            exact["scale_to_first_saturation"].as_f64().expect("scale"),
+            round_off["scale_to_first_saturation"]
+                .as_f64()
+                .expect("scale"),
+        );
+        assert!((a - b).abs() <= 1e-12 * a, "demand {k}: {a} against {b}");
+    }
+}

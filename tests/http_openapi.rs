@@ -151,7 +151,12 @@ fn convention_faults() -> Vec<String> {
                     "limiting_effector",
                 ]
                 .contains(&member.as_str());
-            let keyed_by_dof = property["type"] == "object"
+            // An object, or an object or null.
+            let object = property["type"] == "object"
+                || property["type"]
+                    .as_array()
+                    .is_some_and(|types| types.contains(&json!("object")));
+            let keyed_by_dof = object
                 && property["properties"]
                     .as_object()
                     .is_some_and(|keys| keys.keys().all(|key| dofs.contains(&key.as_str())))

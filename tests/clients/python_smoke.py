@@ -189,6 +189,13 @@ def main(url):
     assert [output.effector for output in mixed_quadrotor.outputs] == ["M1", "M2", "M3", "M4"]
     what_if = FailureWhatIfRequest.from_dict({"dofs": base["dofs"], "vehicle": base["vehicle"]})
     typed(post_failures.sync_detailed(client=client, body=what_if), FailureWhatIfResponse)
+    # Losing any rotor leaves the quadrotor rank deficient: each case's max_demand is null,
+    # which its declared type must hold.
+    rotor_lost = FailureWhatIfRequest.from_dict(
+        {"dofs": ["roll", "pitch", "yaw", "az"], "effectiveness": QUADROTOR}
+    )
+    rotors = typed(post_failures.sync_detailed(client=client, body=rotor_lost), FailureWhatIfResponse)
+    assert rotors.cases and all(case.max_demand is None for case in rotors.cases), rotors
 
     # A trajectory with typed patches, the last point refused in place.
     batch = BatchRequest.from_dict({"dofs": base["dofs"], "vehicle": base["vehicle"]})

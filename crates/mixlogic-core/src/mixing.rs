@@ -12,7 +12,7 @@ use super::effectiveness::{Effectiveness, OutputKind};
 use super::linalg::householder::TransposedQr;
 use super::linalg::identity_residual;
 use super::linalg::small_svd::{RightVectors, small_svd};
-use super::tolerances::{DIRECTION_COMPONENT_SHOWN, default_rank_tolerance};
+use super::tolerances::{DIRECTION_COMPONENT_SHOWN, default_rank_tolerance, is_round_off};
 use faer::Mat;
 
 /// Numerical settings of one computation.
@@ -309,12 +309,17 @@ pub(crate) fn saturation_limits(
         negative: Vec::with_capacity(m),
         negative_output: Vec::with_capacity(m),
     };
+    let count = rows.clone().count();
     for j in 0..m {
         let first = rows.clone().next().unwrap_or(0);
         let column = normalized.col_as_slice(j);
+        let peak = rows
+            .clone()
+            .fold(0.0_f64, |peak, i| peak.max(column[i].abs()));
         for sign in [1.0, -1.0] {
             let (row, least) = rows
                 .clone()
+                .filter(|&i| !is_round_off(column[i], peak, count))
                 .filter_map(|i| {
                     let gain = sign * column[i];
                     let bounds = outputs[i].bounds;
@@ -387,7 +392,9 @@ fn wrong_way_warnings(effectiveness: &Effectiveness, normalized: &Mat<f64>) -> V
         let mut asked: Vec<String> = Vec::new();
         for (j, dof) in effectiveness.dofs.iter().enumerate() {
             let gain = normalized[(i, j)];
-            if gain == 0.0 {
+            let n = normalized.nrows();
+            let peak = (0..n).fold(0.0_f64, |peak, k| peak.max(normalized[(k, j)].abs()));
+            if gain == 0.0 || is_round_off(gain, peak, n) {
                 continue;
             }
             // The sign of demand along this DOF that makes the command forbidden.

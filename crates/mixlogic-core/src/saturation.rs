@@ -1,7 +1,7 @@
 //! What Kmix does with a given demand once effector limits are taken into account.
 
 use super::mixing::Mixing;
-use super::tolerances::SATURATION_SLACK;
+use super::tolerances::{SATURATION_SLACK, is_round_off};
 
 /// The saturation check of one demand vector.
 #[derive(Debug, Clone, PartialEq)]
@@ -47,10 +47,11 @@ impl Mixing {
         let normalized: Vec<f64> = linear.iter().zip(base).map(|(v, b)| b + v).collect();
         let utilization = self.utilization(&normalized);
         let outputs = &self.effectiveness.outputs;
+        let peak = linear.iter().fold(0.0_f64, |peak, v| peak.max(v.abs()));
         let scale = linear
             .iter()
             .zip(base.iter().zip(outputs))
-            .filter(|(v, _)| **v != 0.0)
+            .filter(|(v, _)| **v != 0.0 && !is_round_off(**v, peak, n))
             .map(|(v, (b, output))| {
                 let bound = if *v > 0.0 {
                     output.bounds.upper
@@ -84,12 +85,17 @@ impl Mixing {
     }
 
     /// Per output, u as a share of the limit on its side (see
-    /// [`SaturationCheck::utilization`]).
+    /// [`SaturationCheck::utilization`]); a command that is round-off beside the largest
+    /// heads for neither limit.
     fn utilization(&self, normalized: &[f64]) -> Vec<f64> {
+        let peak = normalized.iter().fold(0.0_f64, |peak, u| peak.max(u.abs()));
         normalized
             .iter()
             .zip(&self.effectiveness.outputs)
             .map(|(&u, output)| {
+                if is_round_off(u, peak, normalized.len()) {
+                    return 0.0;
+                }
                 let bounds = output.bounds;
                 // Both quotients are ≥ 0; abs() makes a limit of 0 of either sign give +∞
                 // (−0.2 / +0.0 is −∞), so that 0 and −0.0, one cache key, are one answer.

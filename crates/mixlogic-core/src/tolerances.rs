@@ -80,3 +80,16 @@ pub const DEFAULT_DOMINANT_GAIN_FRACTION: f64 = 0.5;
 /// Trajectory continuity: a row of Kmix whose norm is at least this share of the largest
 /// row's is significant, and its own relative change is checked against the jump threshold.
 pub const SIGNIFICANT_ROW_FRACTION: f64 = 0.1;
+
+/// A gain of Kn, or a command, counts as 0 where only its sign matters (which limit it heads
+/// for; whether an output with a limit of 0 is asked past it) when its magnitude is within
+/// this many ε per output of the largest in its column of Kn (or among the commands): an
+/// engine mounted at 90° leaves cos(π/2)·T ≈ 6e-17·T in A, and gains of that relative size
+/// in Kn, of either sign by chance.
+pub const ROUND_OFF_EPSILONS_PER_OUTPUT: f64 = 4.0;
+
+/// Whether `value` is round-off beside `largest`, the largest magnitude among the `outputs`
+/// values it is one of ([`ROUND_OFF_EPSILONS_PER_OUTPUT`]).
+pub fn is_round_off(value: f64, largest: f64, outputs: usize) -> bool {
+    value.abs() <= ROUND_OFF_EPSILONS_PER_OUTPUT * outputs as f64 * f64::EPSILON * largest
+}

@@ -6,7 +6,8 @@
 //! array in that order; a vector over the outputs is an array in the order of `outputs`.
 
 use super::mixing::{
-    OutputDocument, PerDof, ReconfigurationDocument, per_dof, per_dof_numbers, stated,
+    OutputDocument, PerDof, ReconfigurationDocument, per_dof, per_dof_numbers,
+    per_dof_numbers_or_null, per_dof_numbers_or_nulls, stated,
 };
 use mixlogic_core::allocation::attainable::AxisAuthority;
 use mixlogic_core::allocation::problem::{AllocationReport, Attainable};
@@ -130,10 +131,10 @@ pub struct AttainableSetDocument {
     pub linear_limit_negative: PerDof<f64>,
     /// Per DOF, maximum_positive / linear_limit_positive, ≥ 1: how much of the real
     /// authority Kmix leaves unused (null where the linear limit is 0).
-    #[schema(schema_with = per_dof_numbers)]
+    #[schema(schema_with = per_dof_numbers_or_nulls)]
     pub ratio_positive: PerDof<Option<f64>>,
     /// Per DOF, maximum_negative / linear_limit_negative (null where the linear limit is 0).
-    #[schema(schema_with = per_dof_numbers)]
+    #[schema(schema_with = per_dof_numbers_or_nulls)]
     pub ratio_negative: PerDof<Option<f64>>,
     /// For 2 or 3 DOFs, the area or volume of the attainable set and the pseudo-inverse's
     /// share of it; absent otherwise.
@@ -280,20 +281,20 @@ pub struct FailureCaseDocument {
     /// Per DOF, the largest positive demand along that axis Kmix serves before the first
     /// saturation after the failure, in the DOF's acceleration unit; null when rank
     /// deficient.
-    #[schema(schema_with = per_dof_numbers)]
+    #[schema(schema_with = per_dof_numbers_or_null)]
     pub max_demand: Option<PerDof<f64>>,
     /// Per DOF, the same for a negative demand; null when rank deficient; absent when
     /// every limit is symmetric.
     #[serde(skip_serializing_if = "Option::is_none")]
-    #[schema(schema_with = per_dof_numbers)]
+    #[schema(schema_with = per_dof_numbers_or_null)]
     pub max_demand_negative: Option<Option<PerDof<f64>>>,
     /// Per DOF, max_demand over the intact vehicle's; null when rank deficient.
-    #[schema(schema_with = per_dof_numbers)]
+    #[schema(schema_with = per_dof_numbers_or_null)]
     pub max_demand_ratio: Option<PerDof<f64>>,
     /// Per DOF, max_demand_negative over the intact vehicle's; null when rank deficient;
     /// absent when every limit is symmetric.
     #[serde(skip_serializing_if = "Option::is_none")]
-    #[schema(schema_with = per_dof_numbers)]
+    #[schema(schema_with = per_dof_numbers_or_null)]
     pub max_demand_negative_ratio: Option<Option<PerDof<f64>>>,
     /// The smallest ratio over every DOF and both signs; 0 when rank deficient.
     pub worst_ratio: f64,

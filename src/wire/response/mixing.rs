@@ -15,7 +15,7 @@ use serde::Serialize;
 use serde::ser::{SerializeMap, SerializeSeq};
 use std::sync::Arc;
 use utoipa::openapi::RefOr;
-use utoipa::openapi::schema::{AdditionalProperties, ObjectBuilder, Schema};
+use utoipa::openapi::schema::{AdditionalProperties, ObjectBuilder, Schema, SchemaType, Type};
 use utoipa::{PartialSchema, ToSchema};
 
 /// One value per DOF, serialized as a JSON object in canonical DOF order.
@@ -56,6 +56,25 @@ pub fn per_dof_documents<T: ToSchema>() -> Schema {
 /// The schema of a `PerDof<f64>`.
 pub fn per_dof_numbers() -> Schema {
     per_dof_schema(f64::schema(), "Numbers")
+}
+
+/// The schema of a `PerDof<Option<f64>>`: per DOF a number, or null where it has none.
+pub fn per_dof_numbers_or_nulls() -> Schema {
+    per_dof_schema(
+        <Option<f64>>::schema(),
+        "Numbers, or null where there is none",
+    )
+}
+
+/// The schema of an `Option<PerDof<f64>>`: a number per DOF, or null for none at all.
+pub fn per_dof_numbers_or_null() -> Schema {
+    match per_dof_numbers() {
+        Schema::Object(mut object) => {
+            object.schema_type = SchemaType::from_iter([Type::Object, Type::Null]);
+            Schema::Object(object)
+        }
+        other => other,
+    }
 }
 
 /// The schema of a list of `PerDof<f64>` unit vectors.
