@@ -927,3 +927,58 @@ async fn round_off_gains_decide_no_limit() {
         assert!((a - b).abs() <= 1e-12 * a, "demand {k}: {a} against {b}");
     }
 }
+
+/// The JSON-only operations take no query string: `?fields=` or `?format=` there would be
+/// silently ignored, so any parameter is a 400 naming it, as on `/v1/mixing`.
+#[tokio::test]
+async fn operations_without_a_query_refuse_one() {
+    let server = Server::default().await;
+    let base = fixture("shuttle_ascent_3rot");
+    let saturation = json!({"dofs": base["dofs"], "vehicle": base["vehicle"],
+                            "demands": [[0.01, 0.0, 0.0]]});
+    let allocate = allocate_request("shuttle_ascent_3rot", "wls", json!([[0.01, 0.0, 0.0]]));
+    let what_if = json!({"dofs": base["dofs"], "vehicle": base["vehicle"]});
+    for (path, body) in [
+        ("/v1/saturation", &saturation),
+        ("/v1/allocate", &allocate),
+        ("/v1/mixing/failures", &what_if),
+    ] {
+        ok(&server, path, body).await;
+        for (query, needle) in [("fields=results", "fields"), ("format=csv", "format")] {
+            let response = server
+                .post_json(&format!("{path}?{query}"), body.to_string())
+                .await;
+            assert_eq!(response.status(), StatusCode::BAD_REQUEST, "{path}?{query}");
+            let bytes = response.bytes().await.expect("body");
+            let problem: Value = serde_json::from_slice(&bytes).expect("a problem");
+            assert!(
+                problem["detail"].to_string().contains(needle),
+                "{path}?{query}: {problem}"
+            );
+        }
+    }
+}
+
+/// A DOF sign the intact vehicle cannot serve at all (its linear limit 0: a jet that only
+/// pushes is asked to pull) has no ratio in a failure case: null, not 1 ("unchanged"),
+/// even where the failure frees it.
+#[tokio::test]
+async fn a_limit_the_intact_vehicle_lacks_has_no_ratio() {
+    let server = Server::default().await;
+    let request = json!({"dofs": ["roll", "pitch"],
+        "effectiveness": {"matrix": [[1.0, 1.0, 0.0], [0.0, 1.0, 1.0]], "outputs": [
+            {"name": "a", "min": -1.0, "max": 1.0}, {"name": "b", "min": 0.0, "max": 1.0},
+            {"name": "c", "min": -1.0, "max": 1.0}]}});
+    let what_if = ok(&server, "/v1/mixing/failures", &request).await;
+    assert_eq!(what_if["intact_max_demand_negative"]["roll"], json!(0.0), "{what_if}");
+    let cases = what_if["cases"].as_array().expect("cases");
+    let without_c = cases
+        .iter()
+        .find(|case| case["effectors"] == json!(["c"]))
+        .expect("the case of c");
+    assert!(without_c["max_demand_negative"]["roll"].as_f64().expect("limit") > 0.5);
+    assert!(without_c["max_demand_negative_ratio"]["roll"].is_null(), "{without_c}");
+    assert!(without_c["max_demand_ratio"]["roll"].is_number(), "{without_c}");
+    let worst = without_c["worst_ratio"].as_f64().expect("worst");
+    assert!(worst > 0.0 && worst < 1.0, "{without_c}");
+}

@@ -257,12 +257,13 @@ pub struct IfNoneMatchParam {
                  example = json!(super::examples::saturation_example())),
     responses(
         (status = 200, description = "One check per demand.", body = SaturationResponse),
-        (status = 400, description = "The body is not JSON.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 400, description = "The body is not JSON, or the request has a query string.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 422, description = "The request breaks the schema or the rules, or is rank deficient.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]
 pub async fn post_saturation(
     State(state): State<AppState>,
+    _: NoQuery,
     Checked(problem): Checked<SaturationRequest>,
 ) -> Result<Json<SaturationResponse>, AppError> {
     state.service.saturation(&problem)
@@ -284,12 +285,13 @@ pub async fn post_saturation(
                  example = json!(super::examples::allocate_example())),
     responses(
         (status = 200, description = "One allocation per demand and the attainable accelerations.", body = AllocateResponse),
-        (status = 400, description = "The body is not JSON.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 400, description = "The body is not JSON, or the request has a query string.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 422, description = "The request breaks the schema or the rules (failures at `/failures/INDEX/FIELD`, weights at `/options/effector_weights/NAME`), or the effectors left are rank deficient.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]
 pub async fn post_allocate(
     State(state): State<AppState>,
+    _: NoQuery,
     Checked(problem): Checked<AllocateRequest>,
 ) -> Result<Json<AllocateResponse>, AppError> {
     state.service.allocate(&problem)
@@ -309,12 +311,13 @@ pub async fn post_allocate(
                  description = "A vehicle and its directions."),
     responses(
         (status = 200, description = "Every failure case, worst first.", body = FailureWhatIfResponse),
-        (status = 400, description = "The body is not JSON.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 400, description = "The body is not JSON, or the request has a query string.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 422, description = "The request breaks the schema or the rules, or the intact vehicle is rank deficient.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]
 pub async fn post_failures(
     State(state): State<AppState>,
+    _: NoQuery,
     Checked(problem): Checked<FailureWhatIfRequest>,
 ) -> Result<Json<FailureWhatIfResponse>, AppError> {
     state.service.failures(&problem)

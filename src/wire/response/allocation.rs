@@ -7,7 +7,7 @@
 
 use super::mixing::{
     OutputDocument, PerDof, ReconfigurationDocument, per_dof, per_dof_numbers,
-    per_dof_numbers_or_null, per_dof_numbers_or_nulls, stated,
+    per_dof_numbers_or_null, per_dof_numbers_or_nulls, per_dof_ratios_or_null, stated,
 };
 use mixlogic_core::allocation::attainable::AxisAuthority;
 use mixlogic_core::allocation::problem::{AllocationReport, Attainable};
@@ -289,13 +289,13 @@ pub struct FailureCaseDocument {
     #[schema(schema_with = per_dof_numbers_or_null)]
     pub max_demand_negative: Option<Option<PerDof<f64>>>,
     /// Per DOF, max_demand over the intact vehicle's; null when rank deficient.
-    #[schema(schema_with = per_dof_numbers_or_null)]
-    pub max_demand_ratio: Option<PerDof<f64>>,
+    #[schema(schema_with = per_dof_ratios_or_null)]
+    pub max_demand_ratio: Option<PerDof<Option<f64>>>,
     /// Per DOF, max_demand_negative over the intact vehicle's; null when rank deficient;
     /// absent when every limit is symmetric.
     #[serde(skip_serializing_if = "Option::is_none")]
-    #[schema(schema_with = per_dof_numbers_or_null)]
-    pub max_demand_negative_ratio: Option<Option<PerDof<f64>>>,
+    #[schema(schema_with = per_dof_ratios_or_null)]
+    pub max_demand_negative_ratio: Option<Option<PerDof<Option<f64>>>>,
     /// The smallest ratio over every DOF and both signs; 0 when rank deficient.
     pub worst_ratio: f64,
     /// The directions no effector left reaches, in DOF terms (`roll`, `0.71 roll - 0.71
@@ -327,15 +327,20 @@ impl FailureCaseDocument {
                 .as_ref()
                 .map(|values| per_dof(dofs, values.iter().copied()))
         };
+        let each_ratio = |values: &Option<Vec<Option<f64>>>| {
+            values
+                .as_ref()
+                .map(|values| per_dof(dofs, values.iter().copied()))
+        };
         Self {
             effectors: case.effectors.clone(),
             rank: case.rank,
             condition_number: case.condition_number,
             max_demand: each(&case.max_demand),
             max_demand_negative: (!symmetric_limits).then(|| each(&case.max_demand_negative)),
-            max_demand_ratio: each(&case.max_demand_ratio),
+            max_demand_ratio: each_ratio(&case.max_demand_ratio),
             max_demand_negative_ratio: (!symmetric_limits)
-                .then(|| each(&case.max_demand_negative_ratio)),
+                .then(|| each_ratio(&case.max_demand_negative_ratio)),
             worst_ratio: case.worst_ratio,
             unreachable: case.unreachable_described.clone(),
         }

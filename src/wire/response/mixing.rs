@@ -68,7 +68,18 @@ pub fn per_dof_numbers_or_nulls() -> Schema {
 
 /// The schema of an `Option<PerDof<f64>>`: a number per DOF, or null for none at all.
 pub fn per_dof_numbers_or_null() -> Schema {
-    match per_dof_numbers() {
+    or_null(per_dof_numbers())
+}
+
+/// The schema of an `Option<PerDof<Option<f64>>>`: per DOF a number or null, or null for
+/// none at all.
+pub fn per_dof_ratios_or_null() -> Schema {
+    or_null(per_dof_numbers_or_nulls())
+}
+
+/// `object`'s schema, null allowed too.
+fn or_null(object: Schema) -> Schema {
+    match object {
         Schema::Object(mut object) => {
             object.schema_type = SchemaType::from_iter([Type::Object, Type::Null]);
             Schema::Object(object)

@@ -8,7 +8,8 @@
 //! 1. rank, lowest first: a failure that leaves a DOF unreachable is worse than any that
 //!    does not, and losing two is worse than losing one;
 //! 2. the worst authority ratio, lowest first: min over DOFs of max_demand after the failure
-//!    / max_demand of the intact vehicle (the per-axis linear limit it keeps);
+//!    / max_demand of the intact vehicle (the per-axis linear limit it keeps), over the DOF
+//!    signs the intact vehicle serves at all (no ratio is defined where its limit is 0);
 //! 3. the condition number, highest first;
 //! 4. enumeration order (effector order: engines, then surfaces), so the list is stable.
 
@@ -35,12 +36,14 @@ pub struct FailureCase {
     pub max_demand: Option<Vec<f64>>,
     /// Per DOF the linear limit of a negative demand; `None` when rank-deficient.
     pub max_demand_negative: Option<Vec<f64>>,
-    /// max_demand / the intact vehicle's, per DOF; `None` when rank-deficient.
-    pub max_demand_ratio: Option<Vec<f64>>,
-    /// max_demand_negative / the intact vehicle's, per DOF; `None` when rank-deficient.
-    pub max_demand_negative_ratio: Option<Vec<f64>>,
-    /// The smallest of both ratios over every DOF (a ratio 0/0 of a sign the intact vehicle
-    /// cannot serve either counts as 1), 0 when rank-deficient.
+    /// max_demand / the intact vehicle's, per DOF, `None` for a DOF whose intact limit is 0
+    /// (no ratio: the failure cannot take away what was not there); `None` as a whole when
+    /// rank-deficient.
+    pub max_demand_ratio: Option<Vec<Option<f64>>>,
+    /// max_demand_negative / the intact vehicle's, per DOF, as `max_demand_ratio`.
+    pub max_demand_negative_ratio: Option<Vec<Option<f64>>>,
+    /// The smallest of both ratios over every DOF that has one (1 when none has), 0 when
+    /// rank-deficient.
     pub worst_ratio: f64,
     /// An orthonormal basis of the directions no effector left reaches; empty at full rank.
     pub unreachable: Vec<Direction>,
@@ -76,15 +79,11 @@ pub fn failure_what_if(
     let intact = reconfigure(effectiveness, already_off, weights, options)?;
     let intact_max_demand = intact.diagnostics.max_demand;
     let intact_max_demand_negative = intact.diagnostics.max_demand_negative;
-    let ratios = |after: &[f64], before: &[f64]| -> Vec<f64> {
+    let ratios = |after: &[f64], before: &[f64]| -> Vec<Option<f64>> {
         after
             .iter()
             .zip(before)
-            .map(
-                |(after, before)| {
-                    if *before == 0.0 { 1.0 } else { after / before }
-                },
-            )
+            .map(|(after, before)| (*before > 0.0).then(|| after / before))
             .collect()
     };
     // Effectors off already (an engine at zero thrust) cannot fail any further.
@@ -133,8 +132,10 @@ pub fn failure_what_if(
                     worst_ratio: ratio
                         .iter()
                         .chain(&negative_ratio)
+                        .flatten()
                         .copied()
-                        .fold(f64::INFINITY, f64::min),
+                        .reduce(f64::min)
+                        .unwrap_or(1.0),
                     max_demand: Some(diagnostics.max_demand),
                     max_demand_negative: Some(diagnostics.max_demand_negative),
                     max_demand_ratio: Some(ratio),
