@@ -970,15 +970,30 @@ async fn a_limit_the_intact_vehicle_lacks_has_no_ratio() {
             {"name": "a", "min": -1.0, "max": 1.0}, {"name": "b", "min": 0.0, "max": 1.0},
             {"name": "c", "min": -1.0, "max": 1.0}]}});
     let what_if = ok(&server, "/v1/mixing/failures", &request).await;
-    assert_eq!(what_if["intact_max_demand_negative"]["roll"], json!(0.0), "{what_if}");
+    assert_eq!(
+        what_if["intact_max_demand_negative"]["roll"],
+        json!(0.0),
+        "{what_if}"
+    );
     let cases = what_if["cases"].as_array().expect("cases");
     let without_c = cases
         .iter()
         .find(|case| case["effectors"] == json!(["c"]))
         .expect("the case of c");
-    assert!(without_c["max_demand_negative"]["roll"].as_f64().expect("limit") > 0.5);
-    assert!(without_c["max_demand_negative_ratio"]["roll"].is_null(), "{without_c}");
-    assert!(without_c["max_demand_ratio"]["roll"].is_number(), "{without_c}");
+    assert!(
+        without_c["max_demand_negative"]["roll"]
+            .as_f64()
+            .expect("limit")
+            > 0.5
+    );
+    assert!(
+        without_c["max_demand_negative_ratio"]["roll"].is_null(),
+        "{without_c}"
+    );
+    assert!(
+        without_c["max_demand_ratio"]["roll"].is_number(),
+        "{without_c}"
+    );
     let worst = without_c["worst_ratio"].as_f64().expect("worst");
     assert!(worst > 0.0 && worst < 1.0, "{without_c}");
 }
