@@ -817,31 +817,19 @@ mod tests {
     #[test]
     fn swapped_or_renamed_effectors_are_not_compared_row_by_row() {
         let a = mixed(vec![vec![1.0], vec![0.5], vec![0.2]], 10.0);
-        let PointState::Mixed {
-            outputs,
-            effectors,
-            limits,
-            max_demand,
-            ..
-        } = a.clone()
-        else {
-            unreachable!()
+        // The same rows (index and kind) under other names, with other gains.
+        let with_effectors = |names: [&str; 3]| {
+            let mut state = a.clone();
+            if let PointState::Mixed {
+                effectors, matrix, ..
+            } = &mut state
+            {
+                *effectors = names.map(Arc::from).to_vec();
+                *matrix = vec![0.5, 1.0, 0.2];
+            }
+            state
         };
-        let with_effectors = |effectors: Vec<Arc<str>>| PointState::Mixed {
-            outputs: outputs.clone(),
-            effectors,
-            off: Vec::new(),
-            limits: limits.clone(),
-            matrix: vec![0.5, 1.0, 0.2],
-            condition_number: 10.0,
-            max_demand: max_demand.clone(),
-            rank: 1,
-        };
-        let swapped = with_effectors(vec![
-            Arc::clone(&effectors[1]),
-            Arc::clone(&effectors[0]),
-            Arc::clone(&effectors[2]),
-        ]);
+        let swapped = with_effectors(["E1", "E0", "E2"]);
         let flags = continuity(&a, &swapped, roll(), &ContinuityOptions::default()).flags;
         let expected = OutputsChange {
             changed: vec!["E1".into(), "E0".into()],
@@ -852,7 +840,7 @@ mod tests {
             vec![ContinuityFlag::OutputsChanged(Box::new(expected))],
             "the rows moved to other engines: no row is compared"
         );
-        let renamed = with_effectors(vec!["E0".into(), "E1".into(), "Z2".into()]);
+        let renamed = with_effectors(["E0", "E1", "Z2"]);
         let flags = continuity(&a, &renamed, roll(), &ContinuityOptions::default()).flags;
         let expected = OutputsChange {
             appeared: vec!["Z2".into()],
