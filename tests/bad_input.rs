@@ -479,6 +479,17 @@ fn subnormal_entries_are_computed_like_any_other() {
             "{tiny}"
         );
     }
+    // Uniformly tiny, well conditioned: Kn would overflow (its entries are about 1/σ), so it
+    // is as good as rank deficient.
+    for tiny in [1e-300, 5e-324] {
+        let stated = json!({"dofs": ["az", "ax"],
+            "effectiveness": {"matrix": [[tiny, 0.0], [0.0, tiny]], "outputs": outputs}});
+        let problem = parse_problem::<MixingRequest>(stated.to_string().as_bytes()).expect("valid");
+        assert!(
+            matches!(compute(&problem), Err(MixingError::RankDeficient { .. })),
+            "{tiny}"
+        );
+    }
     let outputs = json!([{"name": "p", "min": -1, "max": 1}, {"name": "y", "min": -1, "max": 1},
                          {"name": "r", "min": -1, "max": 1}]);
     for tiny in [1e-309, 5e-324] {
@@ -514,6 +525,23 @@ fn a_repeated_member_is_named_by_its_own_pointer() {
     let twice_the_dofs = request.replacen('{', "{\"dofs\":[\"roll\"],", 1);
     let found = faults_of(parse_text(&twice_the_dofs));
     assert_eq!(found[0].0, "/dofs", "{found:?}");
+    // In maps keyed by name too, which serde's maps would keep the last of.
+    for (weights, pointer) in [
+        (
+            r#""effector_weights": {"SRB-L": 2.0, "SRB-L": 3.0}"#,
+            "/options/effector_weights/SRB-L",
+        ),
+        (
+            r#""dof_weights": {"roll": 2.0, "roll": 3.0}"#,
+            "/options/dof_weights/roll",
+        ),
+    ] {
+        let twice = request.replacen('{', &format!("{{\"options\": {{{weights}}},"), 1);
+        let found = faults_of(parse_text(&twice));
+        assert_eq!(found.len(), 1, "{found:?}");
+        assert_eq!(found[0].0, pointer, "{found:?}");
+        assert!(found[0].1.starts_with("duplicate field"), "{found:?}");
+    }
 }
 
 #[test]

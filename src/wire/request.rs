@@ -3,6 +3,7 @@
 //! Every struct refuses unknown fields, so a misspelt optional field is an error rather than
 //! a silent default. Conversion into the domain applies the documented defaults.
 
+use super::unique_value::unique_keys;
 use mixlogic_core::allocation::failures::{FailureModeSpec, FailureSpec, StuckPositionSpec};
 use mixlogic_core::allocation::problem::{AllocationSpec, WhatIfSpec};
 use mixlogic_core::allocation::weights::WeightsSpec;
@@ -340,11 +341,11 @@ pub struct OptionsDocument {
     /// Effort weight per effector name, each in [1e-6, 1e6] (default 1): the matrix becomes
     /// the weighted minimum-effort pseudo-inverse Dmax·W⁻¹Aᵀ(AW⁻¹Aᵀ)⁻¹, which uses a heavily
     /// weighted effector less without removing it.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "unique_keys")]
     pub effector_weights: BTreeMap<String, f64>,
     /// Demand-error weight per DOF name, each in [1e-6, 1e6] (default 1); it matters only
     /// where a demand cannot be met exactly (weighted least squares, redistribution).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "unique_keys")]
     pub dof_weights: BTreeMap<DofName, f64>,
 }
 
@@ -359,10 +360,10 @@ pub struct AllocationOptionsDocument {
     /// Condition number above which a warning is given (> 1, default 1e6).
     pub condition_warning: Option<f64>,
     /// Effort weight per effector name, each in [1e-6, 1e6] (default 1).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "unique_keys")]
     pub effector_weights: BTreeMap<String, f64>,
     /// Demand-error weight per DOF name, each in [1e-6, 1e6] (default 1).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "unique_keys")]
     pub dof_weights: BTreeMap<DofName, f64>,
     /// γ of weighted least squares, in [1, 1e12] (in [1e-12, 1e12] with `wls_gamma_scaling:
     /// as_given`; default 1e6): how much the demand error outweighs the effort in

@@ -38,9 +38,15 @@ fn deflection_limit() -> Value {
     json!({"exclusiveMinimum": 0.0, "exclusiveMaximum": MAX_DEFLECTION_DEG})
 }
 
-/// An effector's name: at least one character that is not white space.
+/// An effector's name: at least one character that is not white space, and no control
+/// character (names are written into the text formats).
 fn name() -> Value {
-    json!({"minLength": 1, "pattern": "\\S"})
+    json!({"minLength": 1, "pattern": "^[^\\x00-\\x1F\\x7F-\\x9F]*[^\\s\\x00-\\x1F\\x7F-\\x9F][^\\x00-\\x1F\\x7F-\\x9F]*$"})
+}
+
+/// A title or unit: no control character, as [`name`].
+fn plain_text() -> Value {
+    json!({"pattern": "^[^\\x00-\\x1F\\x7F-\\x9F]*$"})
 }
 
 /// A weight in [`WEIGHT_RANGE`].
@@ -133,6 +139,12 @@ fn rules() -> Vec<(&'static str, String, Value)> {
             "/properties/moment_reference/items".to_string(),
             magnitude(),
         ),
+        ("MixingRequest", "/properties/name".to_string(), plain_text()),
+        ("MixingRequest", "/properties/title".to_string(), plain_text()),
+        ("BatchRequest", "/properties/name".to_string(), plain_text()),
+        ("BatchRequest", "/properties/title".to_string(), plain_text()),
+        ("VehicleDocument", "/properties/title".to_string(), plain_text()),
+        ("GivenOutputDocument", "/properties/unit".to_string(), plain_text()),
         ("EngineDocument", "/properties/name".to_string(), name()),
         ("EngineDocument", "/properties/thrust".to_string(), non_negative()),
         ("EngineDocument", "/properties/position/items".to_string(), magnitude()),

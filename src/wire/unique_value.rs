@@ -1,11 +1,17 @@
-//! Free-form JSON members (a batch's base vehicle, its full vehicles, a point's patch when
-//! it is merged as JSON) read with no object member twice. serde_json's `Value` keeps the
-//! last of two equal keys and drops the first without a word; a typed document refuses the
-//! second (`duplicate field`), and so must these, at the same pointer.
+//! Members read with no object member twice: free-form JSON (a batch's base vehicle, its
+//! full vehicles, a point's patch when it is merged as JSON) and maps keyed by name (the
+//! weights). serde_json's `Value` and serde's maps keep the last of two equal keys and drop
+//! the first without a word; a typed document refuses the second (`duplicate field`), and so
+//! must these, at the same pointer.
 
-use serde::de::{Deserialize, Deserializer, Error, MapAccess, SeqAccess, Visitor};
+use serde::de::{
+    Deserialize, DeserializeOwned, Deserializer, Error, IntoDeserializer, MapAccess, SeqAccess,
+    Visitor,
+};
 use serde_json::{Map, Number, Value};
+use std::collections::BTreeMap;
 use std::fmt;
+use std::marker::PhantomData;
 
 /// A JSON value in which no object has a member twice.
 #[derive(Debug, Clone, PartialEq)]
@@ -93,6 +99,41 @@ pub(crate) fn optional_unique<'de, D: Deserializer<'de>>(
     deserializer: D,
 ) -> Result<Option<Value>, D::Error> {
     Option::<UniqueValue>::deserialize(deserializer).map(|value| value.map(|UniqueValue(v)| v))
+}
+
+/// Reads a map keyed by name with no key twice.
+pub(crate) fn unique_keys<'de, D, K, V>(deserializer: D) -> Result<BTreeMap<K, V>, D::Error>
+where
+    D: Deserializer<'de>,
+    K: DeserializeOwned + Ord,
+    V: Deserialize<'de>,
+{
+    /// Builds the map, refusing a key given twice.
+    struct Keys<K, V>(PhantomData<(K, V)>);
+
+    impl<'de, K: DeserializeOwned + Ord, V: Deserialize<'de>> Visitor<'de> for Keys<K, V> {
+        type Value = BTreeMap<K, V>;
+
+        fn expecting(&self, formatter: &mut fmt::Formatter) -> fmt::Result {
+            formatter.write_str("an object")
+        }
+
+        fn visit_map<A: MapAccess<'de>>(self, mut members: A) -> Result<Self::Value, A::Error> {
+            let mut names: Vec<String> = Vec::new();
+            let mut map = BTreeMap::new();
+            while let Some(name) = members.next_key::<String>()? {
+                if names.contains(&name) {
+                    return Err(A::Error::custom(format_args!("duplicate field `{name}`")));
+                }
+                let key = K::deserialize(name.as_str().into_deserializer())?;
+                names.push(name);
+                map.insert(key, members.next_value()?);
+            }
+            Ok(map)
+        }
+    }
+
+    deserializer.deserialize_map(Keys(PhantomData))
 }
 
 #[cfg(test)]

@@ -12,7 +12,9 @@ use super::effectiveness::{Effectiveness, OutputKind};
 use super::linalg::householder::TransposedQr;
 use super::linalg::identity_residual;
 use super::linalg::small_svd::{RightVectors, small_svd};
-use super::tolerances::{DIRECTION_COMPONENT_SHOWN, default_rank_tolerance, is_round_off};
+use super::tolerances::{
+    DIRECTION_COMPONENT_SHOWN, MIN_INVERTIBLE_SINGULAR_VALUE, default_rank_tolerance, is_round_off,
+};
 use faer::Mat;
 
 /// Numerical settings of one computation.
@@ -41,7 +43,8 @@ pub struct RankReport {
     pub rank: usize,
     /// The singular values of A, largest first; min(m, n) of them.
     pub singular_values: Vec<f64>,
-    /// The absolute threshold used: relative tolerance · σmax.
+    /// The absolute threshold used: relative tolerance · σmax, and at least
+    /// [`MIN_INVERTIBLE_SINGULAR_VALUE`](crate::tolerances::MIN_INVERTIBLE_SINGULAR_VALUE).
     pub rank_threshold: f64,
     /// σmax/σmin over the min(m, n) singular values; `None` when σmin is 0 or there are fewer
     /// outputs than directions (infinite).
@@ -167,7 +170,7 @@ fn rank_report(
     let relative = options
         .rank_tolerance
         .unwrap_or_else(|| default_rank_tolerance(m, n));
-    let rank_threshold = relative * sigma_max;
+    let rank_threshold = (relative * sigma_max).max(MIN_INVERTIBLE_SINGULAR_VALUE);
     let rank = singular_values
         .iter()
         .filter(|s| **s > rank_threshold && **s > 0.0)

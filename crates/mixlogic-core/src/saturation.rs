@@ -12,7 +12,8 @@ pub struct SaturationCheck {
     pub commands: Vec<f64>,
     /// Per output, the command as a share of the limit on its side: u/upper for u > 0,
     /// u/lower for u < 0 (|Kn·demand| for symmetric limits; 1 = at the limit); +∞ for a
-    /// command toward a limit of 0 (a jet asked to pull).
+    /// command toward a limit of 0 (a jet asked to pull); 0 for a command of round-off size
+    /// beside the largest ([`crate::tolerances::is_round_off`]).
     pub utilization: Vec<f64>,
     /// Outputs (row indices) whose utilization exceeds 1 (by more than [`SATURATION_SLACK`]).
     pub saturated: Vec<usize>,

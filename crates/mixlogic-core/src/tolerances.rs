@@ -91,5 +91,11 @@ pub const ROUND_OFF_EPSILONS_PER_OUTPUT: f64 = 4.0;
 /// Whether `value` is round-off beside `largest`, the largest magnitude among the `outputs`
 /// values it is one of ([`ROUND_OFF_EPSILONS_PER_OUTPUT`]).
 pub fn is_round_off(value: f64, largest: f64, outputs: usize) -> bool {
-    value.abs() <= ROUND_OFF_EPSILONS_PER_OUTPUT * outputs as f64 * f64::EPSILON * largest
+    largest.is_finite()
+        && value.abs() <= ROUND_OFF_EPSILONS_PER_OUTPUT * outputs as f64 * f64::EPSILON * largest
 }
+
+/// The least singular value of A that counts towards its rank, whatever the relative
+/// tolerance: 2⁻⁹⁷⁰ (about 1e-292). Kn's entries are about 1/σ, so a smaller one would make
+/// Kn (and Kmix, up to 1e15 times Kn) overflow; A is then as good as rank deficient.
+pub const MIN_INVERTIBLE_SINGULAR_VALUE: f64 = f64::MIN_POSITIVE / f64::EPSILON;

@@ -296,7 +296,8 @@ pub struct FailureCaseDocument {
     #[serde(skip_serializing_if = "Option::is_none")]
     #[schema(schema_with = per_dof_ratios_or_null)]
     pub max_demand_negative_ratio: Option<Option<PerDof<Option<f64>>>>,
-    /// The smallest ratio over every DOF and both signs; 0 when rank deficient.
+    /// The smallest ratio over every DOF and both signs that has one (1 when none has); 0
+    /// when rank deficient.
     pub worst_ratio: f64,
     /// The directions no effector left reaches, in DOF terms (`roll`, `0.71 roll - 0.71
     /// yaw`); empty at full rank.

@@ -252,7 +252,8 @@ pub struct SaturationDocument {
     pub commands: Vec<f64>,
     /// Per output, the command as a share of the limit on its side (command / max when
     /// positive, command / min when negative; |command| / max for symmetric limits); null
-    /// for a command toward a limit of 0 (a jet asked to pull).
+    /// for a command toward a limit of 0 (a jet asked to pull); 0 for a command of
+    /// round-off size beside the largest (it heads for neither limit).
     pub utilization: Vec<Option<f64>>,
     /// Labels of the outputs whose utilization exceeds 1.
     #[schema(value_type = Vec<String>)]
