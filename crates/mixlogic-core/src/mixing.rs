@@ -386,6 +386,11 @@ impl Mixing {
 /// at once (its `max_demand` is 0).
 fn wrong_way_warnings(effectiveness: &Effectiveness, normalized: &Mat<f64>) -> Vec<String> {
     let mut warnings = Vec::new();
+    let n = normalized.nrows();
+    // Each column's largest gain, against which a gain is round-off.
+    let peaks: Vec<f64> = (0..normalized.ncols())
+        .map(|j| (0..n).fold(0.0_f64, |peak, k| peak.max(normalized[(k, j)].abs())))
+        .collect();
     for (i, output) in effectiveness.outputs.iter().enumerate() {
         let bounds = output.bounds;
         if bounds.lower < 0.0 && bounds.upper > 0.0 {
@@ -395,9 +400,7 @@ fn wrong_way_warnings(effectiveness: &Effectiveness, normalized: &Mat<f64>) -> V
         let mut asked: Vec<String> = Vec::new();
         for (j, dof) in effectiveness.dofs.iter().enumerate() {
             let gain = normalized[(i, j)];
-            let n = normalized.nrows();
-            let peak = (0..n).fold(0.0_f64, |peak, k| peak.max(normalized[(k, j)].abs()));
-            if gain == 0.0 || is_round_off(gain, peak, n) {
+            if gain == 0.0 || is_round_off(gain, peaks[j], n) {
                 continue;
             }
             // The sign of demand along this DOF that makes the command forbidden.
