@@ -160,16 +160,22 @@ fn parse_and_check(c: &mut Criterion) {
 }
 
 /// Finding a request body seen before, on each fixture's body: its fingerprint, which every
-/// `POST /v1/mixing` computes (foldhash, seeded), and its digest, computed only to confirm a
-/// remembered fingerprint: SHA-256 (the service's) against BLAKE3 (the cache key's).
-fn body_digest(c: &mut Criterion) {
+/// `POST /v1/mixing` computes (foldhash, seeded), and the comparison with the body
+/// remembered under it, made only to confirm a remembered fingerprint; beside them, the
+/// SHA-256 and BLAKE3 digests a confirmation could take instead (the service once took
+/// SHA-256's).
+fn body_lookup(c: &mut Criterion) {
     use sha2::Digest as _;
     use std::hash::BuildHasher as _;
-    let mut group = c.benchmark_group("body_digest");
+    let mut group = c.benchmark_group("body_lookup");
     let fingerprints = foldhash::quality::RandomState::default();
     for (name, bytes) in fixtures() {
+        let remembered: std::sync::Arc<[u8]> = std::sync::Arc::from(bytes.as_slice());
         group.bench_function(format!("{name}/fingerprint"), |b| {
             b.iter(|| fingerprints.hash_one(black_box(bytes.as_slice())))
+        });
+        group.bench_function(format!("{name}/compare"), |b| {
+            b.iter(|| black_box(&remembered)[..] == *black_box(bytes.as_slice()))
         });
         group.bench_function(format!("{name}/sha256"), |b| {
             b.iter(|| sha2::Sha256::digest(black_box(&bytes)))
@@ -209,7 +215,7 @@ fn batch_point_floor(c: &mut Criterion) {
 criterion_group!(
     benches,
     batch_point_floor,
-    body_digest,
+    body_lookup,
     compute_every_fixture,
     compute_stages,
     bytes_to_json,

@@ -66,34 +66,6 @@ impl Hash for CacheKey {
     }
 }
 
-/// A SHA-256 digest of a request body's bytes, exactly as received: equal bytes make equal
-/// problems, so a body seen before names its [`CacheKey`] without being parsed again.
-///
-/// A body is digested only when its fingerprint is remembered (to confirm it) and when it
-/// is remembered: the cache looks bodies up by a seeded 64-bit fingerprint first, which
-/// takes a fraction of the digest's time ([`super::ResultCache`]). For bodies of a few
-/// kilobytes SHA-256, with the processor's SHA instructions, takes about a quarter less time
-/// than BLAKE3, whose SIMD pays off only from several kilobyte-sized chunks on (`cargo bench
-/// --bench mixing`, `body_digest/…`). The digest never leaves the process: the cache key
-/// stays BLAKE3.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct BodyDigest([u8; 32]);
-
-impl BodyDigest {
-    /// The digest of `body`.
-    pub fn of(body: &[u8]) -> Self {
-        use sha2::Digest as _;
-        Self(sha2::Sha256::digest(body).into())
-    }
-}
-
-/// Hashes the digest's first 8 bytes, as [`CacheKey`] does.
-impl Hash for BodyDigest {
-    fn hash<H: Hasher>(&self, state: &mut H) {
-        state.write_u64(digest_prefix(&self.0));
-    }
-}
-
 /// The first 8 bytes of a digest, little-endian.
 fn digest_prefix(digest: &[u8; 32]) -> u64 {
     let [b0, b1, b2, b3, b4, b5, b6, b7, ..] = *digest;

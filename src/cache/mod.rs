@@ -11,7 +11,6 @@ pub mod key;
 pub use entry::{CachedResult, Members};
 pub use key::CacheKey;
 
-use key::BodyDigest;
 use lru::LruCache;
 use std::collections::HashMap;
 use std::hash::BuildHasher;
@@ -181,19 +180,62 @@ impl<V: Weigh> Contents<V> {
 /// the caller (its key, and whatever else answering it needs), so that the body need not be
 /// parsed again. A body is looked up by its fingerprint, a 64-bit hash seeded when the
 /// cache is made (`S`, foldhash's by default), and taken for the remembered one only when
-/// its [`BodyDigest`] (SHA-256) matches too: a body never seen, such as every new flight
-/// condition, costs the fingerprint alone, and two bodies sharing a fingerprint cost a
-/// parse, never a wrong answer.
+/// it is byte for byte the body remembered, which the cache keeps: a body never seen, such
+/// as every new flight condition, costs the fingerprint alone, a body seen before the
+/// fingerprint and a comparison, and two bodies sharing a fingerprint cost a parse, never a
+/// wrong answer. The remembered bodies take at most a [`REMEMBERED_BODIES_SHARE`]th of the
+/// byte limit, beyond it.
 #[derive(Debug)]
 pub struct ResultCache<V, R = CacheKey, S = foldhash::quality::RandomState> {
     limits: CacheLimits,
     contents: Mutex<Contents<V>>,
-    /// What each body fingerprint names, with the digest of the body it was remembered for,
-    /// least recently used first, at most `limits.max_entries` of them. A key outlives its
-    /// value harmlessly: a hit then finds no value and the body is parsed.
-    bodies: Mutex<LruCache<u64, (BodyDigest, R)>>,
+    /// What each body fingerprint names, with the body it was remembered for, least
+    /// recently used first, within `limits.max_entries` of them and
+    /// [`RememberedBodies::max_bytes`] of their bytes. A key outlives its value harmlessly: a
+    /// hit then finds no value and the body is parsed.
+    bodies: Mutex<RememberedBodies<R>>,
     fingerprints: S,
     stats: CacheStats,
+}
+
+/// The share of [`CacheLimits::max_bytes`] that remembered request bodies may take on top of
+/// it: an eighth. A result document is several times its request's size (`multi_boost_6dof`:
+/// a 3.9 kB body, a 12 kB document), and a body is remembered only once its result was
+/// served from the cache.
+pub const REMEMBERED_BODIES_SHARE: u64 = 8;
+
+/// The request bodies the cache remembers, by fingerprint, and their byte total.
+#[derive(Debug)]
+struct RememberedBodies<R> {
+    by_fingerprint: LruCache<u64, (Arc<[u8]>, R)>,
+    bytes: u64,
+    max_entries: u64,
+    max_bytes: u64,
+}
+
+impl<R> RememberedBodies<R> {
+    /// Remembers `body` as naming `named` under `fingerprint` (in place of any body there),
+    /// then forgets the least recently used bodies until both limits hold. A body larger than
+    /// the byte limit on its own is not remembered.
+    fn put(&mut self, fingerprint: u64, body: &[u8], named: R) {
+        let length = body.len() as u64;
+        if length > self.max_bytes {
+            return;
+        }
+        if let Some((replaced, _)) = self
+            .by_fingerprint
+            .put(fingerprint, (Arc::from(body), named))
+        {
+            self.bytes -= replaced.len() as u64;
+        }
+        self.bytes += length;
+        while self.by_fingerprint.len() as u64 > self.max_entries || self.bytes > self.max_bytes {
+            let Some((_, (oldest, _))) = self.by_fingerprint.pop_lru() else {
+                break;
+            };
+            self.bytes -= oldest.len() as u64;
+        }
+    }
 }
 
 /// Locks `mutex`. The cache's state is consistent between any two statements that can
@@ -218,7 +260,12 @@ impl<V: Weigh, R: Clone, S: BuildHasher + Default> ResultCache<V, R, S> {
                 evictions: 0,
                 computing: HashMap::new(),
             }),
-            bodies: Mutex::new(LruCache::unbounded()),
+            bodies: Mutex::new(RememberedBodies {
+                by_fingerprint: LruCache::unbounded(),
+                bytes: 0,
+                max_entries: limits.max_entries,
+                max_bytes: (limits.max_bytes / REMEMBERED_BODIES_SHARE).max(1),
+            }),
             fingerprints: S::default(),
             stats: CacheStats::default(),
         }
@@ -235,23 +282,22 @@ impl<V: Weigh, R: Clone, S: BuildHasher + Default> ResultCache<V, R, S> {
         lock(&self.contents).get(key, now)
     }
 
-    /// What `body` was found to name, if it is remembered: its fingerprint is, and its
-    /// digest is the remembered body's (computed only then).
+    /// What `body` was found to name, if it is remembered: its fingerprint is, and it is
+    /// byte for byte the body remembered under it (compared after the lock is released).
     pub fn remembered_body(&self, body: &[u8]) -> Option<R> {
         let fingerprint = self.fingerprints.hash_one(body);
-        let (digest, named) = lock(&self.bodies).get(&fingerprint).cloned()?;
-        (BodyDigest::of(body) == digest).then_some(named)
+        let (remembered, named) = lock(&self.bodies)
+            .by_fingerprint
+            .get(&fingerprint)
+            .cloned()?;
+        (*remembered == *body).then_some(named)
     }
 
-    /// Remembers that `body` names `named` (in place of a body that shares its fingerprint).
+    /// Remembers that `body` names `named` (in place of a body that shares its fingerprint),
+    /// keeping a copy of it.
     pub fn remember_body(&self, body: &[u8], named: R) {
         let fingerprint = self.fingerprints.hash_one(body);
-        let remembered = (BodyDigest::of(body), named);
-        let mut bodies = lock(&self.bodies);
-        bodies.put(fingerprint, remembered);
-        while bodies.len() as u64 > self.limits.max_entries {
-            bodies.pop_lru();
-        }
+        lock(&self.bodies).put(fingerprint, body, named);
     }
 
     /// Whether a value is cached under `key` (not counted, its recency unchanged).
@@ -507,9 +553,16 @@ mod tests {
     }
 
     fn bodies<S: BuildHasher + Default>(max_entries: u64) -> ResultCache<Weighing, u32, S> {
+        bodies_within::<S>(max_entries, 1 << 30)
+    }
+
+    fn bodies_within<S: BuildHasher + Default>(
+        max_entries: u64,
+        max_bytes: u64,
+    ) -> ResultCache<Weighing, u32, S> {
         ResultCache::new(CacheLimits {
             max_entries,
-            max_bytes: 1 << 30,
+            max_bytes,
             time_to_live: None,
         })
     }
@@ -527,7 +580,7 @@ mod tests {
         );
     }
 
-    /// Bodies that share a fingerprint are told apart by their digests: neither is taken
+    /// Bodies that share a fingerprint are told apart by their bytes: neither is taken
     /// for the other, and the one remembered last holds the fingerprint.
     #[test]
     fn a_body_sharing_a_fingerprint_is_not_taken_for_the_remembered_one() {
@@ -553,6 +606,47 @@ mod tests {
         );
         for index in 1..4u32 {
             assert_eq!(cache.remembered_body(&index.to_le_bytes()), Some(index));
+        }
+    }
+
+    /// The remembered bodies' bytes stay within their share of the byte limit: the least
+    /// recently used go first, one replaced under its fingerprint gives its bytes back, and
+    /// one larger than the whole share is not remembered.
+    #[test]
+    fn remembered_bodies_stay_within_their_share_of_the_byte_limit() {
+        let cache =
+            bodies_within::<foldhash::quality::RandomState>(100, 100 * REMEMBERED_BODIES_SHARE);
+        let body = |index: u8, length: usize| vec![index; length];
+        for index in 0..4 {
+            cache.remember_body(&body(index, 30), u32::from(index));
+        }
+        assert_eq!(cache.remembered_body(&body(0, 30)), None, "the oldest goes");
+        for index in 1..4 {
+            assert_eq!(
+                cache.remembered_body(&body(index, 30)),
+                Some(u32::from(index))
+            );
+        }
+        assert_eq!(lock(&cache.bodies).bytes, 90);
+        cache.remember_body(&body(1, 30), 10);
+        assert_eq!(lock(&cache.bodies).bytes, 90, "replaced, not added");
+        assert_eq!(cache.remembered_body(&body(1, 30)), Some(10));
+        cache.remember_body(&body(9, 101), 9);
+        assert_eq!(
+            cache.remembered_body(&body(9, 101)),
+            None,
+            "larger than the share"
+        );
+        assert_eq!(lock(&cache.bodies).bytes, 90);
+        cache.remember_body(&body(8, 100), 8);
+        assert_eq!(
+            cache.remembered_body(&body(8, 100)),
+            Some(8),
+            "the whole share"
+        );
+        assert_eq!(lock(&cache.bodies).bytes, 100);
+        for index in 1..4 {
+            assert_eq!(cache.remembered_body(&body(index, 30)), None);
         }
     }
 }

@@ -59,10 +59,10 @@ impl MixingService {
     /// names it already (RFC 9110 section 13.1.2: a POST is not answered 304).
     ///
     /// A body whose result was served from the cache before (byte for byte the same body) is
-    /// not parsed again: its digest names its key and its heading. A body is remembered from
-    /// its second request on, when its result is a hit: most bodies are new flight
-    /// conditions sent once, and remembering each of those would evict a remembered body per
-    /// request.
+    /// not parsed again: the cache keeps it, with its key and its heading. A body is
+    /// remembered from its second request on, when its result is a hit: most bodies are new
+    /// flight conditions sent once, and remembering each of those would evict a remembered
+    /// body per request.
     pub async fn mixing(
         &self,
         body: &[u8],
