@@ -224,7 +224,7 @@ fn hard_cases() -> Vec<Case> {
                 &format!("{fixture} γ {gamma:e}"),
                 &checked(
                     fixture,
-                    json!({"demands": demands, "options": {"wls_gamma": gamma, "wls_max_iterations": 1000}}),
+                    json!({"method": "wls", "demands": demands, "options": {"wls_gamma": gamma, "wls_max_iterations": 1000}}),
                 ),
             ));
         }
@@ -255,7 +255,7 @@ fn hard_cases() -> Vec<Case> {
         "multi_boost_6dof asymmetric",
         &checked(
             "multi_boost_6dof",
-            json!({"vehicle": asymmetric["vehicle"], "demands": demands, "u_preferred": preferred}),
+            json!({"method": "wls", "vehicle": asymmetric["vehicle"], "demands": demands, "u_preferred": preferred}),
         ),
     ));
     // Active rate limits: from a previous command, each output may move 2 %/s of its range
@@ -302,6 +302,7 @@ fn hard_cases() -> Vec<Case> {
             [0.0610, -0.0610, 0.0610, -0.0610],
             [-0.0004, -0.0004, -0.0004, -0.0004]
         ], "outputs": rotors},
+        "method": "wls",
         "demands": [[-0.001818, -2.349125, -0.110446, -0.0], [0.5, -0.3, 0.2, -2.0]],
         "options": {
             "dof_weights": {"roll": 1000.0, "pitch": 1000.0, "yaw": 1.0, "az": 100.0},

@@ -612,6 +612,55 @@ async fn faulty_failures_and_weights_are_located() {
     assert_eq!(faults(&server, "/v1/allocate", &request).await, ["/method"]);
 }
 
+/// A setting the chosen method does not read is refused at its pointer, not accepted and
+/// ignored: the `wls_*` options belong to `wls`, and `u_preferred` to every method but
+/// `pseudo_inverse`. The same request with a method that reads them is answered.
+#[tokio::test]
+async fn settings_the_method_does_not_read_are_refused() {
+    let server = Server::default().await;
+    let wls_options =
+        json!({"wls_gamma": 1e8, "wls_gamma_scaling": "as_given", "wls_max_iterations": 50});
+    for method in ["pseudo_inverse", "redistributed", "direct"] {
+        let mut request = allocate_request("shuttle_ascent_3rot", method, json!([[0.1, 0.0, 0.0]]));
+        request["options"] = wls_options.clone();
+        let mut pointers = faults(&server, "/v1/allocate", &request).await;
+        pointers.sort();
+        assert_eq!(
+            pointers,
+            [
+                "/options/wls_gamma",
+                "/options/wls_gamma_scaling",
+                "/options/wls_max_iterations"
+            ],
+            "{method}"
+        );
+    }
+    let intact = ok(&server, "/v1/mixing", &fixture("shuttle_ascent_3rot")).await;
+    let outputs = intact["outputs"].as_array().expect("outputs").len();
+    let mut request = allocate_request(
+        "shuttle_ascent_3rot",
+        "pseudo_inverse",
+        json!([[0.1, 0.0, 0.0]]),
+    );
+    request["u_preferred"] = json!(vec![0.0; outputs]);
+    let (status, body) = post(&server, "/v1/allocate", &request).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
+    assert_eq!(body["errors"][0]["pointer"], "/u_preferred", "{body}");
+    assert!(
+        body["errors"][0]["message"]
+            .as_str()
+            .is_some_and(|message| message.contains("pseudo_inverse")),
+        "{body}"
+    );
+    for method in ["redistributed", "wls", "direct"] {
+        request["method"] = json!(method);
+        ok(&server, "/v1/allocate", &request).await;
+    }
+    request["method"] = json!("wls");
+    request["options"] = wls_options;
+    ok(&server, "/v1/allocate", &request).await;
+}
+
 #[tokio::test]
 async fn losing_every_roll_effector_is_rank_deficient() {
     let server = Server::default().await;

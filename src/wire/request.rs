@@ -138,7 +138,8 @@ pub struct AllocateRequest {
     pub failures: Vec<FailureDocument>,
     /// The preferred command per output (QCAT's `ud`), rad or fraction, in the order of the
     /// answer's `outputs`, each within its limits (default 0): the rest point of `wls`'s
-    /// effort term, of `redistributed` and of `direct`'s exact answers.
+    /// effort term, of `redistributed` and of `direct`'s exact answers. `pseudo_inverse` does
+    /// not read it, and refuses it (422).
     pub u_preferred: Option<Vec<f64>>,
     /// The commands before the first demand per output, rad or fraction, in the order of
     /// `outputs`, each within its limits; with `rate_limits` and `dt`, every method keeps
@@ -367,7 +368,8 @@ pub struct AllocationOptionsDocument {
     pub dof_weights: BTreeMap<DofName, f64>,
     /// γ of weighted least squares, in [1, 1e12] (in [1e-12, 1e12] with `wls_gamma_scaling:
     /// as_given`; default 1e6): how much the demand error outweighs the effort in
-    /// min ‖Wu(u − u_p)‖² + γ'‖Wv(A·u − d)‖² (see `wls_gamma_scaling`).
+    /// min ‖Wu(u − u_p)‖² + γ'‖Wv(A·u − d)‖² (see `wls_gamma_scaling`). Read by `wls`
+    /// alone, as are the other `wls_*` settings: with another method they are refused (422).
     pub wls_gamma: Option<f64>,
     /// How γ becomes the solver's γ': `dimensionless` (default), γ' = γ / (min Wv ·
     /// σmin(A·Wu⁻¹))², the same meaning on every vehicle; or `as_given`, γ' = γ, QCAT's

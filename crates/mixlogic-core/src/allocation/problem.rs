@@ -68,6 +68,7 @@ impl AllocationProblem {
     /// Checks `spec`; every fault of the problem and of the allocation settings is reported
     /// at once, located from the request's root.
     pub fn new(spec: AllocationSpec) -> Result<Self, InputErrors> {
+        let unread = unread_settings(&spec).finish(|| ());
         let problem = MixingProblem::new(spec.problem);
         let mixing_options = problem
             .as_ref()
@@ -90,25 +91,60 @@ impl AllocationProblem {
                 spec.dt,
             )
         });
-        match (problem, options, commands) {
-            (Ok(problem), Ok(options), Some(Ok((preferred, rate_limits)))) => Ok(Self {
+        match (problem, options, commands, unread) {
+            (Ok(problem), Ok(options), Some(Ok((preferred, rate_limits))), Ok(())) => Ok(Self {
                 problem,
                 method: spec.method,
                 options,
                 preferred,
                 rate_limits,
             }),
-            (problem, options, commands) => {
-                Err(
-                    [problem.err(), options.err(), commands.and_then(Result::err)]
-                        .into_iter()
-                        .flatten()
-                        .flatten()
-                        .collect(),
-                )
+            (problem, options, commands, unread) => Err([
+                problem.err(),
+                options.err(),
+                commands.and_then(Result::err),
+                unread.err(),
+            ]
+            .into_iter()
+            .flatten()
+            .flatten()
+            .collect()),
+        }
+    }
+}
+
+/// Refuses a setting that `spec.method` does not read, rather than accepting and ignoring
+/// it: the `wls_*` options are read by `wls` alone, and `u_preferred` by every method but
+/// `pseudo_inverse`, whose commands are Kn·d clipped, with no rest point.
+fn unread_settings(spec: &AllocationSpec) -> Faults {
+    let mut faults = Faults::default();
+    let method = spec.method;
+    let options = FieldPath::root().key("options");
+    if method != Method::Wls {
+        for (name, given) in [
+            ("wls_gamma", spec.wls_gamma.is_some()),
+            ("wls_gamma_scaling", spec.wls_gamma_scaling.is_some()),
+            ("wls_max_iterations", spec.wls_max_iterations.is_some()),
+        ] {
+            if given {
+                faults.push(
+                    options.clone().key(name),
+                    format!(
+                        "is a setting of `wls` alone; the method is `{}`",
+                        method.name()
+                    ),
+                );
             }
         }
     }
+    if method == Method::PseudoInverse && spec.preferred.is_some() {
+        faults.push(
+            FieldPath::root().key("u_preferred"),
+            "is not read by `pseudo_inverse` (Kn·d clipped, with no rest point); it is the rest \
+             point of `redistributed`, `wls` and `direct`",
+        );
+    }
+    faults
 }
 
 /// One normalized command per output from `values` (physical, one per output) at `at`,
