@@ -290,3 +290,48 @@ async fn a_batch_patches_a_stated_matrix() {
         );
     }
 }
+
+/// The text formats say what the JSON `outputs` says: a stated output's own unit and both of
+/// its limits, and which rows are 0 because their effector failed.
+#[tokio::test]
+async fn text_formats_give_units_limits_and_failed_rows() {
+    let server = Server::default().await;
+    let mut body = request(json!({
+        "failures": [{"effector": "M2", "mode": "stuck", "command": 4800.0}],
+    }));
+    body["dofs"] = json!(["roll", "pitch", "az"]);
+    body["effectiveness"]["matrix"] = json!([B[0], B[1], B[3]]);
+    let csv = server
+        .post_json("/v1/mixing?format=csv", body.to_string())
+        .await
+        .text()
+        .await
+        .expect("text");
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(
+        lines[0], "output,effector,kind,min,max,unit,status,roll,pitch,az",
+        "{csv}"
+    );
+    for (line, status) in lines[1..]
+        .iter()
+        .zip(["active", "failed", "active", "active"])
+    {
+        let cells: Vec<&str> = line.split(',').collect();
+        assert_eq!(cells[3..7], ["0.0", "9600.0", "pprz", status], "{line}");
+        if status == "failed" {
+            assert_eq!(cells[7..], ["0.0", "0.0", "0.0"], "{line}");
+        }
+    }
+    let matlab = server
+        .post_json("/v1/mixing?format=matlab", body.to_string())
+        .await
+        .text()
+        .await
+        .expect("text");
+    let marked: Vec<&str> = matlab
+        .lines()
+        .filter(|line| line.contains(", failed)"))
+        .collect();
+    assert_eq!(marked.len(), 1, "{matlab}");
+    assert!(marked[0].ends_with("% M2 (M2, failed)"), "{matlab}");
+}

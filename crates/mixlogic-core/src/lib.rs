@@ -27,5 +27,6 @@ pub mod trajectory;
 pub mod vehicle;
 
 pub use problem::{
-    Adjustments, MixingProblem, MixingReport, OptionsSpec, ProblemSpec, Reconfigured, compute,
+    Adjustments, MixingProblem, MixingReport, OptionsSpec, OutputStatus, ProblemSpec, Reconfigured,
+    compute,
 };

@@ -296,6 +296,50 @@ pub struct MixingReport {
     pub off: Vec<bool>,
 }
 
+/// What one output of a report is at its flight condition.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OutputStatus {
+    /// Allocated.
+    Active,
+    /// Out of the allocation by a stated failure (off or stuck): its rows are 0.
+    Failed,
+    /// Its engine is off (thrust 0): its rows are 0.
+    Off,
+}
+
+impl OutputStatus {
+    /// `active`, `failed` or `off`.
+    pub fn name(self) -> &'static str {
+        match self {
+            OutputStatus::Active => "active",
+            OutputStatus::Failed => "failed",
+            OutputStatus::Off => "off",
+        }
+    }
+}
+
+impl MixingReport {
+    /// What output `index` (a row of the matrices) is: off with its engine, failed, or
+    /// active.
+    pub fn output_status(&self, index: usize) -> OutputStatus {
+        if self.off.get(index).copied().unwrap_or(false) {
+            return OutputStatus::Off;
+        }
+        let failed = self.reconfiguration.as_ref().is_some_and(|reconfigured| {
+            crate::allocation::failures::failed_output(
+                reconfigured.reconfiguration.states[index],
+                &self.off,
+                index,
+            )
+        });
+        if failed {
+            OutputStatus::Failed
+        } else {
+            OutputStatus::Active
+        }
+    }
+}
+
 /// Computes the mixing logic of `problem`: A (eq. 6.3 in docs/method.md), Kmix (eq. 6.4 in
 /// docs/method.md) reconfigured for its failures and weights, diagnostics and the saturation checks
 /// of its demands.

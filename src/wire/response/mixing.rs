@@ -4,7 +4,7 @@
 use faer::Mat;
 use mixlogic_core::MixingReport;
 use mixlogic_core::allocation::Reconfiguration;
-use mixlogic_core::allocation::failures::OutputState;
+use mixlogic_core::allocation::failures::failed_output;
 use mixlogic_core::allocation::weights::Weights;
 use mixlogic_core::dof::{Dof, DofSet};
 use mixlogic_core::effectiveness::{Effectiveness, OutputLabel};
@@ -178,7 +178,7 @@ impl ReconfigurationDocument {
         let outputs = &mixing.effectiveness.outputs;
         let mut failed_effectors: Vec<String> = Vec::new();
         for (index, (output, state)) in outputs.iter().zip(&reconfiguration.states).enumerate() {
-            if failed(state, off, index)
+            if failed_output(*state, off, index)
                 && !failed_effectors
                     .iter()
                     .any(|name| **name == *output.effector_name)
@@ -204,12 +204,6 @@ impl ReconfigurationDocument {
             dof_weights: per_dof(mixing.dofs(), weights.dof_weights().iter().copied()),
         }
     }
-}
-
-/// Whether output `index` in `state` failed: held by a failure rather than off with its
-/// engine (marked in `off`).
-fn failed(state: &OutputState, off: &[bool], index: usize) -> bool {
-    state.is_failed() && !off.get(index).copied().unwrap_or(false)
 }
 
 /// Diagnostics of a mixing matrix.
@@ -415,7 +409,7 @@ impl OutputDocument {
                     Some(unit) => unit.to_string().into(),
                     None => output.kind.unit().into(),
                 },
-                failed: reconfiguration.is_some_and(|r| failed(&r.states[index], off, index)),
+                failed: reconfiguration.is_some_and(|r| failed_output(r.states[index], off, index)),
                 off: off.get(index).copied().unwrap_or(false),
             })
             .collect()
@@ -433,7 +427,7 @@ impl OutputDocument {
             let off = &report.off;
             (0..report.mixing.effectiveness.outputs.len()).map(move |index| {
                 (
-                    states.is_some_and(|states| failed(&states[index], off, index)),
+                    states.is_some_and(|states| failed_output(states[index], off, index)),
                     off.get(index).copied().unwrap_or(false),
                 )
             })
@@ -569,7 +563,7 @@ pub(crate) fn stated(
         .states
         .iter()
         .enumerate()
-        .any(|(index, state)| failed(state, off, index))
+        .any(|(index, state)| failed_output(*state, off, index))
         || *weights != Weights::uniform(effectiveness)
 }
 

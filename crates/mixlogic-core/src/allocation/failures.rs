@@ -84,6 +84,13 @@ impl OutputState {
     }
 }
 
+/// Whether output `index`, in `state`, failed: held by a stated failure rather than off with
+/// its engine, which `off` marks per output (empty when no engine is off). An engine that is
+/// off is held at 0 as a failed-off one is, but it is off, not failed.
+pub fn failed_output(state: OutputState, off: &[bool], index: usize) -> bool {
+    state.is_failed() && !off.get(index).copied().unwrap_or(false)
+}
+
 /// Checked failures, resolved to one state per output of an effectiveness matrix.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Failures {

@@ -12,11 +12,13 @@ fn field(text: &str) -> String {
     }
 }
 
-/// Header `output,effector,kind,max,unit,<dof>...`, then one line per row of Kmix. Numbers
-/// are written in Rust's shortest round-trip form, so they read back bit for bit.
+/// Header `output,effector,kind,min,max,unit,status,<dof>...`, then one line per row of
+/// Kmix: the output's label, effector, kind, limits δmin and δmax in its unit, and status
+/// (`active`, `failed` or `off`; the rows of the last two are 0). Numbers are written in
+/// Rust's shortest round-trip form, so they read back bit for bit.
 pub fn to_csv(report: &MixingReport) -> String {
     let mixing = &report.mixing;
-    let mut text = String::from("output,effector,kind,max,unit");
+    let mut text = String::from("output,effector,kind,min,max,unit,status");
     for dof in mixing.dofs().iter() {
         text.push(',');
         text.push_str(dof.name());
@@ -25,12 +27,14 @@ pub fn to_csv(report: &MixingReport) -> String {
     for (i, output) in mixing.effectiveness.outputs.iter().enumerate() {
         let _ = write!(
             text,
-            "{},{},{},{:?},{}",
+            "{},{},{},{:?},{:?},{},{}",
             field(&output.label().to_string()),
             field(&output.effector_name),
             output.kind.name(),
-            output.max,
-            output.kind.unit()
+            output.min_command(),
+            output.max_command(),
+            field(output.unit()),
+            report.output_status(i).name()
         );
         for j in 0..mixing.matrix.ncols() {
             let _ = write!(text, ",{:?}", mixing.matrix[(i, j)]);

@@ -2,6 +2,7 @@
 
 use super::Heading;
 use crate::MixingReport;
+use crate::OutputStatus;
 use std::fmt::Write;
 
 /// A valid MATLAB identifier made from `name` (letters, digits, underscores, starting with a
@@ -17,7 +18,8 @@ fn identifier(name: &str) -> String {
     text
 }
 
-/// `% title`, `% columns: ...`, then `Kmix = [ ... ];` with each row's label as a comment.
+/// `% title`, `% columns: ...`, then `Kmix = [ ... ];` with each row's label and effector as
+/// a comment, and `off` or `failed` after the effector where its row is 0 for that reason.
 pub fn to_matlab(report: &MixingReport, heading: &Heading) -> String {
     let mixing = &report.mixing;
     let matrix = &mixing.matrix;
@@ -37,9 +39,14 @@ pub fn to_matlab(report: &MixingReport, heading: &Heading) -> String {
         let row: Vec<String> = (0..matrix.ncols())
             .map(|j| format!("{:?}", matrix[(i, j)]))
             .collect();
+        let status = match report.output_status(i) {
+            OutputStatus::Active => "",
+            OutputStatus::Failed => ", failed",
+            OutputStatus::Off => ", off",
+        };
         let _ = writeln!(
             text,
-            "  {};  % {} ({})",
+            "  {};  % {} ({}{status})",
             row.join(" "),
             output.label(),
             output.effector_name
