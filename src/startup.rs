@@ -1,7 +1,7 @@
 //! Starting and stopping the service: bind, serve, and on SIGTERM or SIGINT stop accepting,
 //! finish the requests in flight and return.
 
-use crate::config::{Config, DEFAULT_REQUEST_TIMEOUT_MS, ServeArgs};
+use crate::config::{Config, DEFAULT_REQUEST_TIMEOUT_MS, MAX_REQUEST_HEAD_BYTES, ServeArgs};
 use crate::http::app;
 use crate::telemetry;
 use axum::Router;
@@ -25,7 +25,8 @@ pub async fn serve(
 }
 
 /// [`serve`], with the time a connection gets to send a whole request head (from its
-/// opening, or from the end of the previous response) before it is closed.
+/// opening, or from the end of the previous response) before it is closed. A head of twice
+/// [`MAX_REQUEST_HEAD_BYTES`] or more is answered 431.
 ///
 /// The request timeout only starts once the head has arrived, and `axum::serve` sets no
 /// timer for hyper's header read timeout, so without this a client dribbling its head a
@@ -39,7 +40,8 @@ pub async fn serve_with(
     let mut builder = hyper::server::conn::http1::Builder::new();
     builder
         .timer(TokioTimer::new())
-        .header_read_timeout(header_read_timeout);
+        .header_read_timeout(header_read_timeout)
+        .max_buf_size(MAX_REQUEST_HEAD_BYTES);
     let graceful = GracefulShutdown::new();
     let mut shutdown = std::pin::pin!(shutdown);
     loop {

@@ -1040,6 +1040,40 @@ async fn a_client_dribbling_its_head_is_cut_off_and_others_are_served() {
         .expect("the server ended cleanly");
 }
 
+/// A request head within the limit is served, one of twice the limit is refused with 431
+/// (hyper refuses a head once a partial one fills its buffer, and a read may add up to the
+/// limit again); a body many times the limit is served, read in pieces.
+#[tokio::test]
+async fn request_heads_are_bounded_and_bodies_are_not_held_to_it() {
+    use mixlogic::config::MAX_REQUEST_HEAD_BYTES;
+    let server = Server::default().await;
+    let header_of = |length: usize| "x".repeat(length);
+    let response = server
+        .client
+        .get(server.url("/healthz"))
+        .header("x-long", header_of(MAX_REQUEST_HEAD_BYTES - 1024))
+        .send()
+        .await
+        .expect("sent");
+    assert_eq!(response.status(), StatusCode::OK);
+    let response = server
+        .client
+        .get(server.url("/healthz"))
+        .header("x-long", header_of(2 * MAX_REQUEST_HEAD_BYTES))
+        .send()
+        .await
+        .expect("sent");
+    assert_eq!(
+        response.status(),
+        StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE
+    );
+    let mut request = multi_boost();
+    request["title"] = json!(header_of(4 * MAX_REQUEST_HEAD_BYTES));
+    let response = server.post_json("/v1/mixing", request.to_string()).await;
+    assert_eq!(response.status(), StatusCode::OK);
+    assert_eq!(json_of(response).await["title"], request["title"]);
+}
+
 fn gzip(bytes: &[u8]) -> Vec<u8> {
     use std::io::Write;
     let mut encoder = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
