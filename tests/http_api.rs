@@ -740,6 +740,139 @@ async fn faulty_requests_get_problem_documents() {
     problem(not_acceptable, StatusCode::NOT_ACCEPTABLE).await;
 }
 
+/// Each operation of one representation honours `Accept` as the operations of several do:
+/// a range that admits its media type (exactly, by wildcard, or among others) is answered,
+/// one that does not is a 406 naming the type it answers in, checked before the body is
+/// read (an empty body is then no 400).
+#[tokio::test]
+async fn operations_of_one_representation_refuse_an_accept_that_excludes_it() {
+    let server = Server::default().await;
+    let mixing = String::from_utf8(fixture("multi_boost_6dof")).expect("UTF-8");
+    let request = multi_boost();
+    let dofs = request["dofs"].clone();
+    let vehicle = request["vehicle"].clone();
+    let demand = vec![0.0; dofs.as_array().expect("dofs").len()];
+    let saturation = json!({"dofs": dofs, "vehicle": vehicle, "demands": [demand]}).to_string();
+    let allocate = saturation.clone();
+    let what_if = json!({"dofs": dofs, "vehicle": vehicle}).to_string();
+    let batch = json!({"dofs": dofs, "vehicle": vehicle, "points": [{"t": 0.0}]}).to_string();
+    let key = json_of(server.post_json("/v1/mixing", mixing.clone()).await).await["cache_key"]
+        .as_str()
+        .expect("key")
+        .to_string();
+    let cases = [
+        ("POST", "/v1/mixing/csv".to_string(), &mixing, "text/csv"),
+        (
+            "POST",
+            "/v1/mixing/matlab".to_string(),
+            &mixing,
+            "text/x-matlab",
+        ),
+        (
+            "POST",
+            "/v1/mixing/flixan".to_string(),
+            &mixing,
+            "text/plain",
+        ),
+        ("GET", format!("/v1/mixing/{key}/csv"), &mixing, "text/csv"),
+        (
+            "GET",
+            format!("/v1/mixing/{key}/matlab"),
+            &mixing,
+            "text/x-matlab",
+        ),
+        (
+            "GET",
+            format!("/v1/mixing/{key}/flixan"),
+            &mixing,
+            "text/plain",
+        ),
+        (
+            "POST",
+            "/v1/saturation".to_string(),
+            &saturation,
+            "application/json",
+        ),
+        (
+            "POST",
+            "/v1/allocate".to_string(),
+            &allocate,
+            "application/json",
+        ),
+        (
+            "POST",
+            "/v1/mixing/failures".to_string(),
+            &what_if,
+            "application/json",
+        ),
+        (
+            "POST",
+            "/v1/mixing/batch/ndjson".to_string(),
+            &batch,
+            "application/x-ndjson",
+        ),
+        (
+            "POST",
+            "/v1/mixing/batch/csv".to_string(),
+            &batch,
+            "text/csv",
+        ),
+    ];
+    let send = |method: &str, path: &str, body: &str, accept: Option<&str>| {
+        let mut request = match method {
+            "GET" => server.client.get(server.url(path)),
+            _ => server
+                .client
+                .post(server.url(path))
+                .header("content-type", "application/json")
+                .body(body.to_string()),
+        };
+        if let Some(accept) = accept {
+            request = request.header("accept", accept);
+        }
+        request.send()
+    };
+    for (method, path, body, media_type) in cases {
+        let (kind, _) = media_type.split_once('/').expect("type/subtype");
+        for accept in [
+            None,
+            Some("*/*".to_string()),
+            Some(media_type.to_string()),
+            Some(format!("{kind}/*")),
+            Some(format!("image/png, {media_type}; q=0.1")),
+        ] {
+            let response = send(method, &path, body, accept.as_deref())
+                .await
+                .expect("sent");
+            assert_eq!(
+                response.status(),
+                StatusCode::OK,
+                "{method} {path} {accept:?}"
+            );
+            let content_type = header(&response, "content-type");
+            assert!(
+                content_type.starts_with(media_type),
+                "{path}: {content_type}"
+            );
+        }
+        let excluded = if media_type == "application/json" {
+            "text/csv"
+        } else {
+            "application/json"
+        };
+        for accept in [excluded, "image/png", &format!("{media_type}; q=0")] {
+            let response = send(method, &path, "", Some(accept)).await.expect("sent");
+            let body = problem(response, StatusCode::NOT_ACCEPTABLE).await;
+            assert!(
+                body["detail"]
+                    .as_str()
+                    .is_some_and(|detail| detail.contains(media_type)),
+                "{method} {path} {accept}: {body}"
+            );
+        }
+    }
+}
+
 /// Sends a chunked `POST /v1/mixing` of `total` blank bytes without declaring its length,
 /// and returns the response.
 async fn chunked_post(addr: SocketAddr, total: usize) -> String {

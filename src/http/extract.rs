@@ -226,7 +226,7 @@ fn accept(headers: &HeaderMap) -> Option<&str> {
 /// header cannot be read.
 fn preferred(
     accept: Option<&str>,
-    available: &Available,
+    available: &[(MediaType<'static>, usize)],
     media_types: &'static str,
 ) -> Result<usize, AppError> {
     let Some(accept) = accept.filter(|accept| !accept.trim().is_empty()) else {
@@ -280,6 +280,62 @@ fn fields_without_members(format: &str) -> AppError {
     AppError::BadQuery(format!(
         "`fields` selects members of a JSON document; the {format} format has none"
     ))
+}
+
+/// The one media type an operation answers in (its errors aside, which are always
+/// `application/problem+json`).
+pub trait MediaTypeOf {
+    const MEDIA_TYPE: &'static str;
+}
+
+/// Declares marker types of [`MediaTypeOf`].
+macro_rules! media_types {
+    ($($(#[$doc:meta])* $name:ident = $media_type:literal;)*) => {$(
+        $(#[$doc])*
+        #[derive(Debug, Clone, Copy)]
+        pub enum $name {}
+
+        impl MediaTypeOf for $name {
+            const MEDIA_TYPE: &'static str = $media_type;
+        }
+    )*};
+}
+
+media_types! {
+    /// A JSON document.
+    JsonMedia = "application/json";
+    /// Lines of JSON.
+    NdJsonMedia = "application/x-ndjson";
+    /// A CSV table.
+    CsvMedia = "text/csv";
+    /// A MATLAB script.
+    MatlabMedia = "text/x-matlab";
+    /// Flixan's listing.
+    FlixanMedia = "text/plain";
+}
+
+/// A request to an operation of one representation, `M`, whose `Accept` admits it: 406
+/// naming `M`'s media type otherwise (or when `Accept` cannot be read), as an operation of
+/// several representations answers when it admits none of them. No `Accept` admits
+/// everything. Checked before the body is read.
+#[derive(Debug, Clone, Copy)]
+pub struct Answers<M>(std::marker::PhantomData<M>);
+
+impl<S: Send + Sync, M: MediaTypeOf> FromRequestParts<S> for Answers<M> {
+    type Rejection = AppError;
+
+    async fn from_request_parts(parts: &mut Parts, _state: &S) -> Result<Self, AppError> {
+        let Some(value) = parts.headers.get(header::ACCEPT) else {
+            return Ok(Self(std::marker::PhantomData));
+        };
+        let not_acceptable = || AppError::NotAcceptable {
+            media_types: M::MEDIA_TYPE,
+        };
+        let accept = value.to_str().map_err(|_| not_acceptable())?;
+        let offered = MediaType::parse(M::MEDIA_TYPE).map_err(|_| not_acceptable())?;
+        preferred(Some(accept), &[(offered, 0)], M::MEDIA_TYPE)?;
+        Ok(Self(std::marker::PhantomData))
+    }
 }
 
 /// A request that takes no query parameter, as the operations of one representation: any

@@ -6,8 +6,8 @@ use super::batch;
 use super::coding::Coding;
 use super::error::AppError;
 use super::extract::{
-    Checked, CheckedBatch, Framing, IfNoneMatch, JsonBody, KeyPath, NoQuery, PointFields,
-    Representation,
+    Answers, Checked, CheckedBatch, CsvMedia, FlixanMedia, Framing, IfNoneMatch, JsonBody,
+    JsonMedia, KeyPath, MatlabMedia, NdJsonMedia, NoQuery, PointFields, Representation,
 };
 use crate::wire::batch::BatchRequest;
 use crate::wire::request::{
@@ -71,7 +71,7 @@ pub async fn post_mixing(
 
 /// The POST operation of one text rendering of the mixing logic, and its GET by key.
 macro_rules! text_operations {
-    ($post:ident, $get:ident, $format:expr, $name:literal, $media:literal, $what:literal, $etag:literal) => {
+    ($post:ident, $get:ident, $format:expr, $name:literal, $media:literal, $marker:ty, $what:literal, $etag:literal) => {
         #[doc = concat!("Computes the mixing logic as ", $what, " (`", $media, "`).")]
         ///
         /// The same computation and cache as `POST /v1/mixing`, answered in this one
@@ -92,6 +92,7 @@ macro_rules! text_operations {
                      ("X-Cache" = String, description = "`hit` or `miss`."),
                  )),
                 (status = 400, description = "The body is not JSON, or the request has a query string.", body = ProblemDocument, content_type = "application/problem+json"),
+                (status = 406, description = concat!("`Accept` admits no `", $media, "`."), body = ProblemDocument, content_type = "application/problem+json"),
                 (status = 412, description = "`If-None-Match` names this result (RFC 9110 section 13.1.2).", body = ProblemDocument, content_type = "application/problem+json"),
                 (status = 422, description = "The request breaks the schema or the rules, or is rank deficient.", body = ProblemDocument, content_type = "application/problem+json"),
             ),
@@ -99,6 +100,7 @@ macro_rules! text_operations {
         pub async fn $post(
             State(state): State<AppState>,
             _: NoQuery,
+            _: Answers<$marker>,
             coding: Coding,
             if_none_match: IfNoneMatch,
             JsonBody(body): JsonBody,
@@ -126,12 +128,14 @@ macro_rules! text_operations {
                  headers(("ETag" = String, description = "The result's entity tag."))),
                 (status = 400, description = "The request has a query string.", body = ProblemDocument, content_type = "application/problem+json"),
                 (status = 404, description = "No result is cached under this key (or no longer).", body = ProblemDocument, content_type = "application/problem+json"),
+                (status = 406, description = concat!("`Accept` admits no `", $media, "`."), body = ProblemDocument, content_type = "application/problem+json"),
             ),
         )]
         pub async fn $get(
             State(state): State<AppState>,
             KeyPath(key): KeyPath,
             _: NoQuery,
+            _: Answers<$marker>,
             coding: Coding,
             if_none_match: IfNoneMatch,
         ) -> Result<Response, AppError> {
@@ -149,6 +153,7 @@ text_operations!(
     TextFormat::Csv,
     "csv",
     "text/csv",
+    CsvMedia,
     "a labelled CSV table of Kmix",
     "The JSON answer's tag (the `cache_key` and its heading's hash) with `-csv`, quoted (and `-gzip` for a gzip body)."
 );
@@ -158,6 +163,7 @@ text_operations!(
     TextFormat::Matlab,
     "matlab",
     "text/x-matlab",
+    MatlabMedia,
     "a MATLAB assignment",
     "The JSON answer's tag (the `cache_key` and its heading's hash) with `-matlab`, quoted (and `-gzip` for a gzip body)."
 );
@@ -167,6 +173,7 @@ text_operations!(
     TextFormat::Flixan,
     "flixan",
     "text/plain",
+    FlixanMedia,
     "the Flixan gain-matrix listing",
     "The JSON answer's tag (the `cache_key` and its heading's hash) with `-flixan`, quoted (and `-gzip` for a gzip body)."
 );
@@ -258,12 +265,14 @@ pub struct IfNoneMatchParam {
     responses(
         (status = 200, description = "One check per demand.", body = SaturationResponse),
         (status = 400, description = "The body is not JSON, or the request has a query string.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 406, description = "`Accept` admits no JSON.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 422, description = "The request breaks the schema or the rules, or is rank deficient.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]
 pub async fn post_saturation(
     State(state): State<AppState>,
     _: NoQuery,
+    _: Answers<JsonMedia>,
     Checked(problem): Checked<SaturationRequest>,
 ) -> Result<Json<SaturationResponse>, AppError> {
     state.service.saturation(&problem)
@@ -286,12 +295,14 @@ pub async fn post_saturation(
     responses(
         (status = 200, description = "One allocation per demand and the attainable accelerations.", body = AllocateResponse),
         (status = 400, description = "The body is not JSON, or the request has a query string.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 406, description = "`Accept` admits no JSON.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 422, description = "The request breaks the schema or the rules (failures at `/failures/INDEX/FIELD`, weights at `/options/effector_weights/NAME`), or the effectors left are rank deficient.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]
 pub async fn post_allocate(
     State(state): State<AppState>,
     _: NoQuery,
+    _: Answers<JsonMedia>,
     Checked(problem): Checked<AllocateRequest>,
 ) -> Result<Json<AllocateResponse>, AppError> {
     state.service.allocate(&problem)
@@ -312,12 +323,14 @@ pub async fn post_allocate(
     responses(
         (status = 200, description = "Every failure case, worst first.", body = FailureWhatIfResponse),
         (status = 400, description = "The body is not JSON, or the request has a query string.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 406, description = "`Accept` admits no JSON.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 422, description = "The request breaks the schema or the rules, or the intact vehicle is rank deficient.", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]
 pub async fn post_failures(
     State(state): State<AppState>,
     _: NoQuery,
+    _: Answers<JsonMedia>,
     Checked(problem): Checked<FailureWhatIfRequest>,
 ) -> Result<Json<FailureWhatIfResponse>, AppError> {
     state.service.failures(&problem)
@@ -381,12 +394,14 @@ pub async fn post_batch(
         (status = 200, description = "One `PointDocument` per line, in order, then a `BatchSummaryLine`.",
          body = String, content_type = "application/x-ndjson"),
         (status = 400, description = "The body is not JSON, or the query string is faulty (an unknown parameter or member of `fields`).", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 406, description = "`Accept` admits no `application/x-ndjson`.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 422, description = "The batch breaks the schema or its own rules: more than 100,000 points, times not strictly increasing (a single faulty point does not: it is answered in place).", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]
 pub async fn post_batch_ndjson(
     State(state): State<AppState>,
     PointFields(fields): PointFields,
+    _: Answers<NdJsonMedia>,
     CheckedBatch(batch): CheckedBatch,
 ) -> Response {
     batch::respond(state.service.clone(), batch, Framing::NdJson(fields))
@@ -409,12 +424,14 @@ pub async fn post_batch_ndjson(
         (status = 200, description = "One row per point and output, in order.",
          body = String, content_type = "text/csv"),
         (status = 400, description = "The body is not JSON, or the request has a query string.", body = ProblemDocument, content_type = "application/problem+json"),
+        (status = 406, description = "`Accept` admits no `text/csv`.", body = ProblemDocument, content_type = "application/problem+json"),
         (status = 422, description = "The batch breaks the schema or its own rules (a single faulty point does not: it is answered in place).", body = ProblemDocument, content_type = "application/problem+json"),
     ),
 )]
 pub async fn post_batch_csv(
     State(state): State<AppState>,
     _: NoQuery,
+    _: Answers<CsvMedia>,
     CheckedBatch(batch): CheckedBatch,
 ) -> Response {
     batch::respond(state.service.clone(), batch, Framing::Csv)
