@@ -157,6 +157,35 @@ async fn a_faulty_batch_is_refused_whole() {
     assert!(!detail.contains("matlab"), "{detail}");
 }
 
+/// The heading a batch states once for every point is checked once: a control character in
+/// its `name` or `title` refuses the batch (422 at `/name`, `/title`), not each point.
+#[tokio::test]
+async fn a_faulty_batch_heading_is_refused_once() {
+    let server = Server::default().await;
+    let mut batch = batch_of("multi_boost_6dof", mass_points(3));
+    batch["name"] = json!("K\u{1}mix");
+    batch["title"] = json!("line\nbreak");
+    let response = post(&server, &batch, "application/json").await;
+    assert_eq!(response.status(), StatusCode::UNPROCESSABLE_ENTITY);
+    let body = json_of(response).await;
+    let pointers: Vec<&str> = body["errors"]
+        .as_array()
+        .expect("errors")
+        .iter()
+        .map(|fault| fault["pointer"].as_str().expect("pointer"))
+        .collect();
+    assert_eq!(pointers, ["/name", "/title"], "{body}");
+    batch["name"] = json!("Kmix_ascent");
+    batch["title"] = json!("Ascent, tab\u{9}free no more");
+    let response = post(&server, &batch, "application/json").await;
+    assert_eq!(response.status(), StatusCode::UNPROCESSABLE_ENTITY);
+    batch["title"] = json!("Ascent");
+    let response = post(&server, &batch, "application/json").await;
+    assert_eq!(response.status(), StatusCode::OK);
+    let body = json_of(response).await;
+    assert_eq!(body["summary"]["refused"], 0, "{body}");
+}
+
 #[tokio::test]
 async fn a_repeated_batch_is_served_from_the_cache() {
     let server = Server::default().await;

@@ -374,6 +374,11 @@ impl Batch {
                 0
             }
         };
+        // The heading every point shares is refused once, here, not at every point.
+        faults.extend(mixlogic_core::heading_faults(
+            request.name.as_deref(),
+            request.title.as_deref(),
+        ));
         if count > MAX_BATCH_POINTS {
             faults.push(InputError::new(
                 root.clone(),

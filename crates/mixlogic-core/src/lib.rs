@@ -28,5 +28,5 @@ pub mod vehicle;
 
 pub use problem::{
     Adjustments, MixingProblem, MixingReport, OptionsSpec, OutputStatus, ProblemSpec, Reconfigured,
-    compute,
+    compute, heading_faults,
 };

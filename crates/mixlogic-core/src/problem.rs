@@ -155,11 +155,7 @@ impl MixingProblem {
                 }
             }
         }
-        for (member, text) in [("name", &spec.name), ("title", &spec.title)] {
-            if let Some(text) = text {
-                faults.plain_text(|| root.clone().key(member), text);
-            }
-        }
+        check_heading(&mut faults, spec.name.as_deref(), spec.title.as_deref());
         let name = spec.name.unwrap_or_else(|| "Kmix".to_string());
         let title = spec.title.unwrap_or_else(|| {
             if vehicle_title.trim().is_empty() {
@@ -294,6 +290,24 @@ pub struct MixingReport {
     /// Per output, whether its engine is off at this flight condition (zero thrust): its
     /// rows are exact zeros. Empty when no engine is off.
     pub off: Vec<bool>,
+}
+
+/// Checks a request's own `name` and `title`, faults at `/name` and `/title`: no control
+/// character, since both head the text formats.
+fn check_heading(faults: &mut Faults, name: Option<&str>, title: Option<&str>) {
+    for (member, text) in [("name", name), ("title", title)] {
+        if let Some(text) = text {
+            faults.plain_text(|| FieldPath::root().key(member), text);
+        }
+    }
+}
+
+/// The faults of a `name` and `title` stated once for many problems (a batch's), as
+/// [`MixingProblem::new`] finds them in a request of its own: at `/name` and `/title`.
+pub fn heading_faults(name: Option<&str>, title: Option<&str>) -> InputErrors {
+    let mut faults = Faults::default();
+    check_heading(&mut faults, name, title);
+    faults.finish(|| ()).err().unwrap_or_default()
 }
 
 /// What one output of a report is at its flight condition.
