@@ -15,13 +15,10 @@ pub const DEFAULT_CACHE_MAX_BYTES: u64 = 256 * 1024 * 1024;
 pub const DEFAULT_BODY_LIMIT_BYTES: usize = 1024 * 1024;
 /// Default largest batch request body (`POST /v1/mixing/batch`): 64 MiB.
 pub const DEFAULT_BATCH_BODY_LIMIT_BYTES: usize = 64 * 1024 * 1024;
-/// The request head (request line and headers) that is always read, bytes: 64 KiB, eight
-/// times the 8 KiB most servers allow. It is hyper's bound on a connection's input buffer
-/// (hyper's own default is about 400 kB): hyper refuses a head only once a partial one fills
-/// the buffer, and a read may add up to the bound again, so a head of twice this or more is
-/// always answered 431 Request Header Fields Too Large (the connection then closed), and one
-/// in between may be read. A body is read in pieces of at most this size, whatever its
-/// length.
+/// Largest request head (request line and headers, and the trailers of a chunked body),
+/// bytes: 64 KiB, eight times the 8 KiB most servers allow (hyper's own bound is its input
+/// buffer, about 400 kB). A longer head is answered 431 Request Header Fields Too Large by
+/// the HTTP layer, and the connection closed.
 pub const MAX_REQUEST_HEAD_BYTES: usize = 64 * 1024;
 /// Default time a request may take, body upload included: 10 s.
 pub const DEFAULT_REQUEST_TIMEOUT_MS: u64 = 10_000;

@@ -25,8 +25,8 @@ pub async fn serve(
 }
 
 /// [`serve`], with the time a connection gets to send a whole request head (from its
-/// opening, or from the end of the previous response) before it is closed. A head of twice
-/// [`MAX_REQUEST_HEAD_BYTES`] or more is answered 431.
+/// opening, or from the end of the previous response) before it is closed. A head longer
+/// than [`MAX_REQUEST_HEAD_BYTES`] is answered 431.
 ///
 /// The request timeout only starts once the head has arrived, and `axum::serve` sets no
 /// timer for hyper's header read timeout, so without this a client dribbling its head a
@@ -41,7 +41,7 @@ pub async fn serve_with(
     builder
         .timer(TokioTimer::new())
         .header_read_timeout(header_read_timeout)
-        .max_buf_size(MAX_REQUEST_HEAD_BYTES);
+        .max_header_size(MAX_REQUEST_HEAD_BYTES);
     let graceful = GracefulShutdown::new();
     let mut shutdown = std::pin::pin!(shutdown);
     loop {

@@ -659,6 +659,28 @@ async fn settings_the_method_does_not_read_are_refused() {
     request["method"] = json!("wls");
     request["options"] = wls_options;
     ok(&server, "/v1/allocate", &request).await;
+    // Without `method` (`pseudo_inverse`), and with values that would be faults of their
+    // own: one fault each, that the method does not read them.
+    let mut request = allocate_request("shuttle_ascent_3rot", "wls", json!([[0.1, 0.0, 0.0]]));
+    request.as_object_mut().expect("object").remove("method");
+    request["options"] = json!({"wls_gamma": 0.5});
+    request["u_preferred"] = json!([0.0]);
+    let (status, body) = post(&server, "/v1/allocate", &request).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
+    let errors = body["errors"].as_array().expect("errors");
+    let pointers: Vec<&str> = errors
+        .iter()
+        .map(|fault| fault["pointer"].as_str().expect("pointer"))
+        .collect();
+    assert_eq!(pointers, ["/options/wls_gamma", "/u_preferred"], "{body}");
+    for fault in errors {
+        assert!(
+            fault["message"]
+                .as_str()
+                .is_some_and(|message| message.contains("pseudo_inverse")),
+            "{body}"
+        );
+    }
 }
 
 #[tokio::test]

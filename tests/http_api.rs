@@ -742,8 +742,10 @@ async fn faulty_requests_get_problem_documents() {
 
 /// Each operation of one representation honours `Accept` as the operations of several do:
 /// a range that admits its media type (exactly, by wildcard, or among others) is answered,
-/// one that does not is a 406 naming the type it answers in, checked before the body is
-/// read (an empty body is then no 400).
+/// and so is one that admits only the errors' `application/problem+json` (what generated
+/// clients send) or none of whose ranges can be read; one that admits neither is a 406
+/// naming the type it answers in, checked before the body is read (an empty body is then
+/// no 400).
 #[tokio::test]
 async fn operations_of_one_representation_refuse_an_accept_that_excludes_it() {
     let server = Server::default().await;
@@ -840,6 +842,10 @@ async fn operations_of_one_representation_refuse_an_accept_that_excludes_it() {
             Some(media_type.to_string()),
             Some(format!("{kind}/*")),
             Some(format!("image/png, {media_type}; q=0.1")),
+            Some("application/problem+json".to_string()),
+            // Java's default: its bare `*` cannot be read, the other ranges can.
+            Some("text/html, image/gif, image/jpeg, *; q=.2, */*; q=.2".to_string()),
+            Some("not a media range".to_string()),
         ] {
             let response = send(method, &path, body, accept.as_deref())
                 .await
@@ -1173,9 +1179,8 @@ async fn a_client_dribbling_its_head_is_cut_off_and_others_are_served() {
         .expect("the server ended cleanly");
 }
 
-/// A request head within the limit is served, one of twice the limit is refused with 431
-/// (hyper refuses a head once a partial one fills its buffer, and a read may add up to the
-/// limit again); a body many times the limit is served, read in pieces.
+/// A request head within the limit is served, one byte over it is refused with 431; a body
+/// many times the limit is served.
 #[tokio::test]
 async fn request_heads_are_bounded_and_bodies_are_not_held_to_it() {
     use mixlogic::config::MAX_REQUEST_HEAD_BYTES;
@@ -1192,7 +1197,7 @@ async fn request_heads_are_bounded_and_bodies_are_not_held_to_it() {
     let response = server
         .client
         .get(server.url("/healthz"))
-        .header("x-long", header_of(2 * MAX_REQUEST_HEAD_BYTES))
+        .header("x-long", header_of(MAX_REQUEST_HEAD_BYTES + 1))
         .send()
         .await
         .expect("sent");

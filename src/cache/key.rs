@@ -12,10 +12,11 @@ use std::fmt;
 use std::hash::{Hash, Hasher};
 use std::str::FromStr;
 
-/// The version of the method and of the result document. Bump it whenever the maths or the
-/// document changes for the same problem, so that no replica serves a result computed the
-/// old way under a new key's name.
-pub const METHOD_VERSION: &str = "mixlogic effector-combination-logic v2";
+/// The version of the method, of the result document and of its text renderings. Bump it
+/// whenever the maths, the document or a rendering changes for the same problem, so that no
+/// replica serves a result computed the old way under a new key's name, and no client's
+/// `If-None-Match` keeps an old rendering (entity tags are made from the key).
+pub const METHOD_VERSION: &str = "mixlogic effector-combination-logic v3";
 
 /// Bytes the canonical encoding of a typical problem takes (a few engines and surfaces), so
 /// that it is written into one allocation.
@@ -233,7 +234,7 @@ mod tests {
         // encoding or METHOD_VERSION, and then on purpose.
         assert_eq!(
             key(BASE).to_string(),
-            "c7cb18a24452a917e9e6fae4b54d4f2d5532cd2d60a6c0a7c2ad18bf590461ca"
+            "96d9e44003b6d9053307da03a1e8bca4c3ec861c731f540fb27c3bdbb554a9cd"
         );
     }
 

@@ -216,25 +216,27 @@ struct RememberedBodies<R> {
 impl<R> RememberedBodies<R> {
     /// Remembers `body` as naming `named` under `fingerprint` (in place of any body there),
     /// then forgets the least recently used bodies until both limits hold. A body larger than
-    /// the byte limit on its own is not remembered.
-    fn put(&mut self, fingerprint: u64, body: &[u8], named: R) {
+    /// the byte limit on its own is not remembered. Returns what it replaced and forgot, to
+    /// be dropped once the lock is released.
+    fn put(&mut self, fingerprint: u64, body: Arc<[u8]>, named: R) -> Vec<(Arc<[u8]>, R)> {
         let length = body.len() as u64;
         if length > self.max_bytes {
-            return;
+            return vec![(body, named)];
         }
-        if let Some((replaced, _)) = self
-            .by_fingerprint
-            .put(fingerprint, (Arc::from(body), named))
-        {
-            self.bytes -= replaced.len() as u64;
+        let mut forgotten = Vec::new();
+        if let Some(replaced) = self.by_fingerprint.put(fingerprint, (body, named)) {
+            self.bytes -= replaced.0.len() as u64;
+            forgotten.push(replaced);
         }
         self.bytes += length;
         while self.by_fingerprint.len() as u64 > self.max_entries || self.bytes > self.max_bytes {
-            let Some((_, (oldest, _))) = self.by_fingerprint.pop_lru() else {
+            let Some((_, oldest)) = self.by_fingerprint.pop_lru() else {
                 break;
             };
-            self.bytes -= oldest.len() as u64;
+            self.bytes -= oldest.0.len() as u64;
+            forgotten.push(oldest);
         }
+        forgotten
     }
 }
 
@@ -294,10 +296,12 @@ impl<V: Weigh, R: Clone, S: BuildHasher + Default> ResultCache<V, R, S> {
     }
 
     /// Remembers that `body` names `named` (in place of a body that shares its fingerprint),
-    /// keeping a copy of it.
+    /// keeping a copy of it, made before the lock is taken.
     pub fn remember_body(&self, body: &[u8], named: R) {
         let fingerprint = self.fingerprints.hash_one(body);
-        lock(&self.bodies).put(fingerprint, body, named);
+        let body = Arc::from(body);
+        let forgotten = lock(&self.bodies).put(fingerprint, body, named);
+        drop(forgotten);
     }
 
     /// Whether a value is cached under `key` (not counted, its recency unchanged).
@@ -584,13 +588,15 @@ mod tests {
     /// for the other, and the one remembered last holds the fingerprint.
     #[test]
     fn a_body_sharing_a_fingerprint_is_not_taken_for_the_remembered_one() {
+        // Of one length: only their bytes tell them apart.
+        let (first, second) = (b"first!", b"second");
         let cache = bodies::<std::hash::BuildHasherDefault<Colliding>>(10);
-        cache.remember_body(b"first", 1);
-        assert_eq!(cache.remembered_body(b"second"), None);
-        assert_eq!(cache.remembered_body(b"first"), Some(1));
-        cache.remember_body(b"second", 2);
-        assert_eq!(cache.remembered_body(b"second"), Some(2));
-        assert_eq!(cache.remembered_body(b"first"), None);
+        cache.remember_body(first, 1);
+        assert_eq!(cache.remembered_body(second), None);
+        assert_eq!(cache.remembered_body(first), Some(1));
+        cache.remember_body(second, 2);
+        assert_eq!(cache.remembered_body(second), Some(2));
+        assert_eq!(cache.remembered_body(first), None);
     }
 
     #[test]
@@ -630,7 +636,14 @@ mod tests {
         assert_eq!(lock(&cache.bodies).bytes, 90);
         cache.remember_body(&body(1, 30), 10);
         assert_eq!(lock(&cache.bodies).bytes, 90, "replaced, not added");
+        assert_eq!(lock(&cache.bodies).by_fingerprint.len(), 3);
         assert_eq!(cache.remembered_body(&body(1, 30)), Some(10));
+        for index in 2..4 {
+            assert_eq!(
+                cache.remembered_body(&body(index, 30)),
+                Some(u32::from(index))
+            );
+        }
         cache.remember_body(&body(9, 101), 9);
         assert_eq!(
             cache.remembered_body(&body(9, 101)),

@@ -12,6 +12,9 @@ use axum::response::{IntoResponse, Response};
 use mixlogic_core::input_error::InputErrors;
 use mixlogic_core::mixing::{Direction, MixingError, RankReport, describe_rank_deficiency};
 
+/// The media type of every error answer (RFC 9457).
+pub const PROBLEM_MEDIA_TYPE: &str = "application/problem+json";
+
 /// Seconds a client is asked to wait after a 503 before it tries again.
 pub const RETRY_AFTER_SECONDS: u32 = 1;
 
@@ -197,7 +200,7 @@ impl IntoResponse for AppError {
         let headers = response.headers_mut();
         headers.insert(
             header::CONTENT_TYPE,
-            HeaderValue::from_static("application/problem+json"),
+            HeaderValue::from_static(PROBLEM_MEDIA_TYPE),
         );
         if let AppError::Overloaded = self {
             headers.insert(header::RETRY_AFTER, HeaderValue::from(RETRY_AFTER_SECONDS));

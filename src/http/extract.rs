@@ -8,7 +8,7 @@
 //! `Accept` is read with its quality values by `headers-accept`; `?format=` wins over it.
 
 use super::AppState;
-use super::error::AppError;
+use super::error::{AppError, PROBLEM_MEDIA_TYPE};
 use crate::cache::CacheKey;
 use crate::wire::batch::{Batch, parse_batch};
 use crate::wire::parse::{Checkable, parse_checked};
@@ -222,21 +222,18 @@ fn accept(headers: &HeaderMap) -> Option<&str> {
 
 /// The position of the representation whose media type `accept` prefers among
 /// `available` (quality first, then the more specific range, then the order of
-/// `available`); 0 without `Accept`. 406 naming `media_types` when none is acceptable or the
-/// header cannot be read.
+/// `available`); 0 without `Accept`, or with one none of whose ranges can be read (RFC 9110
+/// section 12.5.1 lets a server disregard it). 406 naming `media_types` when none is
+/// acceptable.
 fn preferred(
     accept: Option<&str>,
     available: &[(MediaType<'static>, usize)],
     media_types: &'static str,
 ) -> Result<usize, AppError> {
-    let Some(accept) = accept.filter(|accept| !accept.trim().is_empty()) else {
+    let Some(accept) = accept.and_then(readable_ranges) else {
         return Ok(0);
     };
     let not_acceptable = || AppError::NotAcceptable { media_types };
-    let accept = Accept::from_str(accept)
-        .ok()
-        .and_then(|accept| only_quality(&accept))
-        .ok_or_else(not_acceptable)?;
     let chosen = accept
         .negotiate(available.iter().map(|(media_type, _)| media_type))
         .ok_or_else(not_acceptable)?;
@@ -247,17 +244,29 @@ fn preferred(
         .ok_or_else(not_acceptable)
 }
 
-/// `accept` with every parameter of its ranges but the quality left out. Every answer is
-/// UTF-8 whatever `charset` a range names, and a range with parameters matches only a media
-/// type with the same ones, so `text/plain; charset=utf-8` would match nothing.
-fn only_quality(accept: &Accept) -> Option<Accept> {
+/// The ranges of `accept` that can be read, each with every parameter but the quality left
+/// out; `None` when there is none. A range that cannot be read (the bare `*` of Java's
+/// default `text/html, image/gif, image/jpeg, *; q=.2, */*; q=.2`) is skipped rather than
+/// failing the header. Parameters go because every answer is UTF-8 whatever `charset` a
+/// range names, and a range with parameters matches only a media type with the same ones,
+/// so `text/plain; charset=utf-8` would match nothing.
+fn readable_ranges(accept: &str) -> Option<Accept> {
     let ranges: Vec<String> = accept
-        .media_types()
-        .map(|range| match range.get_param(names::Q) {
-            Some(quality) => format!("{}; q={}", range.essence(), quality.as_str()),
-            None => range.essence().to_string(),
+        .split(',')
+        .filter_map(|range| Accept::from_str(range.trim()).ok())
+        .flat_map(|range| {
+            range
+                .media_types()
+                .map(|range| match range.get_param(names::Q) {
+                    Some(quality) => format!("{}; q={}", range.essence(), quality.as_str()),
+                    None => range.essence().to_string(),
+                })
+                .collect::<Vec<_>>()
         })
         .collect();
+    if ranges.is_empty() {
+        return None;
+    }
     Accept::from_str(&ranges.join(", ")).ok()
 }
 
@@ -314,10 +323,11 @@ media_types! {
     FlixanMedia = "text/plain";
 }
 
-/// A request to an operation of one representation, `M`, whose `Accept` admits it: 406
-/// naming `M`'s media type otherwise (or when `Accept` cannot be read), as an operation of
-/// several representations answers when it admits none of them. No `Accept` admits
-/// everything. Checked before the body is read.
+/// A request to an operation of one representation, `M`, whose `Accept` admits it, or admits
+/// `application/problem+json` (what a generated client that decodes the errors' JSON asks
+/// for, the answer's type aside): 406 naming `M`'s media type otherwise, as an operation of
+/// several representations answers when it admits none of them. No `Accept` (or none that
+/// can be read) admits everything. Checked before the body is read.
 #[derive(Debug, Clone, Copy)]
 pub struct Answers<M>(std::marker::PhantomData<M>);
 
@@ -325,15 +335,12 @@ impl<S: Send + Sync, M: MediaTypeOf> FromRequestParts<S> for Answers<M> {
     type Rejection = AppError;
 
     async fn from_request_parts(parts: &mut Parts, _state: &S) -> Result<Self, AppError> {
-        let Some(value) = parts.headers.get(header::ACCEPT) else {
-            return Ok(Self(std::marker::PhantomData));
-        };
-        let not_acceptable = || AppError::NotAcceptable {
-            media_types: M::MEDIA_TYPE,
-        };
-        let accept = value.to_str().map_err(|_| not_acceptable())?;
-        let offered = MediaType::parse(M::MEDIA_TYPE).map_err(|_| not_acceptable())?;
-        preferred(Some(accept), &[(offered, 0)], M::MEDIA_TYPE)?;
+        let offered: Vec<(MediaType<'static>, usize)> = [M::MEDIA_TYPE, PROBLEM_MEDIA_TYPE]
+            .iter()
+            .filter_map(|media_type| MediaType::parse(media_type).ok())
+            .map(|media_type| (media_type, 0))
+            .collect();
+        preferred(accept(&parts.headers), &offered, M::MEDIA_TYPE)?;
         Ok(Self(std::marker::PhantomData))
     }
 }

@@ -295,7 +295,9 @@ fn rules() -> Vec<(&'static str, String, Value)> {
             json!({"maxItems": MAX_EFFECTORS, "items": positive()}),
         ),
         ("AllocateRequest", "/properties/dt".to_string(), positive()),
-        // `previous`, `rate_limits` and `dt` come together.
+        // `previous`, `rate_limits` and `dt` come together; a setting the method does not
+        // read is not given: the `wls_*` options beside any method but `wls`, `u_preferred`
+        // with `pseudo_inverse` (the default).
         (
             "AllocateRequest",
             "".to_string(),
@@ -306,6 +308,20 @@ fn rules() -> Vec<(&'static str, String, Value)> {
                  "then": {"allOf": [present("previous", "array"), present("dt", "number")]}},
                 {"if": present("dt", "number"),
                  "then": {"allOf": [present("previous", "array"), present("rate_limits", "array")]}},
+                {"if": {"not": {"required": ["method"], "properties": {"method": {"const": "wls"}}}},
+                 "then": {"properties": {"options": {"anyOf": [
+                     {"type": "null"},
+                     {"not": {"anyOf": [
+                         present("wls_gamma", "number"),
+                         present("wls_gamma_scaling", "string"),
+                         present("wls_max_iterations", "number"),
+                     ]}},
+                 ]}}}},
+                {"if": {"anyOf": [
+                     {"not": {"required": ["method"]}},
+                     {"properties": {"method": {"const": "pseudo_inverse"}}},
+                 ]},
+                 "then": {"not": present("u_preferred", "array")}},
             ]}),
         ),
         (

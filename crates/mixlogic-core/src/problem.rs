@@ -339,12 +339,9 @@ impl MixingReport {
         if self.off.get(index).copied().unwrap_or(false) {
             return OutputStatus::Off;
         }
+        // Not off: held by a stated failure, if held at all.
         let failed = self.reconfiguration.as_ref().is_some_and(|reconfigured| {
-            crate::allocation::failures::failed_output(
-                reconfigured.reconfiguration.states[index],
-                &self.off,
-                index,
-            )
+            reconfigured.reconfiguration.states[index].is_failed()
         });
         if failed {
             OutputStatus::Failed

@@ -8,7 +8,7 @@ use super::weights::Weights;
 use super::what_if::{FailureWhatIf, failure_what_if};
 use super::{Allocation, AllocationError, AllocationOptions, Allocator, GammaScaling, Method};
 use crate::effectiveness::Effectiveness;
-use crate::input_error::{Faults, FieldPath, InputErrors};
+use crate::input_error::{Faults, FieldPath, InputError, InputErrors};
 use crate::mixing::MixingError;
 use crate::tolerances::SATURATION_SLACK;
 use crate::{Adjustments, MixingProblem, ProblemSpec};
@@ -99,16 +99,24 @@ impl AllocationProblem {
                 preferred,
                 rate_limits,
             }),
-            (problem, options, commands, unread) => Err([
-                problem.err(),
-                options.err(),
-                commands.and_then(Result::err),
-                unread.err(),
-            ]
-            .into_iter()
-            .flatten()
-            .flatten()
-            .collect()),
+            (problem, options, commands, unread) => {
+                let unread = unread.err().unwrap_or_default();
+                // A setting refused as unread is not also checked for its value.
+                let read = |fault: &InputError| {
+                    !unread
+                        .iter()
+                        .any(|refused| fault.path.segments().starts_with(refused.path.segments()))
+                };
+                let others = [problem.err(), options.err(), commands.and_then(Result::err)];
+                let mut faults: InputErrors = others
+                    .into_iter()
+                    .flatten()
+                    .flatten()
+                    .filter(read)
+                    .collect();
+                faults.extend(unread);
+                Err(faults)
+            }
         }
     }
 }
