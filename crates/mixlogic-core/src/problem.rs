@@ -340,9 +340,10 @@ impl MixingReport {
             return OutputStatus::Off;
         }
         // Not off: held by a stated failure, if held at all.
-        let failed = self.reconfiguration.as_ref().is_some_and(|reconfigured| {
-            reconfigured.reconfiguration.states[index].is_failed()
-        });
+        let failed = self
+            .reconfiguration
+            .as_ref()
+            .is_some_and(|reconfigured| reconfigured.reconfiguration.states[index].is_failed());
         if failed {
             OutputStatus::Failed
         } else {
