@@ -3,7 +3,7 @@
 
 use crate::common::{fixture, fixture_names};
 
-use crate::common::{Server, ok, post};
+use crate::common::{Server, ok, pointers, post};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 
@@ -667,13 +667,12 @@ async fn settings_the_method_does_not_read_are_refused() {
     request["u_preferred"] = json!([0.0]);
     let (status, body) = post(&server, "/v1/allocate", &request).await;
     assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
-    let errors = body["errors"].as_array().expect("errors");
-    let pointers: Vec<&str> = errors
-        .iter()
-        .map(|fault| fault["pointer"].as_str().expect("pointer"))
-        .collect();
-    assert_eq!(pointers, ["/options/wls_gamma", "/u_preferred"], "{body}");
-    for fault in errors {
+    assert_eq!(
+        pointers(&body),
+        ["/options/wls_gamma", "/u_preferred"],
+        "{body}"
+    );
+    for fault in body["errors"].as_array().expect("errors") {
         assert!(
             fault["message"]
                 .as_str()

@@ -18,7 +18,7 @@ use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::{TcpListener, TcpStream};
 use tokio::sync::oneshot;
 
-use crate::common::{fixture_bytes as fixture, fixture_names};
+use crate::common::{fixture_bytes as fixture, fixture_names, pointers};
 
 use crate::common::Server;
 
@@ -610,12 +610,7 @@ async fn faulty_requests_get_problem_documents() {
         StatusCode::UNPROCESSABLE_ENTITY,
     )
     .await;
-    let pointers: Vec<&str> = invalid["errors"]
-        .as_array()
-        .expect("errors")
-        .iter()
-        .map(|e| e["pointer"].as_str().expect("pointer"))
-        .collect();
+    let pointers = pointers(&invalid);
     assert!(pointers.contains(&"/vehicle/mass"), "{invalid}");
     assert!(
         pointers.contains(&"/vehicle/engines/2/gimbal/max_pitch_deg"),

@@ -1,6 +1,6 @@
 //! `POST /v1/mixing/batch` end to end: the real server on an ephemeral port, a real client.
 
-use crate::common::fixture;
+use crate::common::{fixture, pointers};
 
 use crate::common::Server;
 use mixlogic::cache::CacheLimits;
@@ -168,12 +168,7 @@ async fn a_faulty_batch_heading_is_refused_once() {
     let response = post(&server, &batch, "application/json").await;
     assert_eq!(response.status(), StatusCode::UNPROCESSABLE_ENTITY);
     let body = json_of(response).await;
-    let pointers: Vec<&str> = body["errors"]
-        .as_array()
-        .expect("errors")
-        .iter()
-        .map(|fault| fault["pointer"].as_str().expect("pointer"))
-        .collect();
+    let pointers = pointers(&body);
     assert_eq!(pointers, ["/name", "/title"], "{body}");
     batch["name"] = json!("Kmix_ascent");
     batch["title"] = json!("Ascent, tab\u{9}free no more");

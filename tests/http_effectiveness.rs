@@ -2,7 +2,7 @@
 //! takes a vehicle: the quadrotor of Paparazzi's `wls_alloc` test (four rotors, commands
 //! 0 to 9600, rows roll, pitch, yaw and thrust).
 
-use crate::common::{Server, ok, post};
+use crate::common::{Server, ok, pointers, post};
 
 use reqwest::StatusCode;
 use serde_json::{Value, json};
@@ -183,12 +183,7 @@ async fn a_faulty_matrix_is_located() {
     for (change, pointer) in cases {
         let (status, body) = post(&server, "/v1/mixing", &request(change.clone())).await;
         assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
-        let pointers: Vec<&str> = body["errors"]
-            .as_array()
-            .expect("errors")
-            .iter()
-            .map(|error| error["pointer"].as_str().expect("pointer"))
-            .collect();
+        let pointers = pointers(&body);
         assert!(pointers.contains(&pointer), "{change}: {pointers:?}");
     }
     let mut bad = request(json!({}));
@@ -203,12 +198,7 @@ async fn a_faulty_matrix_is_located() {
     })
     .await;
     assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
-    let mut pointers: Vec<&str> = body["errors"]
-        .as_array()
-        .expect("errors")
-        .iter()
-        .map(|error| error["pointer"].as_str().expect("pointer"))
-        .collect();
+    let mut pointers = pointers(&body);
     pointers.sort();
     assert_eq!(
         pointers,

@@ -136,3 +136,13 @@ pub fn allocator_with(
     mixlogic_core::allocation::Allocator::new(effectiveness, &failures, &weights, options)
         .expect("full rank")
 }
+
+/// The pointers of a problem document's `errors`, in order.
+pub fn pointers(problem: &serde_json::Value) -> Vec<&str> {
+    problem["errors"]
+        .as_array()
+        .expect("errors")
+        .iter()
+        .map(|fault| fault["pointer"].as_str().expect("pointer"))
+        .collect()
+}
