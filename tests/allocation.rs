@@ -15,7 +15,7 @@ use mixlogic_core::allocation::what_if::failure_what_if;
 use mixlogic_core::allocation::{AllocationOptions, Allocator, GammaScaling, Method};
 use mixlogic_core::dof::{Dof, DofSet};
 use mixlogic_core::effectiveness::{
-    Bounds, Effectiveness, EffectorRef, Output, OutputKind, effectiveness,
+    Bounds, CommandLimits, Effectiveness, EffectorRef, Output, OutputKind, effectiveness,
 };
 use mixlogic_core::mixing::MixingError;
 use mixlogic_core::vehicle::{EngineSpec, GimbalSpec, InertiaSpec, Vehicle, VehicleSpec};
@@ -258,13 +258,20 @@ fn constructed(dofs: &[Dof], columns: &[&[f64]]) -> Effectiveness {
 fn constructed_within(dofs: &[Dof], columns: &[&[f64]], bounds: &[Bounds]) -> Effectiveness {
     let set = DofSet::new(dofs).unwrap();
     let outputs = (0..columns.len())
-        .map(|i| Output {
-            kind: OutputKind::Surface,
-            effector: EffectorRef::Surface(i),
-            effector_name: format!("S{i}").into(),
-            max: 10f64.to_radians(),
-            bounds: bounds[i],
-            unit: None,
+        .map(|i| {
+            let max = 10f64.to_radians();
+            Output {
+                kind: OutputKind::Surface,
+                effector: EffectorRef::Surface(i),
+                effector_name: format!("S{i}").into(),
+                max,
+                bounds: bounds[i],
+                limits: CommandLimits {
+                    min: bounds[i].lower * max,
+                    max: bounds[i].upper * max,
+                },
+                unit: None,
+            }
         })
         .collect();
     Effectiveness {

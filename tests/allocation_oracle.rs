@@ -28,7 +28,9 @@ use mixlogic_core::allocation::{
     Allocation, AllocationOptions, Allocator, GammaScaling, Method, Setting,
 };
 use mixlogic_core::dof::{Dof, DofSet};
-use mixlogic_core::effectiveness::{Bounds, Effectiveness, EffectorRef, Output, OutputKind};
+use mixlogic_core::effectiveness::{
+    Bounds, CommandLimits, Effectiveness, EffectorRef, Output, OutputKind,
+};
 use serde_json::{Value, json};
 
 /// Our objective may exceed that of Clarabel's answer by at most this, relative to it: at
@@ -165,20 +167,27 @@ fn ill_conditioned(gamma: f64, scaling: GammaScaling) -> Allocator {
     ];
     let dofs = DofSet::new(&[Dof::Roll, Dof::Pitch, Dof::Yaw]).expect("dofs");
     let outputs = (0..columns.len())
-        .map(|i| Output {
-            kind: OutputKind::Surface,
-            effector: EffectorRef::Surface(i),
-            effector_name: format!("B{i}").into(),
-            max: 1.0,
-            bounds: if i >= 4 {
+        .map(|i| {
+            let bounds = if i >= 4 {
                 Bounds {
                     lower: 0.0,
                     upper: 1.0,
                 }
             } else {
                 Bounds::SYMMETRIC
-            },
-            unit: None,
+            };
+            Output {
+                kind: OutputKind::Surface,
+                effector: EffectorRef::Surface(i),
+                effector_name: format!("B{i}").into(),
+                max: 1.0,
+                bounds,
+                limits: CommandLimits {
+                    min: bounds.lower,
+                    max: bounds.upper,
+                },
+                unit: None,
+            }
         })
         .collect();
     let effectiveness = Effectiveness {

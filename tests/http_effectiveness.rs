@@ -2,7 +2,7 @@
 //! takes a vehicle: the quadrotor of Paparazzi's `wls_alloc` test (four rotors, commands
 //! 0 to 9600, rows roll, pitch, yaw and thrust).
 
-use crate::common::{Server, ok, pointers, post};
+use crate::common::{Server, fixture, ok, pointers, post};
 
 use reqwest::StatusCode;
 use serde_json::{Value, json};
@@ -324,4 +324,49 @@ async fn text_formats_give_units_limits_and_failed_rows() {
         .collect();
     assert_eq!(marked.len(), 1, "{matlab}");
     assert!(marked[0].ends_with("% M2 (M2, failed)"), "{matlab}");
+}
+
+/// Limits are given back as stated, in JSON and CSV alike: not as the normalized bound times
+/// δscale, which for −0.24 with a δmax of 1.61 is −0.23999999999999996. A surface's limits
+/// in degrees come back as their conversion to rad.
+#[tokio::test]
+async fn limits_are_given_back_as_stated() {
+    let server = Server::default().await;
+    let mut body = request(json!({}));
+    for output in body["effectiveness"]["outputs"]
+        .as_array_mut()
+        .expect("outputs")
+    {
+        output["min"] = json!(-0.24);
+        output["max"] = json!(1.61);
+    }
+    let result = ok(&server, "/v1/mixing", &body).await;
+    for output in result["outputs"].as_array().expect("outputs") {
+        assert_eq!(output["min"], json!(-0.24), "{output}");
+        assert_eq!(output["max"], json!(1.61), "{output}");
+    }
+    let csv = server
+        .post_json("/v1/mixing?format=csv", body.to_string())
+        .await
+        .text()
+        .await
+        .expect("text");
+    for line in csv.lines().skip(1) {
+        let cells: Vec<&str> = line.split(',').collect();
+        assert_eq!(cells[3..5], ["-0.24", "1.61"], "{line}");
+    }
+
+    let mut plane = fixture("rocket_plane_surfaces");
+    let surface = &mut plane["vehicle"]["surfaces"][0];
+    surface["min_deflection_deg"] = json!(-12.0);
+    surface["max_deflection_deg"] = json!(17.0);
+    let result = ok(&server, "/v1/mixing", &plane).await;
+    let elevon = result["outputs"]
+        .as_array()
+        .expect("outputs")
+        .iter()
+        .find(|output| output["effector"] == "Elevon")
+        .expect("the elevon's output");
+    assert_eq!(elevon["min"], json!(-12f64.to_radians()), "{elevon}");
+    assert_eq!(elevon["max"], json!(17f64.to_radians()), "{elevon}");
 }

@@ -16,7 +16,7 @@ use std::str::FromStr;
 /// whenever the maths, the document or a rendering changes for the same problem, so that no
 /// replica serves a result computed the old way under a new key's name, and no client's
 /// `If-None-Match` keeps an old rendering (entity tags are made from the key).
-pub const METHOD_VERSION: &str = "mixlogic effector-combination-logic v3";
+pub const METHOD_VERSION: &str = "mixlogic effector-combination-logic v4";
 
 /// Bytes the canonical encoding of a typical problem takes (a few engines and surfaces), so
 /// that it is written into one allocation.
@@ -234,7 +234,7 @@ mod tests {
         // encoding or METHOD_VERSION, and then on purpose.
         assert_eq!(
             key(BASE).to_string(),
-            "96d9e44003b6d9053307da03a1e8bca4c3ec861c731f540fb27c3bdbb554a9cd"
+            "b7cdd55da39b0bd091e1cb4d8a61ea3996d34da884bb2ff659a0d5fac86fe945"
         );
     }
 

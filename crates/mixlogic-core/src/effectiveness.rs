@@ -117,8 +117,26 @@ pub struct Output {
     pub max: f64,
     /// The normalized bounds [δmin/δscale, δmax/δscale].
     pub bounds: Bounds,
+    /// The physical limits [δmin, δmax] as the vehicle states them, in the command's unit.
+    /// Kept beside `bounds`, since `bounds.lower · max` can differ from δmin in its last bit
+    /// (−0.24 with a δmax of 1.61 gives back −0.23999999999999996).
+    pub limits: CommandLimits,
     /// The unit of an output of a stated matrix; `None`: its kind's.
     pub unit: Option<Arc<str>>,
+}
+
+/// The physical limits of one command, in its unit (rad, or a fraction of thrust): δmin < δmax.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CommandLimits {
+    pub min: f64,
+    pub max: f64,
+}
+
+impl CommandLimits {
+    /// [−max, max]: a symmetric limit.
+    pub fn symmetric(max: f64) -> Self {
+        Self { min: -max, max }
+    }
 }
 
 impl Output {
@@ -127,14 +145,14 @@ impl Output {
         self.unit.as_deref().unwrap_or(self.kind.unit())
     }
 
-    /// The physical lower limit δmin, in the command's unit.
+    /// The physical lower limit δmin, in the command's unit, as stated.
     pub fn min_command(&self) -> f64 {
-        self.bounds.lower * self.max
+        self.limits.min
     }
 
-    /// The physical upper limit δmax, in the command's unit.
+    /// The physical upper limit δmax, in the command's unit, as stated.
     pub fn max_command(&self) -> f64 {
-        self.bounds.upper * self.max
+        self.limits.max
     }
 }
 
@@ -374,12 +392,13 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
         }
         outputs.push(output);
     };
-    let engine_output = |kind, index: usize, max, bounds| Output {
+    let engine_output = |kind, index: usize, max, bounds, limits| Output {
         kind,
         effector: EffectorRef::Engine(index),
         effector_name: Arc::clone(&spec.engines[index].name),
         max,
         bounds,
+        limits,
         unit: None,
     };
 
@@ -390,26 +409,43 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
                 index,
                 max_pitch_rad,
                 Bounds::SYMMETRIC,
+                CommandLimits::symmetric(max_pitch_rad),
             ),
             frames[index].pitch_gimbal(max_pitch_rad),
         );
     }
     for (index, _, max_yaw_rad) in double_gimbals() {
         push(
-            engine_output(OutputKind::YawGimbal, index, max_yaw_rad, Bounds::SYMMETRIC),
+            engine_output(
+                OutputKind::YawGimbal,
+                index,
+                max_yaw_rad,
+                Bounds::SYMMETRIC,
+                CommandLimits::symmetric(max_yaw_rad),
+            ),
             frames[index].yaw_gimbal(max_yaw_rad),
         );
     }
     for (index, direction_rad, max_rad) in single_gimbals() {
         push(
-            engine_output(OutputKind::SingleGimbal, index, max_rad, Bounds::SYMMETRIC),
+            engine_output(
+                OutputKind::SingleGimbal,
+                index,
+                max_rad,
+                Bounds::SYMMETRIC,
+                CommandLimits::symmetric(max_rad),
+            ),
             frames[index].single_gimbal(direction_rad, max_rad),
         );
     }
     for (index, min_fraction, max_fraction) in throttles() {
         let (scale, bounds) = Bounds::of_limits(min_fraction, max_fraction);
+        let limits = CommandLimits {
+            min: min_fraction,
+            max: max_fraction,
+        };
         push(
-            engine_output(OutputKind::Throttle, index, scale, bounds),
+            engine_output(OutputKind::Throttle, index, scale, bounds, limits),
             frames[index].throttle(scale),
         );
     }
@@ -426,8 +462,8 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
         });
         for (index, surface) in surfaces.iter().enumerate() {
             let max_deg = surface.max_deflection_deg;
-            let (scale_deg, bounds) =
-                Bounds::of_limits(surface.min_deflection_deg.unwrap_or(-max_deg), max_deg);
+            let min_deg = surface.min_deflection_deg.unwrap_or(-max_deg);
+            let (scale_deg, bounds) = Bounds::of_limits(min_deg, max_deg);
             let max_rad = scale_deg.to_radians();
             let scale = pressure_area * max_rad;
             // Eq. 5.1 and 5.2 in docs/method.md: moments V = Q̄·S·δmax·(span·Cl, chord·Cm, span·Cn)
@@ -457,6 +493,10 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
                     effector_name: Arc::clone(&surface.name),
                     max: max_rad,
                     bounds,
+                    limits: CommandLimits {
+                        min: min_deg.to_radians(),
+                        max: max_deg.to_radians(),
+                    },
                     unit: None,
                 },
                 Column { moment, force },

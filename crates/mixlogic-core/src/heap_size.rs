@@ -121,6 +121,7 @@ impl HeapSize for Output {
             effector_name,
             max: _,
             bounds: _,
+            limits: _,
             unit,
         } = self;
         effector_name.len() + unit.as_ref().map_or(0, |unit| unit.len())

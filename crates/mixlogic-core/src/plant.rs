@@ -9,7 +9,7 @@
 //! the plain pseudo-inverse of B on the outputs' own scale.
 
 use crate::dof::{Dof, DofSet};
-use crate::effectiveness::{Bounds, Effectiveness, EffectorRef, Output, OutputKind};
+use crate::effectiveness::{Bounds, CommandLimits, Effectiveness, EffectorRef, Output, OutputKind};
 use crate::input_error::{Faults, FieldPath, InputErrors};
 use crate::tolerances::{MAX_ABS_INPUT, MAX_EFFECTORS};
 use crate::vehicle::Vehicle;
@@ -189,6 +189,10 @@ impl GivenEffectiveness {
                     effector_name: Arc::from(output.name.as_str()),
                     max: scale,
                     bounds,
+                    limits: CommandLimits {
+                        min: output.min,
+                        max: output.max,
+                    },
                     unit: Some(Arc::from(output.unit.as_deref().unwrap_or("unit"))),
                 }
             })

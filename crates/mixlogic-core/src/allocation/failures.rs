@@ -292,6 +292,7 @@ mod tests {
             effector_name: effector.into(),
             max,
             bounds: crate::effectiveness::Bounds::SYMMETRIC,
+            limits: crate::effectiveness::CommandLimits::symmetric(max),
             unit: None,
         }
     }
