@@ -199,8 +199,7 @@ fn directions<'a>(dofs: DofSet, vectors: impl Iterator<Item = Vec<f64>> + 'a) ->
 /// The refusal for fewer outputs than directions (n < m), where A cannot have full row rank:
 /// the full SVD gives the left null space. Rare and already an error, so faer's general SVD
 /// is used as is.
-fn too_few_outputs(effectiveness: &Effectiveness, options: &MixingOptions) -> MixingError {
-    let a = &effectiveness.matrix;
+fn too_few_outputs(a: &Mat<f64>, dofs: DofSet, options: &MixingOptions) -> MixingError {
     let (m, n) = a.shape();
     let (u, singular_values) = if n == 0 {
         (Mat::identity(m, m), Vec::new())
@@ -215,7 +214,7 @@ fn too_few_outputs(effectiveness: &Effectiveness, options: &MixingOptions) -> Mi
     };
     let report = rank_report(singular_values, m, n, options);
     let unreachable = directions(
-        effectiveness.dofs,
+        dofs,
         (report.rank..m).map(|k| (0..m).map(|row| u[(row, k)]).collect()),
     );
     MixingError::RankDeficient {
@@ -224,17 +223,32 @@ fn too_few_outputs(effectiveness: &Effectiveness, options: &MixingOptions) -> Mi
     }
 }
 
-/// Computes Kmix and its diagnostics for the effectiveness `effectiveness`.
+/// Kn of an A of full row rank, with the rank facts of its singular values: what [`mix`]
+/// and a reconfiguration on the effectors left (which forms the rest of its diagnostics on
+/// the intact vehicle's rows) share.
+pub(crate) struct PseudoInverse {
+    /// Kn = Aᵀ(AAᵀ)⁻¹, n outputs × m directions.
+    pub(crate) normalized: Mat<f64>,
+    pub(crate) rank: RankReport,
+    /// σmax/σmin.
+    pub(crate) condition_number: f64,
+}
+
+/// Kn of `a` (rows: the directions `dofs`, canonical order) and its rank facts, or why it
+/// has none.
 ///
 /// Aᵀ = Q·R by Householder QR ([`TransposedQr`]), so A = Rᵀ·Qᵀ: the singular values of A are those
 /// of the m × m factor R, the left singular vectors of A are R's right singular vectors (the basis
 /// of unreachable directions), and at full rank Kn = Q·R⁻ᵀ, since A·Q·R⁻ᵀ = Rᵀ·R⁻ᵀ = I and Kn's
 /// columns lie in the row space of A (the minimum-norm solution, eq. 6.4 in docs/method.md).
-pub fn mix(effectiveness: Effectiveness, options: &MixingOptions) -> Result<Mixing, MixingError> {
-    let a = &effectiveness.matrix;
+pub(crate) fn pseudo_inverse(
+    a: &Mat<f64>,
+    dofs: DofSet,
+    options: &MixingOptions,
+) -> Result<PseudoInverse, MixingError> {
     let (m, n) = a.shape();
     if n < m {
-        return Err(too_few_outputs(&effectiveness, options));
+        return Err(too_few_outputs(a, dofs, options));
     }
     let factors = TransposedQr::new(a.as_ref());
     let r_columns = factors.r_columns();
@@ -248,19 +262,30 @@ pub fn mix(effectiveness: Effectiveness, options: &MixingOptions) -> Result<Mixi
         let right_vectors = small_svd(r_columns, RightVectors::Wanted)
             .ok_or(MixingError::NoConvergence)?
             .right_vectors;
-        let unreachable = directions(
-            effectiveness.dofs,
-            right_vectors.into_iter().skip(report.rank),
-        );
+        let unreachable = directions(dofs, right_vectors.into_iter().skip(report.rank));
         return Err(MixingError::RankDeficient {
             report,
             unreachable,
         });
     }
-    let singular_values = &report.singular_values;
-    let (sigma_max, sigma_min) = (singular_values[0], singular_values[m - 1]);
+    let condition_number = report.singular_values[0] / report.singular_values[m - 1];
+    Ok(PseudoInverse {
+        normalized: factors.pseudo_inverse(),
+        rank: report,
+        condition_number,
+    })
+}
 
-    let normalized = factors.pseudo_inverse();
+/// Computes Kmix and its diagnostics for the effectiveness `effectiveness`: Kn by
+/// [`pseudo_inverse`], Kmix = D_max·Kn (eq. 6.4 in docs/method.md), the identity residual of
+/// eq. 6.5 and the per-DOF linear limits.
+pub fn mix(effectiveness: Effectiveness, options: &MixingOptions) -> Result<Mixing, MixingError> {
+    let PseudoInverse {
+        normalized,
+        rank,
+        condition_number,
+    } = pseudo_inverse(&effectiveness.matrix, effectiveness.dofs, options)?;
+    let (m, n) = effectiveness.matrix.shape();
     // Kmix = D_max·Kn: each row scaled by its output's limit.
     let mut matrix = normalized.clone();
     for j in 0..m {
@@ -270,13 +295,13 @@ pub fn mix(effectiveness: Effectiveness, options: &MixingOptions) -> Result<Mixi
         }
     }
 
-    let identity_residual = identity_residual(a, &normalized);
+    let identity_residual = identity_residual(&effectiveness.matrix, &normalized);
     let limits = saturation_limits(&normalized, 0..n, &effectiveness.outputs);
 
     Ok(Mixing {
         diagnostics: Diagnostics {
-            rank: report,
-            condition_number: sigma_max / sigma_min,
+            rank,
+            condition_number,
             identity_residual,
             max_demand: limits.positive,
             limiting_output: limits.positive_output,

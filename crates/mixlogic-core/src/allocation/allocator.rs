@@ -11,7 +11,7 @@ use super::wls::WlsWarmStart;
 use super::{AllocationError, AllocationOptions, GammaScaling, Method};
 use crate::effectiveness::Effectiveness;
 use crate::linalg::{identity_residual, norm};
-use crate::mixing::{Diagnostics, MixingError, MixingOptions, mix, saturation_limits};
+use crate::mixing::{Diagnostics, MixingError, MixingOptions, pseudo_inverse, saturation_limits};
 use crate::tolerances::SATURATION_SLACK;
 use faer::Mat;
 
@@ -70,18 +70,11 @@ pub(crate) fn reconfigure(
     let (m, n) = a.shape();
     let states = failures.states().to_vec();
     let free: Vec<usize> = (0..n).filter(|&i| !states[i].is_failed()).collect();
-    let scaled = Effectiveness {
-        dofs: effectiveness.dofs,
-        outputs: free
-            .iter()
-            .map(|&i| effectiveness.outputs[i].clone())
-            .collect(),
-        matrix: Mat::from_fn(m, free.len(), |row, position| {
-            let column = free[position];
-            a[(row, column)] / weights.effort_sqrt[column]
-        }),
-    };
-    let reduced = mix(scaled, options)?;
+    let scaled = Mat::from_fn(m, free.len(), |row, position| {
+        let column = free[position];
+        a[(row, column)] / weights.effort_sqrt[column]
+    });
+    let reduced = pseudo_inverse(&scaled, effectiveness.dofs, options)?;
     let mut normalized = Mat::zeros(n, m);
     for (position, &column) in free.iter().enumerate() {
         for j in 0..m {
@@ -123,8 +116,8 @@ pub(crate) fn reconfigure(
     Ok(Reconfiguration {
         states,
         diagnostics: Diagnostics {
-            rank: reduced.diagnostics.rank,
-            condition_number: reduced.diagnostics.condition_number,
+            rank: reduced.rank,
+            condition_number: reduced.condition_number,
             identity_residual,
             max_demand: limits.positive,
             limiting_output: limits.positive_output,
