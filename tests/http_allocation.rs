@@ -436,6 +436,41 @@ async fn a_stuck_gimbal_is_cancelled_by_the_offset() {
     }
 }
 
+/// A stuck output's offset can put a one-sided output past its limit before any demand:
+/// then no scale of any demand keeps the law within the limits, and the scale to the first
+/// saturation is 0, not the distance to the far limit.
+#[tokio::test]
+async fn an_offset_past_a_one_sided_limit_leaves_no_scale() {
+    let server = Server::default().await;
+    let request = json!({
+        "dofs": ["yaw", "roll"],
+        "effectiveness": {
+            "matrix": [[1.0, 2.0, 0.5, -1.0], [0.3, -1.0, 2.0, 1.0]],
+            "outputs": [
+                {"name": "M1", "min": -1.0, "max": 2.0},
+                {"name": "M2", "min": 0.0, "max": 1.0},
+                {"name": "M3", "min": -3.0, "max": 3.0},
+                {"name": "M4", "min": -0.5, "max": 0.0},
+            ],
+        },
+        "failures": [{"effector": "M1", "mode": "stuck", "command": 1.5}],
+        "demands": [[0.1, 0.1], [0.0, 0.0]],
+    });
+    let mixing = mixing(&server, &request).await;
+    assert_eq!(
+        mixing["reconfiguration"]["offset_within_limits"], false,
+        "{mixing}"
+    );
+    let answer = ok(&server, "/v1/saturation", &request).await;
+    for check in answer["saturation"].as_array().expect("checks") {
+        assert!(
+            !check["saturated"].as_array().expect("saturated").is_empty(),
+            "{check}"
+        );
+        assert_eq!(check["scale_to_first_saturation"], 0.0, "{check}");
+    }
+}
+
 #[tokio::test]
 async fn an_effector_weight_moves_effort_away() {
     let server = Server::default().await;

@@ -36,7 +36,9 @@ impl Mixing {
     /// outputs' disturbance). The commands are δscale·u, the achieved accelerations
     /// A·clip(u, lower, upper) (the stuck outputs' disturbance included), and the scale to
     /// the first saturation is the largest s ≥ 0 with every base_i + s·(Kn·demand)_i within
-    /// [lower_i, upper_i].
+    /// [lower_i, upper_i]: 0 when the base itself lies outside some output's limits (by more
+    /// than [`SATURATION_SLACK`]), as the offset that cancels a stuck output's disturbance
+    /// can, whatever the demand.
     pub fn saturation_about(&self, demand: &[f64], base: &[f64]) -> SaturationCheck {
         let kn = &self.normalized;
         let (n, m) = kn.shape();
@@ -49,6 +51,13 @@ impl Mixing {
         let utilization = self.utilization(&normalized);
         let outputs = &self.effectiveness.outputs;
         let peak = linear.iter().fold(0.0_f64, |peak, v| peak.max(v.abs()));
+        let base_outside = base.iter().zip(outputs).any(|(b, output)| {
+            *b < output.bounds.lower - SATURATION_SLACK
+                || *b > output.bounds.upper + SATURATION_SLACK
+        });
+        if base_outside {
+            return self.check(demand, normalized, utilization, Some(0.0));
+        }
         let scale = linear
             .iter()
             .zip(base.iter().zip(outputs))

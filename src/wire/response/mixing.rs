@@ -255,8 +255,10 @@ pub struct SaturationDocument {
     /// Per saturated output (in the order of `saturated`), the limit it passed: `min` or
     /// `max`.
     pub saturated_limit: Vec<&'static str>,
-    /// 1 / max utilization: how far the demand scales before the first saturation; null for
-    /// a zero demand.
+    /// How far the demand scales before the first saturation: 1 / max utilization; null for
+    /// a zero demand. With failures, the largest s ≥ 0 that keeps held + offset + s·Kmix·d
+    /// within every limit, and 0 when the offset that cancels a stuck effector's
+    /// disturbance is past a limit already.
     pub scale_to_first_saturation: Option<f64>,
     /// A·clip(Kn·demand): accelerations achieved with every command held within its limit,
     /// in the order of `dofs`.
