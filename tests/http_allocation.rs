@@ -471,6 +471,27 @@ async fn an_offset_past_a_one_sided_limit_leaves_no_scale() {
     }
 }
 
+/// An engine of almost no thrust (1e-300 N) gives columns of A near the smallest floats: a
+/// redistribution pass left with them alone must not divide by their singular values (1/σ
+/// overflows, and 0 · ∞ is NaN), and every method answers within the limits.
+#[tokio::test]
+async fn a_negligible_engine_allocates_without_overflow() {
+    let server = Server::default().await;
+    let base = fixture("reentry_6dof");
+    let mut request = json!({"dofs": base["dofs"], "vehicle": base["vehicle"]});
+    request["vehicle"]["engines"][1]["thrust"] = json!(1e-300);
+    request["demands"] = json!([[0.0, 0.0, 1e10, 0.0, 0.0, 0.0]]);
+    for method in ["pseudo_inverse", "redistributed", "wls", "direct"] {
+        request["method"] = json!(method);
+        let answer = ok(&server, "/v1/allocate", &request).await;
+        let result = &answer["results"][0];
+        assert!(
+            numbers(&result["commands"]).iter().all(|u| u.is_finite()),
+            "{method}: {result}"
+        );
+    }
+}
+
 #[tokio::test]
 async fn an_effector_weight_moves_effort_away() {
     let server = Server::default().await;

@@ -4,7 +4,7 @@
 //! [`crate::linalg`]).
 
 use crate::linalg::{make_reflector, reflect};
-use crate::tolerances::default_rank_tolerance;
+use crate::tolerances::{MIN_INVERTIBLE_SINGULAR_VALUE, default_rank_tolerance};
 use faer::Mat;
 
 /// y = M·x over the columns listed in `columns` (x holds one value per listed column).
@@ -24,7 +24,8 @@ pub(crate) fn times_columns(matrix: &Mat<f64>, columns: &[usize], x: &[f64]) -> 
 /// commands of least weighted demand error ‖W_v(A_S·x − r)‖₂ the one of least effort
 /// ‖W_u·x‖₂. `effort_sqrt` is diag(W_u) per column of A (all columns, indexed by column),
 /// `dof_weights` diag(W_v) per row. A rank-deficient A_S is handled by truncating singular
-/// values at or below `rank_tolerance` (relative; `None`: max(m, |S|)·ε) times the largest.
+/// values at or below `rank_tolerance` (relative; `None`: max(m, |S|)·ε) times the largest,
+/// and those below [`MIN_INVERTIBLE_SINGULAR_VALUE`].
 /// With A_S of full row rank the result does not depend on W_v and equals
 /// W⁻¹A_Sᵀ(A_S W⁻¹A_Sᵀ)⁻¹·r, W = W_u². `None` when the SVD does not converge.
 pub(crate) fn weighted_least_squares_solve(
@@ -48,7 +49,10 @@ pub(crate) fn weighted_least_squares_solve(
     let count = m.min(k);
     let singular = svd.S().column_vector();
     let largest = (0..count).map(|i| singular[i]).fold(0.0, f64::max);
-    let threshold = rank_tolerance.unwrap_or_else(|| default_rank_tolerance(m, k)) * largest;
+    // As in the mixing's rank, a singular value below MIN_INVERTIBLE_SINGULAR_VALUE never
+    // counts: its 1/σ would overflow (and 0 · ∞ make NaN) for a demand of ordinary size.
+    let threshold = (rank_tolerance.unwrap_or_else(|| default_rank_tolerance(m, k)) * largest)
+        .max(MIN_INVERTIBLE_SINGULAR_VALUE);
     let u = svd.U();
     let v = svd.V();
     let weighted: Vec<f64> = (0..m)
