@@ -501,6 +501,28 @@ async fn if_none_match_answers_304_on_get_and_412_on_post() {
     }
 }
 
+/// `If-None-Match: *` names any current result (RFC 9110 section 13.1.2): a POST of a flight
+/// condition not computed yet goes ahead (and computes it), and once it is cached the same
+/// POST is 412.
+#[tokio::test]
+async fn if_none_match_any_names_only_a_result_that_exists() {
+    let server = Server::default().await;
+    let send = || {
+        server
+            .client
+            .post(server.url("/v1/mixing"))
+            .header("content-type", "application/json")
+            .header("if-none-match", "*")
+            .body(fixture("shuttle_ascent_3rot"))
+            .send()
+    };
+    let first = send().await.expect("sent");
+    assert_eq!(first.status(), StatusCode::OK);
+    assert_eq!(header(&first, "x-cache"), "miss");
+    let again = send().await.expect("sent");
+    assert_eq!(again.status(), StatusCode::PRECONDITION_FAILED);
+}
+
 #[tokio::test]
 async fn saturation_checks_every_demand() {
     let server = Server::default().await;

@@ -510,13 +510,18 @@ impl<S: Send + Sync> FromRequestParts<S> for KeyPath {
 pub struct IfNoneMatch(Option<headers::IfNoneMatch>);
 
 impl IfNoneMatch {
-    /// Whether `etag` (quoted, as sent in `ETag`) is among the tags, weakly compared, or the
-    /// header is `*`.
-    pub fn matches(&self, etag: &str) -> bool {
+    /// Whether the header names the result tagged `etag` (quoted, as sent in `ETag`): the
+    /// tag is among those listed, weakly compared, or the header is `*` and `exists` says
+    /// that the result has a current representation (RFC 9110 section 13.1.2: `*` names any
+    /// current representation, so a result not yet computed is not named by it).
+    pub fn matches(&self, etag: &str, exists: impl FnOnce() -> bool) -> bool {
         // Most requests send none: the tag is then not parsed.
         let Some(tags) = &self.0 else {
             return false;
         };
+        if *tags == headers::IfNoneMatch::any() {
+            return exists();
+        }
         etag.parse::<headers::ETag>()
             .is_ok_and(|etag| !tags.precondition_passes(&etag))
     }
@@ -674,11 +679,12 @@ mod tests {
     #[test]
     fn if_none_match_compares_weakly() {
         let tags = if_none_match(r#""a", W/"b""#);
-        assert!(tags.matches(r#""a""#));
-        assert!(tags.matches(r#""b""#));
-        assert!(!tags.matches(r#""c""#));
-        assert!(if_none_match("*").matches(r#""c""#));
-        assert!(!IfNoneMatch(None).matches(r#""a""#));
-        assert!(!if_none_match("not a tag").matches(r#""a""#));
+        assert!(tags.matches(r#""a""#, || true));
+        assert!(tags.matches(r#""b""#, || false));
+        assert!(!tags.matches(r#""c""#, || true));
+        assert!(if_none_match("*").matches(r#""c""#, || true));
+        assert!(!if_none_match("*").matches(r#""c""#, || false));
+        assert!(!IfNoneMatch(None).matches(r#""a""#, || true));
+        assert!(!if_none_match("not a tag").matches(r#""a""#, || true));
     }
 }

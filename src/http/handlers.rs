@@ -247,8 +247,10 @@ pub struct PointFieldsParam {
 #[derive(Debug, utoipa::IntoParams)]
 #[into_params(parameter_in = Header)]
 pub struct IfNoneMatchParam {
-    /// Entity tags of results received before (`"<cache_key>"`, or `*`). On GET, a match is
-    /// answered 304 without content; on POST, 412 (RFC 9110 section 13.1.2).
+    /// Entity tags of results received before, exactly as their `ETag` gave them (such as
+    /// `W/"<cache_key>-<8 hex digits>"`; compared weakly), or `*`: any current result, one
+    /// that is cached. On GET, a match is answered 304 without content; on POST, 412 (RFC
+    /// 9110 section 13.1.2).
     #[param(rename = "If-None-Match")]
     pub if_none_match: Option<String>,
 }

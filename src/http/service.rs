@@ -77,7 +77,7 @@ impl MixingService {
         }) = self.cache.remembered_body(body)
         {
             let etag = entity_tag(&key, &heading_tag, representation, coding);
-            if if_none_match.matches(&etag) {
+            if if_none_match.matches(&etag, || self.cache.contains(&key)) {
                 return Err(AppError::PreconditionFailed);
             }
             if let Some(result) = self.cache.hit(&key) {
@@ -88,7 +88,7 @@ impl MixingService {
         let key = CacheKey::of(&problem);
         let heading_tag = HeadingTag::of(&problem.name, &problem.title);
         let etag = entity_tag(&key, &heading_tag, representation, coding);
-        if if_none_match.matches(&etag) {
+        if if_none_match.matches(&etag, || self.cache.contains(&key)) {
             return Err(AppError::PreconditionFailed);
         }
         let lookup = self
@@ -131,7 +131,7 @@ impl MixingService {
         let heading = &result.heading;
         let heading_tag = HeadingTag::of(&heading.name, &heading.title);
         let etag = entity_tag(&key, &heading_tag, representation, coding);
-        if if_none_match.matches(&etag) {
+        if if_none_match.matches(&etag, || true) {
             return Ok(not_modified(&etag));
         }
         represent(&key, &result, &result.heading, true, representation, etag)
