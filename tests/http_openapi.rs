@@ -432,3 +432,55 @@ fn the_spec_has_no_null_member() {
     nulls(&spec, String::new(), &mut found);
     assert!(found.is_empty(), "null members: {found:?}");
 }
+
+/// A batch point's patch is a patch of what the batch states: of its matrix (members of
+/// `EffectivenessDocument`, none required) when it states `effectiveness`, of its vehicle
+/// otherwise; the point's own schema admits either.
+#[test]
+fn a_batch_point_patches_what_the_batch_states() {
+    let spec: Value =
+        serde_json::from_str(&mixlogic::http::openapi_json().expect("the spec serializes"))
+            .expect("JSON");
+    let schemas = &spec["components"]["schemas"];
+    let members = |name: &str| -> Vec<String> {
+        let mut members: Vec<String> = schemas[name]["properties"]
+            .as_object()
+            .unwrap_or_else(|| panic!("{name} has properties"))
+            .keys()
+            .cloned()
+            .collect();
+        members.sort();
+        members
+    };
+    assert_eq!(
+        members("EffectivenessPatch"),
+        members("EffectivenessDocument")
+    );
+    assert!(schemas["EffectivenessPatch"].get("required").is_none());
+    let referenced = |schema: &Value| -> Vec<String> {
+        schema["anyOf"]
+            .as_array()
+            .expect("anyOf")
+            .iter()
+            .map(|s| s["$ref"].as_str().expect("a $ref").to_string())
+            .collect()
+    };
+    assert_eq!(
+        referenced(&schemas["BatchPoint"]["properties"]["patch"]),
+        [
+            "#/components/schemas/VehiclePatch",
+            "#/components/schemas/EffectivenessPatch"
+        ]
+    );
+    let conditional = schemas["BatchRequest"]["then"]["allOf"]
+        .as_array()
+        .expect("the rules of a batch of points")
+        .iter()
+        .find(|rule| rule["if"]["required"] == json!(["effectiveness"]))
+        .expect("a rule on what the points patch");
+    let patch_of = |branch: &str| {
+        conditional[branch]["properties"]["points"]["items"]["properties"]["patch"]["$ref"].clone()
+    };
+    assert_eq!(patch_of("then"), "#/components/schemas/EffectivenessPatch");
+    assert_eq!(patch_of("else"), "#/components/schemas/VehiclePatch");
+}

@@ -59,6 +59,13 @@ fn present(name: &str, kind: &str) -> Value {
     json!({"required": [name], "properties": {name: {"type": kind}}})
 }
 
+/// Every point's patch is a `schema` (a component).
+fn points_patch(schema: &str) -> Value {
+    json!({"properties": {"points": {"items": {"properties": {
+        "patch": {"$ref": format!("#/components/schemas/{schema}")},
+    }}}}})
+}
+
 /// A list of DOFs: 1 to 6, none twice.
 fn dofs() -> Value {
     json!({"minItems": 1, "maxItems": Dof::ALL.len(), "uniqueItems": true})
@@ -366,6 +373,12 @@ fn rules() -> Vec<(&'static str, String, Value)> {
                     vehicle_or_effectiveness(),
                     {"not": present("vehicles", "array")},
                     {"not": present("times", "array")},
+                    // The points patch what the batch states: its matrix or its vehicle.
+                    {
+                        "if": present("effectiveness", "object"),
+                        "then": points_patch("EffectivenessPatch"),
+                        "else": points_patch("VehiclePatch"),
+                    },
                 ]},
                 "else": {"allOf": [
                     present("vehicles", "array"),
@@ -377,7 +390,10 @@ fn rules() -> Vec<(&'static str, String, Value)> {
         (
             "BatchPoint",
             "/properties/patch".to_string(),
-            json!({"$ref": "#/components/schemas/VehiclePatch"}),
+            json!({"anyOf": [
+                {"$ref": "#/components/schemas/VehiclePatch"},
+                {"$ref": "#/components/schemas/EffectivenessPatch"},
+            ]}),
         ),
     ]);
     for variant in ["/oneOf/0", "/oneOf/1"] {
@@ -480,7 +496,28 @@ pub fn state_rules(schemas: &mut Value) -> Vec<String> {
         let patch = vehicle_patch(&vehicle, schemas);
         schemas["VehiclePatch"] = patch;
     }
+    if let Some(effectiveness) = schemas.get("EffectivenessDocument") {
+        schemas["EffectivenessPatch"] = effectiveness_patch(effectiveness);
+    }
     missing
+}
+
+/// The schema of a batch point's merge patch of a stated `EffectivenessDocument`: its
+/// members, each optional, replace the base's whole.
+fn effectiveness_patch(effectiveness: &Value) -> Value {
+    let mut patch = effectiveness.clone();
+    if let Some(patch) = patch.as_object_mut() {
+        patch.remove("required");
+        patch.insert(
+            "description".to_string(),
+            json!(
+                "An RFC 7386 merge patch of the base `EffectivenessDocument`: `matrix` and \
+                 `outputs`, when given, replace the base's whole (the rules across members \
+                 hold for the result); `{}` is the base matrix itself."
+            ),
+        );
+    }
+    patch
 }
 
 /// Adds `keywords` to `target`, merging objects member by member (so that `{"items": ...}`
