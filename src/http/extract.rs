@@ -257,9 +257,12 @@ fn readable_ranges(accept: &str) -> Option<Accept> {
         .flat_map(|range| {
             range
                 .media_types()
-                .map(|range| match range.get_param(names::Q) {
-                    Some(quality) => format!("{}; q={}", range.essence(), quality.as_str()),
-                    None => range.essence().to_string(),
+                .filter_map(|range| match range.get_param(names::Q) {
+                    Some(quality) if is_qvalue(quality.as_str()) => {
+                        Some(format!("{}; q={}", range.essence(), quality.as_str()))
+                    }
+                    Some(_) => None,
+                    None => Some(range.essence().to_string()),
                 })
                 .collect::<Vec<_>>()
         })
@@ -268,6 +271,20 @@ fn readable_ranges(accept: &str) -> Option<Accept> {
         return None;
     }
     Accept::from_str(&ranges.join(", ")).ok()
+}
+
+/// Whether `text` is a quality value of RFC 9110 section 12.4.2: `0` to `1` with at most
+/// three decimals (`0.5`, `1.000`); a range with any other (`q=2`, `q=abc`, `q=0.0001`)
+/// cannot be read.
+fn is_qvalue(text: &str) -> bool {
+    let (whole, decimals) = text.split_once('.').unwrap_or((text, ""));
+    decimals.len() <= 3
+        && decimals.bytes().all(|digit| digit.is_ascii_digit())
+        && match whole {
+            "0" => true,
+            "1" => decimals.bytes().all(|digit| digit == b'0'),
+            _ => false,
+        }
 }
 
 /// The selection `?fields=` makes, if any (400 naming an unknown member).
@@ -604,6 +621,20 @@ mod tests {
             negotiate("", Some("image/png")),
             Err(AppError::NotAcceptable { .. })
         ));
+    }
+
+    /// A range whose quality is not a qvalue of RFC 9110 (0 to 1, at most three decimals)
+    /// cannot be read, and is skipped like any other such range.
+    #[test]
+    fn a_range_with_an_unreadable_quality_is_skipped() {
+        for quality in ["abc", "2", "-1", "", "0.0001", "1.5", "1.001"] {
+            let accept = format!("text/csv;q={quality}, application/json;q=0.001");
+            assert_eq!(named("", Some(&accept)), Some("json"), "{accept}");
+        }
+        for quality in ["0", "0.5", "1", "1.000", "0.999"] {
+            assert!(is_qvalue(quality), "{quality}");
+        }
+        assert_eq!(named("", Some("text/csv;q=1.000")), Some("csv"));
     }
 
     #[test]
