@@ -1236,8 +1236,9 @@ fn gzip(bytes: &[u8]) -> Vec<u8> {
     encoder.finish().expect("gzip")
 }
 
-/// A request body may be gzip; the body limit holds for it decompressed, so a small body
-/// that inflates past the limit is a 413; any other coding is a 415.
+/// A request body may be gzip (the coding's name in any case); the body limit holds for it
+/// decompressed, so a small body that inflates past the limit is a 413; any other coding is
+/// a 415.
 #[tokio::test]
 async fn gzip_request_bodies_are_read_within_the_limit() {
     let server = Server::start(Config {
@@ -1251,9 +1252,12 @@ async fn gzip_request_bodies_are_read_within_the_limit() {
     bomb.extend(b"\"}");
     let mut corrupt = gzip(&plain);
     corrupt.truncate(corrupt.len() / 2);
-    let cases: [(&str, Vec<u8>, StatusCode, &str); 5] = [
+    let cases: [(&str, Vec<u8>, StatusCode, &str); 7] = [
         ("gzip", gzip(&plain), StatusCode::OK, ""),
         ("identity", plain.clone(), StatusCode::OK, ""),
+        // Content codings are case-insensitive (RFC 9110 section 8.4.1).
+        ("GZIP", gzip(&plain), StatusCode::OK, ""),
+        ("Identity", plain.clone(), StatusCode::OK, ""),
         (
             "gzip",
             gzip(&bomb),

@@ -11,6 +11,20 @@ use axum::extract::FromRequestParts;
 use axum::http::{HeaderMap, HeaderValue, Response, StatusCode, header, request::Parts};
 use std::convert::Infallible;
 
+/// The request with its `Content-Encoding` in lower case. Content codings are
+/// case-insensitive (RFC 9110 section 8.4.1), but the decompression layer knows `gzip` in
+/// lower case only, and passes `GZIP` on undecoded.
+pub fn lower_content_coding<B>(mut request: axum::http::Request<B>) -> axum::http::Request<B> {
+    let headers = request.headers_mut();
+    if let Some(coding) = headers.get(header::CONTENT_ENCODING)
+        && coding.as_bytes().iter().any(u8::is_ascii_uppercase)
+        && let Ok(lowered) = HeaderValue::from_bytes(&coding.as_bytes().to_ascii_lowercase())
+    {
+        headers.insert(header::CONTENT_ENCODING, lowered);
+    }
+    request
+}
+
 /// The suffix of a gzip representation's entity tag, inside its quotes.
 const GZIP_SUFFIX: &str = "-gzip";
 

@@ -207,6 +207,7 @@ pub fn app(config: &Config) -> Router {
         .layer(CompressionLayer::new())
         // A gzip body is read decompressed, so the body limit holds after decompression; any
         // other coding reaches the body extractor, which refuses it.
+        .map_request(coding::lower_content_coding)
         .layer(RequestDecompressionLayer::new().pass_through_unaccepted(true))
         .map_request(|request: Request<_>| request.map(axum::body::Body::new))
         .layer(axum::middleware::from_fn_with_state(

@@ -456,7 +456,8 @@ pub struct VehicleDocument {
 
 /// An effectiveness matrix B stated directly (from an aircraft model, a multicopter mixer,
 /// a published test case), instead of a vehicle. Outputs are normalized by
-/// max(|min|, |max|), so that for outputs from 0 to 1 Kmix is the plain pseudo-inverse of B.
+/// max(|min|, |max|): Kmix is a right inverse of B (B·Kmix = I), and the plain pseudo-inverse
+/// of B when every output has the same max(|min|, |max|) (all from 0 to 1, say).
 #[derive(Debug, Clone, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct EffectivenessDocument {
