@@ -3,8 +3,10 @@
 # multi_boost_6dof patched per point (dynamic pressure, mass, CG), cache cold (the first
 # run is the first batch of the fresh process) and the same batch again (its cache hits
 # are printed: once the cache is full, it admits few of a new batch's entries), median of 3
-# runs each; the same cold with `?fields=matrix`; then 20,000 points streamed as NDJSON and
-# a body of 600,000 points, refused. The server's resident memory (VmRSS) is sampled every
+# runs each; the same cold with `?fields=matrix`; the RocketPy flight of examples/ (burnout,
+# fins about a moment reference) resampled to 10,000 points, cold, with `?fields=matrix`
+# and with `?fields=matrix,diagnostics` (what the example asks); then 20,000 points
+# streamed as NDJSON and a body of 600,000 points, refused. The server's resident memory (VmRSS) is sampled every
 # 20 ms throughout.
 #
 #   bench/batch_bench.sh            # builds release, picks a free port
@@ -29,7 +31,7 @@ done
 python3 - "$PORT" "$SERVER" <<'PY'
 import http.client, json, re, statistics, sys, threading, time
 sys.path.insert(0, "bench")
-from trajectory_batch import BASE as base, VEHICLE as vehicle, trajectory
+from trajectory_batch import BASE as base, VEHICLE as vehicle, sounding_rocket, trajectory
 
 port, pid = int(sys.argv[1]), int(sys.argv[2])
 
@@ -96,6 +98,17 @@ else:
     print(f"10,000 points, JSON, ?fields=matrix, cache cold: median {statistics.median(selected):.3f} s "
           f"({10_000 / statistics.median(selected):,.0f} points/s); runs "
           f"{[round(x, 3) for x in selected]}; {size / 1e6:.1f} MB")
+for query in ("?fields=matrix", "?fields=matrix,diagnostics"):
+    rocket = []
+    for run_index in range(3):
+        elapsed, size = post(sounding_rocket(10_000, 70_000.0 + 1000.0 * run_index
+                                             + (500.0 if "diagnostics" in query else 0.0)),
+                             "application/json", query)
+        assert post.status == 200, post.status
+        rocket.append(elapsed)
+    print(f"10,000 points of the sounding rocket (6 outputs, 3 DOFs), {query}, cache cold: "
+          f"median {statistics.median(rocket):.3f} s ({10_000 / statistics.median(rocket):,.0f} "
+          f"points/s); runs {[round(x, 3) for x in rocket]}; {size / 1e6:.1f} MB")
 before_stream = resident()
 elapsed, size = post(trajectory(20_000, 99_999.0), "application/x-ndjson")
 print(f"20,000 points, NDJSON, cold: {elapsed:.3f} s, {size / 1e6:.1f} MB streamed")
