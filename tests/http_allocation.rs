@@ -738,6 +738,57 @@ async fn settings_the_method_does_not_read_are_refused() {
     }
 }
 
+/// DOF weights weigh the demand error: `wls` and `redistributed` read them; `pseudo_inverse`,
+/// `direct` and every endpoint that answers with Kmix (which meets every demand exactly)
+/// refuse them at `/options/dof_weights`, once (a batch too, not at every point), a weight
+/// out of range included.
+#[tokio::test]
+async fn dof_weights_are_refused_where_no_demand_error_is_weighed() {
+    let server = Server::default().await;
+    let weights = json!({"dof_weights": {"roll": 1000.0, "pitch": 0.001}});
+    for method in ["wls", "redistributed"] {
+        let mut request = allocate_request("shuttle_ascent_3rot", method, json!([[0.1, 0.0, 0.0]]));
+        request["options"] = weights.clone();
+        ok(&server, "/v1/allocate", &request).await;
+    }
+    for method in ["pseudo_inverse", "direct"] {
+        let mut request = allocate_request("shuttle_ascent_3rot", method, json!([[0.1, 0.0, 0.0]]));
+        request["options"] = json!({"dof_weights": {"roll": 1e9}});
+        let (status, body) = post(&server, "/v1/allocate", &request).await;
+        assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{body}");
+        assert_eq!(
+            pointers(&body),
+            ["/options/dof_weights"],
+            "{method}: {body}"
+        );
+    }
+    let base = fixture("shuttle_ascent_3rot");
+    let mut single = json!({"dofs": base["dofs"], "vehicle": base["vehicle"], "options": weights});
+    let batch = json!({"dofs": base["dofs"], "vehicle": base["vehicle"], "options": weights,
+                       "points": [{"t": 0.0}, {"t": 1.0, "patch": {"mass": 90000.0}}]});
+    for (path, body) in [
+        ("/v1/mixing", &single),
+        (
+            "/v1/saturation",
+            &json!({"dofs": base["dofs"], "vehicle": base["vehicle"],
+                                   "options": weights, "demands": [[0.1, 0.0, 0.0]]}),
+        ),
+        ("/v1/mixing/failures", &single),
+        ("/v1/mixing/batch", &batch),
+    ] {
+        let (status, answer) = post(&server, path, body).await;
+        assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{path}: {answer}");
+        assert_eq!(
+            pointers(&answer),
+            ["/options/dof_weights"],
+            "{path}: {answer}"
+        );
+    }
+    // An empty list gives none: the plain request.
+    single["options"] = json!({"dof_weights": {}});
+    ok(&server, "/v1/mixing", &single).await;
+}
+
 #[tokio::test]
 async fn losing_every_roll_effector_is_rank_deficient() {
     let server = Server::default().await;

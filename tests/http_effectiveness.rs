@@ -126,12 +126,15 @@ async fn the_test_demand_allocates_inside_the_rotor_limits() {
         set["maximum_positive"]["az"].as_f64().expect("az") == 0.0,
         "{set}"
     );
-    // The other methods, which read no `wls_*` setting.
+    // The other methods, which read no `wls_*` setting; of them, `redistributed` alone
+    // reads the DOF weights.
     for method in ["pseudo_inverse", "redistributed", "direct"] {
         let mut body = body.clone();
         body["method"] = json!(method);
         let options = body["options"].as_object_mut().expect("options");
-        options.retain(|name, _| !name.starts_with("wls_"));
+        options.retain(|name, _| {
+            !name.starts_with("wls_") && (method == "redistributed" || name != "dof_weights")
+        });
         let answer = ok(&server, "/v1/allocate", &body).await;
         for command in numbers(&answer["results"][0]["commands"]) {
             assert!((0.0..=9600.0).contains(&command), "{method}: {command}");

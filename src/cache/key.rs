@@ -257,8 +257,7 @@ mod tests {
         let held = with(r#""failures": [{"effector": "E1", "mode": "stuck"}]"#);
         let zero = with(r#""failures": [{"effector": "E1", "mode": "stuck", "pitch_deg": 0}]"#);
         let weighted = with(r#""options": {"effector_weights": {"E1": 2}}"#);
-        let dof = with(r#""options": {"dof_weights": {"yaw": 2}}"#);
-        let keys = [base, off, other, stuck, held, weighted, dof];
+        let keys = [base, off, other, stuck, held, weighted];
         for (i, a) in keys.iter().enumerate() {
             for b in &keys[i + 1..] {
                 assert_ne!(a, b);

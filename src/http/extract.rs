@@ -274,14 +274,15 @@ fn readable_ranges(accept: &str) -> Option<Accept> {
 }
 
 /// Whether `text` is a quality value of RFC 9110 section 12.4.2: `0` to `1` with at most
-/// three decimals (`0.5`, `1.000`); a range with any other (`q=2`, `q=abc`, `q=0.0001`)
-/// cannot be read.
+/// three decimals (`0.5`, `1.000`), or the decimals alone (`.2`, as Java's default `Accept`
+/// writes them); a range with any other (`q=2`, `q=abc`, `q=0.0001`) cannot be read.
 fn is_qvalue(text: &str) -> bool {
     let (whole, decimals) = text.split_once('.').unwrap_or((text, ""));
     decimals.len() <= 3
         && decimals.bytes().all(|digit| digit.is_ascii_digit())
         && match whole {
             "0" => true,
+            "" => !decimals.is_empty(),
             "1" => decimals.bytes().all(|digit| digit == b'0'),
             _ => false,
         }
@@ -627,11 +628,11 @@ mod tests {
     /// cannot be read, and is skipped like any other such range.
     #[test]
     fn a_range_with_an_unreadable_quality_is_skipped() {
-        for quality in ["abc", "2", "-1", "", "0.0001", "1.5", "1.001"] {
+        for quality in ["abc", "2", "-1", "", ".", "0.0001", "1.5", "1.001"] {
             let accept = format!("text/csv;q={quality}, application/json;q=0.001");
             assert_eq!(named("", Some(&accept)), Some("json"), "{accept}");
         }
-        for quality in ["0", "0.5", "1", "1.000", "0.999"] {
+        for quality in ["0", "0.5", "1", "1.000", "0.999", ".2"] {
             assert!(is_qvalue(quality), "{quality}");
         }
         assert_eq!(named("", Some("text/csv;q=1.000")), Some("csv"));

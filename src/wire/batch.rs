@@ -374,11 +374,20 @@ impl Batch {
                 0
             }
         };
-        // The heading every point shares is refused once, here, not at every point.
+        // The heading and the options every point shares are refused once, here, not at
+        // every point.
         faults.extend(mixlogic_core::heading_faults(
             request.name.as_deref(),
             request.title.as_deref(),
         ));
+        if let Some(options) = &request.options {
+            let dof_weights: Vec<(Dof, f64)> = options
+                .dof_weights
+                .iter()
+                .map(|(dof, weight)| (Dof::from(*dof), *weight))
+                .collect();
+            faults.extend(mixlogic_core::unread_dof_weights(&dof_weights));
+        }
         if count > MAX_BATCH_POINTS {
             faults.push(InputError::new(
                 root.clone(),

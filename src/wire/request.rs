@@ -344,8 +344,9 @@ pub struct OptionsDocument {
     /// weighted effector less without removing it.
     #[serde(default, deserialize_with = "unique_keys")]
     pub effector_weights: BTreeMap<String, f64>,
-    /// Demand-error weight per DOF name, each in [1e-6, 1e6] (default 1); it matters only
-    /// where a demand cannot be met exactly (weighted least squares, redistribution).
+    /// Not read by a mixing matrix, which meets every demand exactly: given, it is refused
+    /// (422), and only `{}` is accepted. DOF weights weigh the demand error of the `wls` and
+    /// `redistributed` allocations of `/v1/allocate`.
     #[serde(default, deserialize_with = "unique_keys")]
     pub dof_weights: BTreeMap<DofName, f64>,
 }
@@ -363,7 +364,9 @@ pub struct AllocationOptionsDocument {
     /// Effort weight per effector name, each in [1e-6, 1e6] (default 1).
     #[serde(default, deserialize_with = "unique_keys")]
     pub effector_weights: BTreeMap<String, f64>,
-    /// Demand-error weight per DOF name, each in [1e-6, 1e6] (default 1).
+    /// Demand-error weight per DOF name, each in [1e-6, 1e6] (default 1). Read by `wls` and
+    /// `redistributed`, which weigh the demand error; with another method it is refused
+    /// (422).
     #[serde(default, deserialize_with = "unique_keys")]
     pub dof_weights: BTreeMap<DofName, f64>,
     /// γ of weighted least squares, in [1, 1e12] (in [1e-12, 1e12] with `wls_gamma_scaling:

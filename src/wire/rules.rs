@@ -304,7 +304,7 @@ fn rules() -> Vec<(&'static str, String, Value)> {
         ("AllocateRequest", "/properties/dt".to_string(), positive()),
         // `previous`, `rate_limits` and `dt` come together; a setting the method does not
         // read is not given: the `wls_*` options beside any method but `wls`, `u_preferred`
-        // with `pseudo_inverse` (the default).
+        // with `pseudo_inverse` (the default), DOF weights with it or `direct`.
         (
             "AllocateRequest",
             "".to_string(),
@@ -329,7 +329,21 @@ fn rules() -> Vec<(&'static str, String, Value)> {
                      {"properties": {"method": {"const": "pseudo_inverse"}}},
                  ]},
                  "then": {"not": present("u_preferred", "array")}},
+                {"if": {"anyOf": [
+                     {"not": {"required": ["method"]}},
+                     {"properties": {"method": {"enum": ["pseudo_inverse", "direct"]}}},
+                 ]},
+                 "then": {"properties": {"options": {"anyOf": [
+                     {"type": "null"},
+                     {"properties": {"dof_weights": {"maxProperties": 0}}},
+                 ]}}}},
             ]}),
+        ),
+        // A mixing matrix weighs no demand error.
+        (
+            "OptionsDocument",
+            "/properties/dof_weights".to_string(),
+            json!({"maxProperties": 0}),
         ),
         (
             "AllocationOptionsDocument",

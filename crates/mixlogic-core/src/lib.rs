@@ -28,5 +28,5 @@ pub mod vehicle;
 
 pub use problem::{
     Adjustments, MixingProblem, MixingReport, OptionsSpec, OutputStatus, ProblemSpec, Reconfigured,
-    compute, heading_faults,
+    compute, heading_faults, unread_dof_weights,
 };

@@ -8,7 +8,7 @@ use crate::allocation::failures::{FailureSpec, Failures, OutputState};
 use crate::allocation::weights::{Weights, WeightsSpec};
 use crate::dof::{Dof, DofSet};
 use crate::effectiveness::{Effectiveness, EffectorRef};
-use crate::input_error::{Faults, FieldPath, InputErrors};
+use crate::input_error::{Faults, FieldPath, InputError, InputErrors};
 use crate::mixing::{Mixing, MixingError, MixingOptions};
 use crate::plant::{GivenEffectiveness, GivenEffectivenessSpec, Plant};
 use crate::saturation::SaturationCheck;
@@ -79,8 +79,29 @@ impl MixingProblem {
         if off.contains(&true) { off } else { Vec::new() }
     }
 
-    /// Checks `spec`; faults carry paths from the request's root (`/vehicle/engines/2/thrust`).
+    /// Checks `spec` as the problem of a mixing matrix; faults carry paths from the
+    /// request's root (`/vehicle/engines/2/thrust`). DOF weights are refused
+    /// ([`unread_dof_weights`]): Kmix meets every demand exactly, so none is weighed.
     pub fn new(spec: ProblemSpec) -> Result<Self, InputErrors> {
+        let unread = unread_dof_weights(&spec.weights.dof_weights);
+        let problem = Self::reading_dof_weights(spec);
+        let Some(refused) = unread.first() else {
+            return problem;
+        };
+        // A refused setting is not also checked for its values.
+        let mut faults: InputErrors = problem
+            .err()
+            .unwrap_or_default()
+            .into_iter()
+            .filter(|fault| !fault.path.segments().starts_with(refused.path.segments()))
+            .collect();
+        faults.extend(unread);
+        Err(faults)
+    }
+
+    /// Checks `spec` as the problem of an allocation, whose `wls` and `redistributed`
+    /// methods read its DOF weights.
+    pub(crate) fn reading_dof_weights(spec: ProblemSpec) -> Result<Self, InputErrors> {
         let mut faults = Faults::default();
         let root = FieldPath::root();
         let dofs = faults.take(&root.clone().key("dofs"), DofSet::new(&spec.dofs));
@@ -300,6 +321,21 @@ fn check_heading(faults: &mut Faults, name: Option<&str>, title: Option<&str>) {
             faults.plain_text(|| FieldPath::root().key(member), text);
         }
     }
+}
+
+/// The fault of DOF weights given where none is read, at `/options/dof_weights`: a DOF
+/// weight weighs the demand error, and a mixing matrix (or an allocation by `pseudo_inverse`
+/// or `direct`) leaves none to weigh or does not weigh it. Empty when none is given.
+pub fn unread_dof_weights(dof_weights: &[(Dof, f64)]) -> InputErrors {
+    if dof_weights.is_empty() {
+        return Vec::new();
+    }
+    vec![InputError::new(
+        FieldPath::root().key("options").key("dof_weights"),
+        "is not read here: DOF weights weigh the demand error of an allocation that cannot \
+         meet a demand exactly (`/v1/allocate` with `wls` or `redistributed`), and Kmix \
+         meets every demand exactly (A·Kmix = I)",
+    )]
 }
 
 /// The faults of a `name` and `title` stated once for many problems (a batch's), as

@@ -69,7 +69,7 @@ impl AllocationProblem {
     /// at once, located from the request's root.
     pub fn new(spec: AllocationSpec) -> Result<Self, InputErrors> {
         let unread = unread_settings(&spec).finish(|| ());
-        let problem = MixingProblem::new(spec.problem);
+        let problem = MixingProblem::reading_dof_weights(spec.problem);
         let mixing_options = problem
             .as_ref()
             .map(|problem| problem.options)
@@ -122,8 +122,10 @@ impl AllocationProblem {
 }
 
 /// Refuses a setting that `spec.method` does not read, rather than accepting and ignoring
-/// it: the `wls_*` options are read by `wls` alone, and `u_preferred` by every method but
-/// `pseudo_inverse`, whose commands are Kn·d clipped, with no rest point.
+/// it: the `wls_*` options are read by `wls` alone, `options.dof_weights` by `wls` and
+/// `redistributed` (the others meet a demand exactly or scale it down along its direction,
+/// weighing no error), and `u_preferred` by every method but `pseudo_inverse`, whose
+/// commands are Kn·d clipped, with no rest point.
 fn unread_settings(spec: &AllocationSpec) -> Faults {
     let mut faults = Faults::default();
     let method = spec.method;
@@ -144,6 +146,18 @@ fn unread_settings(spec: &AllocationSpec) -> Faults {
                 );
             }
         }
+    }
+    if matches!(method, Method::PseudoInverse | Method::Direct)
+        && !spec.problem.weights.dof_weights.is_empty()
+    {
+        faults.push(
+            options.clone().key("dof_weights"),
+            format!(
+                "is read by `wls` and `redistributed` alone, which weigh the demand error; \
+                 the method is `{}`",
+                method.name()
+            ),
+        );
     }
     if method == Method::PseudoInverse && spec.preferred.is_some() {
         faults.push(
