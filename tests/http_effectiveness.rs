@@ -31,6 +31,16 @@ fn request(extra: Value) -> Value {
     request
 }
 
+/// The text answer to `body` posted to `path`.
+async fn text(server: &Server, path: &str, body: &Value) -> String {
+    server
+        .post_json(path, body.to_string())
+        .await
+        .text()
+        .await
+        .expect("text")
+}
+
 fn numbers(value: &Value) -> Vec<f64> {
     value
         .as_array()
@@ -294,12 +304,7 @@ async fn text_formats_give_units_limits_and_failed_rows() {
     }));
     body["dofs"] = json!(["roll", "pitch", "az"]);
     body["effectiveness"]["matrix"] = json!([B[0], B[1], B[3]]);
-    let csv = server
-        .post_json("/v1/mixing?format=csv", body.to_string())
-        .await
-        .text()
-        .await
-        .expect("text");
+    let csv = text(&server, "/v1/mixing?format=csv", &body).await;
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(
         lines[0], "output,effector,kind,min,max,unit,status,roll,pitch,az",
@@ -315,12 +320,7 @@ async fn text_formats_give_units_limits_and_failed_rows() {
             assert_eq!(cells[7..], ["0.0", "0.0", "0.0"], "{line}");
         }
     }
-    let matlab = server
-        .post_json("/v1/mixing?format=matlab", body.to_string())
-        .await
-        .text()
-        .await
-        .expect("text");
+    let matlab = text(&server, "/v1/mixing?format=matlab", &body).await;
     let marked: Vec<&str> = matlab
         .lines()
         .filter(|line| line.contains(", failed)"))
@@ -348,12 +348,7 @@ async fn limits_are_given_back_as_stated() {
         assert_eq!(output["min"], json!(-0.24), "{output}");
         assert_eq!(output["max"], json!(1.61), "{output}");
     }
-    let csv = server
-        .post_json("/v1/mixing?format=csv", body.to_string())
-        .await
-        .text()
-        .await
-        .expect("text");
+    let csv = text(&server, "/v1/mixing?format=csv", &body).await;
     for line in csv.lines().skip(1) {
         let cells: Vec<&str> = line.split(',').collect();
         assert_eq!(cells[3..5], ["-0.24", "1.61"], "{line}");
