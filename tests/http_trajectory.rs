@@ -513,7 +513,8 @@ async fn outputs_are_sent_again_across_a_chunk_boundary() {
 
 /// Rows correspond between points only when they are the same outputs of the same effectors
 /// by name: swapping two engines in the list, or renaming one, sends `outputs` again, flags
-/// the change by name and compares no rows; a new limit sends `outputs` again too.
+/// the change by name and compares no rows; a new limit sends `outputs` again too, and is
+/// named as `relimited`.
 #[tokio::test]
 async fn swapped_renamed_or_relimited_effectors_send_their_outputs_again() {
     let server = Server::default().await;
@@ -580,6 +581,16 @@ async fn swapped_renamed_or_relimited_effectors_send_their_outputs_again() {
     let relimited = results[5]["outputs"][0]["max"].as_f64().expect("max");
     assert!((relimited - 7.5f64.to_radians()).abs() < 1e-15);
     assert!((relimited - first).abs() > 1e-3, "{first} rad before");
+    // A new limit is named too, and its rows are still compared.
+    let relimit = change(5).expect("the new limit is flagged");
+    assert_eq!(
+        relimit["effectors"],
+        json!({"relimited": ["SSME-1"]}),
+        "{relimit}"
+    );
+    assert!(results[5]["continuity"]["relative_change"].is_number());
+    assert!(change(6).is_none(), "{}", results[6]);
+    assert_eq!(answer["summary"]["flags"]["outputs_changed"], json!(5));
 }
 
 /// Times must increase strictly: 422 at the first entry that does not.
@@ -707,6 +718,62 @@ async fn changed_effectors_are_named_and_flags_counted() {
     ] {
         assert!(counts[kind].is_u64(), "{kind}: {counts}");
     }
+}
+
+/// A refused point takes no part in the continuity checks: the next point is checked
+/// against the last one that was not refused, so an engine that goes off across refused
+/// points is flagged and its outputs sent, within a chunk and when the refused points run
+/// over a chunk boundary (the whole second chunk refused).
+#[tokio::test]
+async fn continuity_is_checked_across_refused_points() {
+    let server = Server::default().await;
+    let base = fixture("multi_boost_6dof");
+    let chunk = mixlogic::http::batch::CHUNK_POINTS;
+    let mut burnout = base["vehicle"]["engines"].clone();
+    let last = burnout.as_array().expect("engines").len() - 1;
+    burnout[last]["thrust"] = json!(0.0);
+    // Within the first chunk: 10 refused, 11 off, 20 refused. Over chunks: 2·chunk − 10 ..
+    // 3·chunk + 4 refused (the end of the second chunk, all of the third, the start of the
+    // fourth), then back on.
+    let refused = |k: usize| k == 10 || k == 20 || (2 * chunk - 10..=3 * chunk + 4).contains(&k);
+    let points: Vec<Value> = (0..3 * chunk + 20)
+        .map(|k| {
+            let mass = if refused(k) {
+                -1.0
+            } else {
+                101_000.0 - k as f64
+            };
+            let mut point = json!({"t": k as f64, "patch": {"mass": mass}});
+            if (11..2 * chunk - 10).contains(&k) {
+                point["patch"]["engines"] = burnout.clone();
+            }
+            point
+        })
+        .collect();
+    let batch = json!({"dofs": base["dofs"], "vehicle": base["vehicle"], "points": points});
+    let answer = json_of(post(&server, "/v1/mixing/batch", &batch).await).await;
+    let results = answer["results"].as_array().expect("results");
+    let changed: Vec<usize> = results
+        .iter()
+        .enumerate()
+        .filter(|(_, point)| {
+            point["continuity"]["flags"]
+                .as_array()
+                .is_some_and(|flags| flags.iter().any(|flag| flag["kind"] == "outputs_changed"))
+        })
+        .map(|(k, _)| k)
+        .collect();
+    assert_eq!(changed, [11, 3 * chunk + 5], "{}", answer["summary"]);
+    assert_eq!(answer["summary"]["flags"]["outputs_changed"], json!(2));
+    for k in changed {
+        assert!(
+            results[k].get("outputs").is_some(),
+            "point {k}: outputs sent again"
+        );
+    }
+    // Outputs are sent where they change against the last point with a result, not after
+    // every refused point.
+    assert!(results[21].get("outputs").is_none(), "{}", results[21]);
 }
 
 /// A body of one point more than the limit is refused (422 at `/points`) without being

@@ -7,9 +7,14 @@
 //! written to the response in order as soon as it and its predecessors are done, through a
 //! channel of the same bound: memory stays bounded by the chunks in flight whatever the
 //! batch size, and a client that reads slowly slows the computation down rather than
-//! piling results up. A chunk writes every point but its first, whose continuity with the
-//! point before (the last of the chunk before) is checked and written in order by the
-//! writer: no point is looked up twice, so no lookup changes another's accounting.
+//! piling results up.
+//!
+//! A point's continuity is checked against the last point before it that was not refused
+//! (a refused point takes no part in the checks, so an engine that goes off, or a rank
+//! lost, across one is still flagged). A chunk writes its points from its first such point
+//! on; those before it, and it, depend on the chunks before, and are checked and written in
+//! order by the writer: no point is looked up twice, so no lookup changes another's
+//! accounting.
 //!
 //! A point is `cached` when its result was in the cache before this batch first asked for
 //! its flight condition; a batch of distinct points on a cold cache has no hit.
@@ -66,19 +71,25 @@ type Asked = Mutex<HashMap<CacheKey, bool>>;
 
 /// What a chunk hands back to the writer.
 struct ChunkOutcome {
-    /// Its first point, computed but not written: its continuity depends on the chunk
+    /// Its points up to and including the first that was not refused (all of them when
+    /// every one was), computed but not written: their continuity depends on the chunks
     /// before.
-    first: Point,
+    head: Vec<Point>,
     /// The other points' documents, each with the framing's separator (JSON: a comma
     /// before the point; NDJSON and CSV: a line break after it).
     written: Vec<u8>,
-    /// The summary of the points after the first (their states, and their continuity with
-    /// the point before each), summed up on the chunk's thread.
+    /// The summary of the points after the head (their states, and their continuity with
+    /// the point they are checked against), summed up on the chunk's thread.
     summary: SummaryBuilder,
-    /// The chunk's last point, when that is not its first.
-    last: Option<Point>,
+    /// The chunk's last point that was not refused, when that is not in the head.
+    last_known: Option<Point>,
     cache_hits: usize,
     cache_misses: usize,
+}
+
+/// Whether later points' continuity is checked against `point`: it was not refused.
+fn known(point: &Point) -> bool {
+    !matches!(point.state, PointState::Invalid)
 }
 
 /// The answer to a checked batch: a streamed body in `framing`.
@@ -118,7 +129,7 @@ async fn write_batch(
     }
     let mut in_flight = VecDeque::new();
     let mut next = 0;
-    let mut last: Option<Point> = None;
+    let mut last_known: Option<Point> = None;
     loop {
         while in_flight.len() < chunks_in_flight() && next < batch.len() {
             let range = next..(next + CHUNK_POINTS).min(batch.len());
@@ -143,24 +154,40 @@ async fn write_batch(
             return;
         };
         let ChunkOutcome {
-            first,
+            head: head_points,
             written,
             summary: others,
-            last: chunk_last,
+            last_known: chunk_last_known,
             cache_hits,
             cache_misses,
         } = chunk;
-        let checks = last
-            .as_ref()
-            .map(|before| continuity(&before.state, &first.state, dofs, &batch.continuity))
-            .unwrap_or_default();
-        let mut head = Vec::with_capacity(POINT_BYTES);
-        write_point(&mut head, framing, dofs, &first, last.as_ref(), &checks);
-        summary.add(first.t, &first.state, &checks);
+        let mut head = Vec::with_capacity(POINT_BYTES * head_points.len());
+        for point in head_points {
+            let checks = last_known
+                .as_ref()
+                .map(|before| continuity(&before.state, &point.state, dofs, &batch.continuity))
+                .unwrap_or_default();
+            write_point(
+                &mut head,
+                framing,
+                dofs,
+                &point,
+                last_known.as_ref(),
+                &checks,
+            );
+            summary.add(point.t, &point.state, &checks);
+            hits += point.cached.map_or(0, usize::from);
+            misses += point.cached.map_or(0, |cached| usize::from(!cached));
+            if known(&point) {
+                last_known = Some(point);
+            }
+        }
         summary.append(others);
-        hits += cache_hits + first.cached.map_or(0, usize::from);
-        misses += cache_misses + first.cached.map_or(0, |cached| usize::from(!cached));
-        last = Some(chunk_last.unwrap_or(first));
+        hits += cache_hits;
+        misses += cache_misses;
+        if chunk_last_known.is_some() {
+            last_known = chunk_last_known;
+        }
         if sender.send(Bytes::from(head)).await.is_err()
             || sender.send(Bytes::from(written)).await.is_err()
         {
@@ -190,7 +217,8 @@ struct SummaryLine<'a> {
     summary: &'a BatchSummaryDocument,
 }
 
-/// Computes the points of `range` (on a blocking thread) and writes all but the first.
+/// Computes the points of `range` (on a blocking thread) and writes those after its head
+/// (see [`ChunkOutcome::head`]).
 fn compute_chunk(
     service: &MixingService,
     batch: &Batch,
@@ -199,22 +227,36 @@ fn compute_chunk(
     framing: Framing,
     handle: &tokio::runtime::Handle,
 ) -> ChunkOutcome {
-    let first = point(service, batch, asked, range.start, handle);
+    let mut head = Vec::new();
+    let mut indices = range.clone();
+    for index in indices.by_ref() {
+        let point = point(service, batch, asked, index, handle);
+        let done = known(&point);
+        head.push(point);
+        if done {
+            break;
+        }
+    }
     let mut written = Vec::new();
     let dofs = batch.dofs();
     let mut summary = SummaryBuilder::new(dofs);
-    let mut last: Option<Point> = None;
+    let mut last_known: Option<Point> = None;
     let (mut cache_hits, mut cache_misses) = (0, 0);
-    for index in range.start + 1..range.end {
+    let mut first_written = true;
+    for index in indices {
         let point = point(service, batch, asked, index, handle);
-        let before = last.as_ref().unwrap_or(&first);
-        let checks = continuity(&before.state, &point.state, dofs, &batch.continuity);
-        write_point(&mut written, framing, dofs, &point, Some(before), &checks);
-        if index == range.start + 1 {
+        // Points follow the head only when it ends at a point that was not refused.
+        let before = last_known.as_ref().or(head.last());
+        let checks = before
+            .map(|before| continuity(&before.state, &point.state, dofs, &batch.continuity))
+            .unwrap_or_default();
+        write_point(&mut written, framing, dofs, &point, before, &checks);
+        if first_written {
             // The chunk's other points take about as much as this one: one buffer of that
             // size, rather than a guess that is too small (and grows by copying) or too
             // large.
             written.reserve(written.len() * (range.end - index));
+            first_written = false;
         }
         match point.cached {
             Some(true) => cache_hits += 1,
@@ -222,13 +264,15 @@ fn compute_chunk(
             None => {}
         }
         summary.add(point.t, &point.state, &checks);
-        last = Some(point);
+        if known(&point) {
+            last_known = Some(point);
+        }
     }
     ChunkOutcome {
-        first,
+        head,
         written,
         summary,
-        last,
+        last_known,
         cache_hits,
         cache_misses,
     }

@@ -9,7 +9,7 @@
 
 use super::MixingReport;
 use super::dof::{Dof, DofSet};
-use super::effectiveness::{EffectorRef, OutputKind};
+use super::effectiveness::{CommandLimits, EffectorRef, OutputKind};
 use super::input_error::{Faults, FieldPath, InputErrors};
 use super::tolerances::{
     DEFAULT_DOMINANT_GAIN_FRACTION, DEFAULT_JUMP_RELATIVE_CHANGE, MAX_DOMINANT_GAIN_FRACTION,
@@ -93,9 +93,10 @@ pub enum PointState {
         effectors: Vec<Arc<str>>,
         /// Per output row, whether its engine is off (zero thrust); empty when none is.
         off: Vec<bool>,
-        /// Each output's limit δmax (rad or fraction): Kmix rows divided by it are Kn rows,
-        /// shares of the limit, comparable across kinds.
-        limits: Vec<f64>,
+        /// Each output's limits [δmin, δmax] as stated (rad or fraction). Kmix rows divided
+        /// by δscale = max(|δmin|, |δmax|) are Kn rows, shares of the limit, comparable
+        /// across kinds.
+        limits: Vec<CommandLimits>,
         /// Kmix, row-major, outputs × DOFs: row i is `matrix[i * n..(i + 1) * n]` for n
         /// DOFs.
         matrix: Vec<f64>,
@@ -133,7 +134,7 @@ impl PointState {
                 .effectiveness
                 .outputs
                 .iter()
-                .map(|output| output.max)
+                .map(|output| output.limits)
                 .collect(),
             matrix: {
                 let mut rows = Vec::with_capacity(matrix.nrows() * matrix.ncols());
@@ -200,6 +201,8 @@ pub struct OutputsChange {
     pub went_off: Vec<Arc<str>>,
     /// Engines off before and on after.
     pub went_on: Vec<Arc<str>>,
+    /// Effectors at both points with the same outputs whose limits differ.
+    pub relimited: Vec<Arc<str>>,
 }
 
 impl OutputsChange {
@@ -210,8 +213,9 @@ impl OutputsChange {
             changed,
             went_off,
             went_on,
+            relimited,
         } = self;
-        [appeared, disappeared, changed, went_off, went_on]
+        [appeared, disappeared, changed, went_off, went_on, relimited]
             .iter()
             .all(|names| names.is_empty())
     }
@@ -220,31 +224,45 @@ impl OutputsChange {
 /// The identity of an output row: its effector and what it drives.
 type Identity = (EffectorRef, OutputKind);
 
-/// One effector of a mixed point: its name, its outputs' identities and whether it is off.
+/// One effector of a mixed point: its name, its outputs' identities and limits, and whether
+/// it is off.
 struct Effector<'a> {
     name: &'a Arc<str>,
     outputs: Vec<Identity>,
+    limits: Vec<CommandLimits>,
     off: bool,
 }
 
-/// The rows of a mixed point: identities, effector names and off flags (empty when none).
+/// The rows of a mixed point: identities, effector names, limits and off flags (empty when
+/// none).
 #[derive(Clone, Copy)]
 struct Rows<'a> {
     outputs: &'a [Identity],
     effectors: &'a [Arc<str>],
+    limits: &'a [CommandLimits],
     off: &'a [bool],
 }
 
 /// The effectors of a mixed point in output order, each once.
 fn effectors_of(rows: Rows<'_>) -> Vec<Effector<'_>> {
     let mut listed: Vec<Effector<'_>> = Vec::new();
-    for (row, (identity, name)) in rows.outputs.iter().zip(rows.effectors).enumerate() {
+    for (row, ((identity, name), limits)) in rows
+        .outputs
+        .iter()
+        .zip(rows.effectors)
+        .zip(rows.limits)
+        .enumerate()
+    {
         let off = rows.off.get(row).copied().unwrap_or(false);
         match listed.iter_mut().find(|effector| effector.name == name) {
-            Some(effector) => effector.outputs.push(*identity),
+            Some(effector) => {
+                effector.outputs.push(*identity);
+                effector.limits.push(*limits);
+            }
             None => listed.push(Effector {
                 name,
                 outputs: vec![*identity],
+                limits: vec![*limits],
                 off,
             }),
         }
@@ -264,6 +282,8 @@ fn outputs_change(before: Rows<'_>, after: Rows<'_>) -> OutputsChange {
             Some(known) => {
                 if known.outputs != effector.outputs {
                     change.changed.push(Arc::clone(&name));
+                } else if known.limits != effector.limits {
+                    change.relimited.push(Arc::clone(&name));
                 }
                 match (known.off, effector.off) {
                     (false, true) => change.went_off.push(name),
@@ -322,6 +342,7 @@ pub fn continuity(
             outputs: outputs_after,
             effectors: effectors_after,
             off: off_after,
+            limits: limits_after,
             matrix: after,
             condition_number: condition_after,
             ..
@@ -342,16 +363,18 @@ pub fn continuity(
     // patch that renames an engine, or swaps two in the vehicle's list, keeps the pairs of
     // index and kind but moves the rows to other effectors.
     let comparable = outputs_before == outputs_after && effectors_before == effectors_after;
-    if !comparable || off_before != off_after {
+    if !comparable || off_before != off_after || limits != limits_after {
         let change = outputs_change(
             Rows {
                 outputs: outputs_before,
                 effectors: effectors_before,
+                limits,
                 off: off_before,
             },
             Rows {
                 outputs: outputs_after,
                 effectors: effectors_after,
+                limits: limits_after,
                 off: off_after,
             },
         );
@@ -399,7 +422,10 @@ pub fn continuity(
     }
     // Significance is judged on Kn rows (Kmix rows over their limits): a throttle row in
     // fractions and a gimbal row in radians are not comparable, their shares of a limit are.
-    let (largest_before, largest_after) = row_norms.iter().zip(limits).fold(
+    let scales = limits
+        .iter()
+        .map(|limits| limits.min.abs().max(limits.max.abs()));
+    let (largest_before, largest_after) = row_norms.iter().zip(scales.clone()).fold(
         (0.0f64, 0.0f64),
         |(largest_before, largest_after), ((norm_before, norm_after, _), limit)| {
             (
@@ -408,7 +434,7 @@ pub fn continuity(
             )
         },
     );
-    for (i, (&(norm_before, norm_after, change), limit)) in row_norms.iter().zip(limits).enumerate()
+    for (i, (&(norm_before, norm_after, change), limit)) in row_norms.iter().zip(scales).enumerate()
     {
         let significant = norm_before / limit >= SIGNIFICANT_ROW_FRACTION * largest_before
             || norm_after / limit >= SIGNIFICANT_ROW_FRACTION * largest_after;
@@ -637,7 +663,7 @@ mod tests {
                 .collect(),
             effectors: (0..matrix.len()).map(|i| format!("E{i}").into()).collect(),
             off: Vec::new(),
-            limits: vec![1.0; matrix.len()],
+            limits: vec![CommandLimits::symmetric(1.0); matrix.len()],
             max_demand: vec![1.0; matrix[0].len()],
             matrix: matrix.concat(),
             condition_number,
@@ -891,7 +917,7 @@ mod tests {
                 outputs: vec![(EffectorRef::Engine(0), OutputKind::Throttle)],
                 effectors: vec!["E0".into()],
                 off: Vec::new(),
-                limits: vec![1.0],
+                limits: vec![CommandLimits::symmetric(1.0)],
                 matrix: vec![1.0],
                 condition_number: condition,
                 max_demand: vec![demand],

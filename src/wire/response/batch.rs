@@ -47,7 +47,8 @@ pub struct PointDocument {
     /// logic, as in a single result: absent when neither was stated.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reconfiguration: Option<ReconfigurationDocument>,
-    /// The change from the point before (absent on the first point).
+    /// The change from the point before, the last one that was not refused (absent on the
+    /// first point).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub continuity: Option<ContinuityReport>,
     /// Why this point has no matrix: its request broke the rules (the pointers lead into
@@ -127,6 +128,11 @@ pub struct EffectorsChange {
     #[serde(skip_serializing_if = "Vec::is_empty")]
     #[schema(value_type = Vec<String>)]
     pub on: Vec<Arc<str>>,
+    /// Effectors at both points with the same outputs whose limits differ (a gimbal's
+    /// `max_pitch_deg`, a throttle's fractions, a surface's deflections).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[schema(value_type = Vec<String>)]
+    pub relimited: Vec<Arc<str>>,
 }
 
 impl EffectorsChange {
@@ -137,6 +143,7 @@ impl EffectorsChange {
             changed,
             went_off,
             went_on,
+            relimited,
         } = change;
         Self {
             appeared: appeared.clone(),
@@ -144,6 +151,7 @@ impl EffectorsChange {
             changed: changed.clone(),
             off: went_off.clone(),
             on: went_on.clone(),
+            relimited: relimited.clone(),
         }
     }
 
@@ -155,6 +163,7 @@ impl EffectorsChange {
             (&self.changed, "changed its outputs"),
             (&self.off, "went off (thrust 0)"),
             (&self.on, "came back on"),
+            (&self.relimited, "changed its limits"),
         ]
         .into_iter()
         .filter(|(names, _)| !names.is_empty())
