@@ -1128,8 +1128,9 @@ async fn operations_without_a_query_refuse_one() {
             assert_eq!(response.status(), StatusCode::BAD_REQUEST, "{path}?{query}");
             let bytes = response.bytes().await.expect("body");
             let problem: Value = serde_json::from_slice(&bytes).expect("a problem");
+            let detail = problem["detail"].as_str().expect("a detail");
             assert!(
-                problem["detail"].to_string().contains(needle),
+                detail.contains(&format!("takes no query parameter, got `{needle}`")),
                 "{path}?{query}: {problem}"
             );
         }

@@ -62,7 +62,7 @@ pub enum AppError {
     )]
     PreconditionFailed,
     /// 413: the body, as sent or once decompressed, exceeds the limit, in bytes.
-    #[error("the body exceeds the limit of {limit} bytes (decompressed)")]
+    #[error("the body exceeds the limit of {limit} bytes (a gzip body's, once decompressed)")]
     PayloadTooLarge { limit: usize },
     /// 415: the body is not declared as JSON.
     #[error("{}", unsupported_media_type(found.as_deref()))]

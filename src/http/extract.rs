@@ -368,16 +368,21 @@ impl<S: Send + Sync, M: MediaTypeOf> FromRequestParts<S> for Answers<M> {
 #[derive(Debug, Clone, Copy)]
 pub struct NoQuery;
 
-/// The query string of an operation that takes none.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct EmptyQuery {}
-
 impl<S: Send + Sync> FromRequestParts<S> for NoQuery {
     type Rejection = AppError;
 
     async fn from_request_parts(parts: &mut Parts, _state: &S) -> Result<Self, AppError> {
-        query::<EmptyQuery>(&parts.uri).map(|EmptyQuery {}| NoQuery)
+        match parts.uri.query().filter(|query| !query.is_empty()) {
+            None => Ok(NoQuery),
+            Some(query) => {
+                let first = query.split('&').next().unwrap_or(query);
+                let name = first.split_once('=').map_or(first, |(name, _)| name);
+                Err(AppError::BadQuery(format!(
+                    "the query string is refused: this operation takes no query parameter, \
+                     got `{name}`"
+                )))
+            }
+        }
     }
 }
 
