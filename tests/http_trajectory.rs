@@ -720,10 +720,10 @@ async fn changed_effectors_are_named_and_flags_counted() {
     }
 }
 
-/// A refused point takes no part in the continuity checks: the next point is checked
-/// against the last one that was not refused, so an engine that goes off across refused
-/// points is flagged and its outputs sent, within a chunk and when the refused points run
-/// over a chunk boundary (the whole second chunk refused).
+/// A point whose request is faulty takes no part in the continuity checks: the next point
+/// is checked against the last one before it that was not faulty, so an engine that goes
+/// off across faulty points is flagged and its outputs sent, within a chunk and when the
+/// faulty points run over chunk boundaries (a whole chunk of them).
 #[tokio::test]
 async fn continuity_is_checked_across_refused_points() {
     let server = Server::default().await;

@@ -9,12 +9,12 @@
 //! batch size, and a client that reads slowly slows the computation down rather than
 //! piling results up.
 //!
-//! A point's continuity is checked against the last point before it that was not refused
-//! (a refused point takes no part in the checks, so an engine that goes off, or a rank
-//! lost, across one is still flagged). A chunk writes its points from its first such point
-//! on; those before it, and it, depend on the chunks before, and are checked and written in
-//! order by the writer: no point is looked up twice, so no lookup changes another's
-//! accounting.
+//! A point's continuity is checked against the last point before it whose request was not
+//! faulty (a point with a result, or a rank-deficient one with its rank): a faulty point
+//! takes no part in the checks, so an engine that goes off, or a rank lost, across one is
+//! still flagged. A chunk writes its points from its first such point on; those before it,
+//! and it, depend on the chunks before, and are checked and written in order by the writer:
+//! no point is looked up twice, so no lookup changes another's accounting.
 //!
 //! A point is `cached` when its result was in the cache before this batch first asked for
 //! its flight condition; a batch of distinct points on a cold cache has no hit.
@@ -71,7 +71,7 @@ type Asked = Mutex<HashMap<CacheKey, bool>>;
 
 /// What a chunk hands back to the writer.
 struct ChunkOutcome {
-    /// Its points up to and including the first that was not refused (all of them when
+    /// Its points up to and including the first that was not faulty (all of them when
     /// every one was), computed but not written: their continuity depends on the chunks
     /// before.
     head: Vec<Point>,
@@ -81,13 +81,14 @@ struct ChunkOutcome {
     /// The summary of the points after the head (their states, and their continuity with
     /// the point they are checked against), summed up on the chunk's thread.
     summary: SummaryBuilder,
-    /// The chunk's last point that was not refused, when that is not in the head.
+    /// The chunk's last point that was not faulty, when that is not in the head.
     last_known: Option<Point>,
     cache_hits: usize,
     cache_misses: usize,
 }
 
-/// Whether later points' continuity is checked against `point`: it was not refused.
+/// Whether later points' continuity is checked against `point`: its request was not faulty
+/// (it has a result, or a rank).
 fn known(point: &Point) -> bool {
     !matches!(point.state, PointState::Invalid)
 }
@@ -245,7 +246,7 @@ fn compute_chunk(
     let mut first_written = true;
     for index in indices {
         let point = point(service, batch, asked, index, handle);
-        // Points follow the head only when it ends at a point that was not refused.
+        // Points follow the head only when it ends at a point that was not faulty.
         let before = last_known.as_ref().or(head.last());
         let checks = before
             .map(|before| continuity(&before.state, &point.state, dofs, &batch.continuity))

@@ -47,8 +47,8 @@ pub struct PointDocument {
     /// logic, as in a single result: absent when neither was stated.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reconfiguration: Option<ReconfigurationDocument>,
-    /// The change from the point before, the last one that was not refused (absent on the
-    /// first point).
+    /// The change from the point before, the last one whose request was not faulty (absent
+    /// on the first point).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub continuity: Option<ContinuityReport>,
     /// Why this point has no matrix: its request broke the rules (the pointers lead into
