@@ -162,7 +162,9 @@ async fn write_batch(
             cache_hits,
             cache_misses,
         } = chunk;
-        let mut head = Vec::with_capacity(POINT_BYTES * head_points.len());
+        // Usually one point: the head is longer only after points whose requests are faulty,
+        // whose documents are short.
+        let mut head = Vec::with_capacity(POINT_BYTES);
         for point in head_points {
             let checks = last_known
                 .as_ref()
