@@ -22,6 +22,12 @@ pub const METHOD_VERSION: &str = "mixlogic effector-combination-logic v4";
 /// that it is written into one allocation.
 const ENCODING_CAPACITY: usize = 2048;
 
+/// The hasher of the maps keyed by a [`CacheKey`] or by a body's fingerprint: foldhash's
+/// fast one, seeded per map. Either key is a hash already, and hashing it reads one `u64`
+/// (see `Hash for CacheKey`), which the standard library's SipHash took about 170
+/// instructions over, four times per batch point (callgrind).
+pub type KeyHasher = foldhash::fast::RandomState;
+
 /// A 256-bit BLAKE3 digest, written as 64 lower-case hex digits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct CacheKey(blake3::Hash);

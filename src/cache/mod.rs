@@ -9,7 +9,7 @@ mod entry;
 pub mod key;
 
 pub use entry::{CachedResult, Members};
-pub use key::CacheKey;
+pub use key::{CacheKey, KeyHasher};
 
 use lru::LruCache;
 use std::collections::HashMap;
@@ -100,10 +100,10 @@ type Computation<V> = Arc<OnceCell<Arc<V>>>;
 /// total, and the keys being computed now.
 #[derive(Debug)]
 struct Contents<V> {
-    values: LruCache<CacheKey, Held<V>>,
+    values: LruCache<CacheKey, Held<V>, KeyHasher>,
     bytes: u64,
     evictions: u64,
-    computing: HashMap<CacheKey, Computation<V>>,
+    computing: HashMap<CacheKey, Computation<V>, KeyHasher>,
 }
 
 impl<V: Weigh> Contents<V> {
@@ -207,7 +207,7 @@ pub const REMEMBERED_BODIES_SHARE: u64 = 8;
 /// The request bodies the cache remembers, by fingerprint, and their byte total.
 #[derive(Debug)]
 struct RememberedBodies<R> {
-    by_fingerprint: LruCache<u64, (Arc<[u8]>, R)>,
+    by_fingerprint: LruCache<u64, (Arc<[u8]>, R), KeyHasher>,
     bytes: u64,
     max_entries: u64,
     max_bytes: u64,
@@ -257,13 +257,13 @@ impl<V: Weigh, R: Clone, S: BuildHasher + Default> ResultCache<V, R, S> {
         Self {
             limits,
             contents: Mutex::new(Contents {
-                values: LruCache::unbounded(),
+                values: LruCache::unbounded_with_hasher(KeyHasher::default()),
                 bytes: 0,
                 evictions: 0,
-                computing: HashMap::new(),
+                computing: HashMap::with_hasher(KeyHasher::default()),
             }),
             bodies: Mutex::new(RememberedBodies {
-                by_fingerprint: LruCache::unbounded(),
+                by_fingerprint: LruCache::unbounded_with_hasher(KeyHasher::default()),
                 bytes: 0,
                 max_entries: limits.max_entries,
                 max_bytes: (limits.max_bytes / REMEMBERED_BODIES_SHARE).max(1),

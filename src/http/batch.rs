@@ -22,7 +22,7 @@
 use super::error::AppError;
 use super::extract::Framing;
 use super::service::MixingService;
-use crate::cache::{CacheKey, CachedResult};
+use crate::cache::{CacheKey, CachedResult, KeyHasher};
 use crate::wire::batch::Batch;
 use crate::wire::response::batch::{BatchSummaryDocument, ContinuityReport, PointDocument};
 use crate::wire::response::fields::{Fields, PointMember};
@@ -67,7 +67,7 @@ const POINT_BYTES: usize = 4608;
 
 /// For each flight condition this batch asked for, whether its result was in the cache
 /// before the batch first asked: the one answer of `cached` for every point of it.
-type Asked = Mutex<HashMap<CacheKey, bool>>;
+type Asked = Mutex<HashMap<CacheKey, bool, KeyHasher>>;
 
 /// What a chunk hands back to the writer.
 struct ChunkOutcome {

@@ -14,6 +14,7 @@ use super::linalg::identity_residual;
 use super::linalg::small_svd::{RightVectors, small_svd};
 use super::tolerances::{
     DIRECTION_COMPONENT_SHOWN, MIN_INVERTIBLE_SINGULAR_VALUE, default_rank_tolerance, is_round_off,
+    round_off_threshold,
 };
 use faer::Mat;
 
@@ -344,37 +345,36 @@ pub(crate) fn saturation_limits(
         let peak = rows
             .clone()
             .fold(0.0_f64, |peak, i| peak.max(column[i].abs()));
-        for sign in [1.0, -1.0] {
-            let (row, least) = rows
-                .clone()
-                .filter(|&i| !is_round_off(column[i], peak, count))
-                .filter_map(|i| {
-                    let gain = sign * column[i];
-                    let bounds = outputs[i].bounds;
-                    // Both quotients are ≥ 0; abs() turns 0/−g into +0.
-                    if gain > 0.0 {
-                        Some((i, (bounds.upper / gain).abs()))
-                    } else if gain < 0.0 {
-                        Some((i, (bounds.lower / gain).abs()))
-                    } else {
-                        None
-                    }
-                })
-                .fold((first, f64::INFINITY), |best, candidate| {
-                    if candidate.1 < best.1 {
-                        candidate
-                    } else {
-                        best
-                    }
-                });
-            if sign > 0.0 {
-                limits.positive.push(least);
-                limits.positive_output.push(row);
+        let round_off = round_off_threshold(peak, count);
+        // Both signs in one pass, the rows in order: a gain g heads for upper_i on a
+        // positive demand and lower_i on a negative one when g > 0, the other way round
+        // when g < 0. Both quotients are taken ≥ 0 (abs() turns 0/−g into +0); the first
+        // least one wins.
+        let (mut positive, mut negative) = ((first, f64::INFINITY), (first, f64::INFINITY));
+        for i in rows.clone() {
+            let gain = column[i];
+            if gain.abs() <= round_off || gain == 0.0 || gain.is_nan() {
+                continue;
+            }
+            let bounds = outputs[i].bounds;
+            let (towards_positive, towards_negative) = if gain > 0.0 {
+                (bounds.upper, bounds.lower)
             } else {
-                limits.negative.push(least);
-                limits.negative_output.push(row);
+                (bounds.lower, bounds.upper)
+            };
+            let demand = (towards_positive / gain).abs();
+            if demand < positive.1 {
+                positive = (i, demand);
+            }
+            let demand = (towards_negative / gain).abs();
+            if demand < negative.1 {
+                negative = (i, demand);
             }
         }
+        limits.positive.push(positive.1);
+        limits.positive_output.push(positive.0);
+        limits.negative.push(negative.1);
+        limits.negative_output.push(negative.0);
     }
     limits
 }
@@ -488,6 +488,133 @@ fn warnings_for(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The limits by their definition, one sign at a time: per column the first row whose
+    /// quotient bound / gain is least, round-off and zero gains left out.
+    fn limits_by_definition(
+        normalized: &Mat<f64>,
+        rows: &[usize],
+        outputs: &[crate::effectiveness::Output],
+    ) -> [Vec<(usize, f64)>; 2] {
+        [1.0, -1.0].map(|sign: f64| {
+            (0..normalized.ncols())
+                .map(|j| {
+                    let peak = rows
+                        .iter()
+                        .fold(0.0_f64, |peak, &i| peak.max(normalized[(i, j)].abs()));
+                    let mut best = (rows.first().copied().unwrap_or(0), f64::INFINITY);
+                    for &i in rows {
+                        let gain = sign * normalized[(i, j)];
+                        if is_round_off(gain, peak, rows.len()) {
+                            continue;
+                        }
+                        let bounds = outputs[i].bounds;
+                        let demand = if gain > 0.0 {
+                            bounds.upper / gain
+                        } else if gain < 0.0 {
+                            bounds.lower / gain
+                        } else {
+                            continue;
+                        };
+                        if demand.abs() < best.1 {
+                            best = (i, demand.abs());
+                        }
+                    }
+                    best
+                })
+                .collect()
+        })
+    }
+
+    /// Both signs in one pass give the limits of their definition, bit for bit and output
+    /// for output: one-sided and asymmetric bounds, exact zeros, round-off gains, ties
+    /// between rows, a subset of the rows, and a column of NaN or infinite gains.
+    #[test]
+    fn saturation_limits_are_their_definition() {
+        use crate::effectiveness::{Bounds, CommandLimits, EffectorRef, Output, OutputKind};
+        let bounds = [
+            Bounds::SYMMETRIC,
+            Bounds {
+                lower: 0.0,
+                upper: 1.0,
+            },
+            Bounds {
+                lower: -1.0,
+                upper: 0.0,
+            },
+            Bounds {
+                lower: -0.25,
+                upper: 1.0,
+            },
+        ];
+        let outputs: Vec<Output> = (0..12)
+            .map(|index| Output {
+                kind: OutputKind::Given,
+                effector: EffectorRef::Given(index),
+                effector_name: std::sync::Arc::from(format!("u{index}")),
+                max: 1.0,
+                bounds: bounds[index % bounds.len()],
+                limits: CommandLimits::symmetric(1.0),
+                unit: None,
+            })
+            .collect();
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        for case in 0..200 {
+            let columns = 1 + case % 6;
+            let mut normalized = Mat::from_fn(outputs.len(), columns, |_, _| {
+                let draw = next();
+                match draw % 8 {
+                    0 => 0.0,
+                    1 => -0.0,
+                    // Round-off beside the column's other gains.
+                    2 => (draw >> 11) as f64 * 1e-35,
+                    // Ties: the same gain in several rows.
+                    3 => 0.5,
+                    4 => -0.5,
+                    _ => ((draw >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 4.0,
+                }
+            });
+            if case % 50 == 7 {
+                normalized[(3, 0)] = f64::NAN;
+                normalized[(4, 0)] = f64::INFINITY;
+            }
+            let rows: Vec<usize> = if case % 3 == 0 {
+                (0..outputs.len()).filter(|i| i % 4 != 1).collect()
+            } else {
+                (0..outputs.len()).collect()
+            };
+            let limits = saturation_limits(&normalized, rows.iter().copied(), &outputs);
+            let [positive, negative] = limits_by_definition(&normalized, &rows, &outputs);
+            let pairs = |demands: &[f64], rows: &[usize]| -> Vec<(usize, u64)> {
+                rows.iter()
+                    .zip(demands)
+                    .map(|(row, demand)| (*row, demand.to_bits()))
+                    .collect()
+            };
+            let bits = |expected: &[(usize, f64)]| -> Vec<(usize, u64)> {
+                expected
+                    .iter()
+                    .map(|(row, d)| (*row, d.to_bits()))
+                    .collect()
+            };
+            assert_eq!(
+                pairs(&limits.positive, &limits.positive_output),
+                bits(&positive),
+                "case {case}, positive"
+            );
+            assert_eq!(
+                pairs(&limits.negative, &limits.negative_output),
+                bits(&negative),
+                "case {case}, negative"
+            );
+        }
+    }
 
     #[test]
     fn single_axis_direction_is_named_plainly() {

@@ -91,8 +91,17 @@ pub const ROUND_OFF_EPSILONS_PER_OUTPUT: f64 = 4.0;
 /// Whether `value` is round-off beside `largest`, the largest magnitude among the `outputs`
 /// values it is one of ([`ROUND_OFF_EPSILONS_PER_OUTPUT`]).
 pub fn is_round_off(value: f64, largest: f64, outputs: usize) -> bool {
-    largest.is_finite()
-        && value.abs() <= ROUND_OFF_EPSILONS_PER_OUTPUT * outputs as f64 * f64::EPSILON * largest
+    value.abs() <= round_off_threshold(largest, outputs)
+}
+
+/// The magnitude up to which a value is round-off beside `largest` ([`is_round_off`]), for
+/// a loop that tests many against one: −1 (nothing is) when `largest` is not finite.
+pub fn round_off_threshold(largest: f64, outputs: usize) -> f64 {
+    if largest.is_finite() {
+        ROUND_OFF_EPSILONS_PER_OUTPUT * outputs as f64 * f64::EPSILON * largest
+    } else {
+        -1.0
+    }
 }
 
 /// The least singular value of A that counts towards its rank, whatever the relative
