@@ -118,6 +118,56 @@ async fn a_burnout_keeps_the_rows_and_zeroes_the_engine_that_is_off() {
     );
 }
 
+/// The batch CSV says what the JSON's outputs say of each row: `off` for the engine at
+/// zero thrust (whose gains are 0), `failed` for the effector a point's failures name,
+/// `active` for the rest.
+#[tokio::test]
+async fn the_batch_csv_marks_the_rows_off_and_failed() {
+    let server = Server::default().await;
+    let base = fixture("multi_boost_6dof");
+    let mut burnt_out = base["vehicle"]["engines"].clone();
+    burnt_out[8]["thrust"] = json!(0.0);
+    let batch = json!({
+        "dofs": base["dofs"], "vehicle": base["vehicle"],
+        "points": [
+            {"t": 0.0},
+            {"t": 1.0, "patch": {"engines": burnt_out}},
+            {"t": 2.0, "failures": [{"effector": "SSME-1", "mode": "off"}]},
+        ],
+    });
+    let response = post(&server, "/v1/mixing/batch/csv", &batch).await;
+    assert_eq!(response.status(), StatusCode::OK);
+    let text = response.text().await.expect("text");
+    let json = json_of(post(&server, "/v1/mixing/batch", &batch).await).await;
+    let outputs = json["results"][0]["outputs"].as_array().expect("outputs");
+    let mut rows = text
+        .lines()
+        .skip(1)
+        .map(|line| line.split(',').collect::<Vec<_>>());
+    for (t, off, failed) in [
+        ("0.0", "", ""),
+        ("1.0", "Booster-9", ""),
+        ("2.0", "", "SSME-1"),
+    ] {
+        for output in outputs {
+            let row = rows.next().expect("a row per point and output");
+            let effector = output["effector"].as_str().unwrap();
+            let status = if effector == off {
+                "off"
+            } else if effector == failed {
+                "failed"
+            } else {
+                "active"
+            };
+            assert_eq!((row[0], row[2]), (t, status), "{effector}: {row:?}");
+            if status != "active" {
+                assert!(row[3..9].iter().all(|gain| *gain == "0.0"), "{row:?}");
+            }
+        }
+    }
+    assert!(rows.next().is_none());
+}
+
 /// Every engine off leaves nothing to reach the rotations: the usual 422 naming the
 /// directions; a negative thrust is still refused.
 #[tokio::test]
@@ -627,14 +677,14 @@ async fn the_batch_has_its_own_formats_and_query_rules() {
         assert_eq!(header(&response, "content-type"), "text/csv; charset=utf-8");
         let text = response.text().await.expect("text");
         let lines: Vec<&str> = text.lines().collect();
-        assert_eq!(lines[0], "t,output,roll,pitch,yaw,error");
+        assert_eq!(lines[0], "t,output,status,roll,pitch,yaw,error");
         assert_eq!(lines.len(), 1 + 10 + 1 + 10, "{text}");
         assert!(
-            lines[1].starts_with("0.0,Dy(engine): 1 Pitch Deflection,"),
+            lines[1].starts_with("0.0,Dy(engine): 1 Pitch Deflection,active,"),
             "{text}"
         );
         assert!(lines[1].ends_with(','), "an empty error: {}", lines[1]);
-        assert!(lines[11].starts_with("0.5,,,,,"), "{}", lines[11]);
+        assert!(lines[11].starts_with("0.5,,,,,,"), "{}", lines[11]);
         assert!(lines[11].contains("/points/1/patch/mass"), "{}", lines[11]);
     }
     let ndjson = post(

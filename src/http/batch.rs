@@ -439,9 +439,9 @@ fn write_point(
     }
 }
 
-/// The CSV header: `t,output,<dofs>,error`.
+/// The CSV header: `t,output,status,<dofs>,error`.
 fn csv_header(dofs: DofSet) -> Vec<u8> {
-    let mut header = String::from("t,output");
+    let mut header = String::from("t,output,status");
     for dof in dofs.iter() {
         header.push(',');
         header.push_str(dof.name());
@@ -450,9 +450,10 @@ fn csv_header(dofs: DofSet) -> Vec<u8> {
     header.into_bytes()
 }
 
-/// The CSV rows of `point`: one per output (`t`, the output's label, its gains, an empty
-/// error), or one for a refused point (`t`, no output, no gains, the problem in words).
-/// Numbers are written in their shortest round-trip form.
+/// The CSV rows of `point`: one per output (`t`, the output's label, its status —
+/// `active`, `failed` or `off`, as in the single CSV — its gains, an empty error), or one
+/// for a refused point (`t`, no output, status or gains, the problem in words). Numbers are
+/// written in their shortest round-trip form.
 fn write_csv_rows(out: &mut Vec<u8>, dofs: DofSet, point: &Point) {
     let mut text = String::new();
     let t = point.t;
@@ -463,7 +464,8 @@ fn write_csv_rows(out: &mut Vec<u8>, dofs: DofSet, point: &Point) {
             for (i, output) in mixing.effectiveness.outputs.iter().enumerate() {
                 label.clear();
                 let _ = write!(label, "{}", output.label());
-                let _ = write!(text, "{t:?},{}", csv_field(&label));
+                let status = result.report.output_status(i).name();
+                let _ = write!(text, "{t:?},{},{status}", csv_field(&label));
                 for j in 0..mixing.matrix.ncols() {
                     let _ = write!(text, ",{:?}", mixing.matrix[(i, j)]);
                 }
@@ -471,7 +473,7 @@ fn write_csv_rows(out: &mut Vec<u8>, dofs: DofSet, point: &Point) {
             }
         }
         Err(Refused { error, .. }) => {
-            let _ = write!(text, "{t:?},");
+            let _ = write!(text, "{t:?},,");
             for _ in dofs.iter() {
                 text.push(',');
             }

@@ -105,7 +105,7 @@ pub enum Framing {
     /// One JSON document per line: the points in order (the selected members), then
     /// `{"summary": {...}}`.
     NdJson(Fields<PointMember>),
-    /// CSV: `t,output,<dofs>,error`, one row per point and output.
+    /// CSV: `t,output,status,<dofs>,error`, one row per point and output.
     Csv,
 }
 

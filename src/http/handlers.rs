@@ -412,9 +412,10 @@ pub async fn post_batch_ndjson(
 /// Computes the mixing logic at every point of a trajectory, as a CSV table.
 ///
 /// The same batch as `POST /v1/mixing/batch`, one row per point and output:
-/// `t,output,<dofs>,error`, the DOF columns in canonical order. A refused point is one row
-/// with empty output and gains and its problem (status, title, detail, each fault at its
-/// pointer) in `error`. The table carries the matrices only: no continuity and no summary.
+/// `t,output,status,<dofs>,error`, the DOF columns in canonical order; `status` is
+/// `active`, `failed` (by the point's failures) or `off` (an engine at zero thrust, whose
+/// gains are 0). A refused point is one row with empty output, status and gains and its
+/// problem (status, title, detail, each fault at its pointer) in `error`. The table carries the matrices only: no continuity and no summary.
 /// It takes no query parameter.
 #[utoipa::path(
     post,

@@ -245,10 +245,15 @@ fn resolve_stuck(
             continue;
         }
         let in_degrees = !matches!(output.kind, OutputKind::Throttle | OutputKind::Given);
-        let (scale, unit) = if in_degrees {
-            (output.max.to_degrees(), "°")
+        let limits = output.limits;
+        let (lower, upper, unit) = if in_degrees {
+            (
+                degrees_of(limits.min.to_degrees()),
+                degrees_of(limits.max.to_degrees()),
+                "°",
+            )
         } else {
-            (output.max, "")
+            (limits.min, limits.max, "")
         };
         let normalized = if in_degrees {
             value.to_radians() / output.max
@@ -264,9 +269,7 @@ fn resolve_stuck(
             faults.push(
                 path,
                 format!(
-                    "must be within the limits [{}{unit}, {}{unit}] of `{}`, got {value}",
-                    bounds.lower * scale,
-                    bounds.upper * scale,
+                    "must be within the limits [{lower}{unit}, {upper}{unit}] of `{}`, got {value}",
                     output.label()
                 ),
             );
@@ -276,6 +279,13 @@ fn resolve_stuck(
             normalized: normalized.clamp(bounds.lower, bounds.upper),
         };
     }
+}
+
+/// A limit stated in degrees, as read back from radians: rounded to 15 significant digits,
+/// which the round trip through radians can leave wrong in the last of 17 (6° reads back
+/// as 6.000000000000001°), so that a message names the limit the vehicle states.
+fn degrees_of(round_trip: f64) -> f64 {
+    format!("{round_trip:.14e}").parse().unwrap_or(round_trip)
 }
 
 #[cfg(test)]
@@ -329,6 +339,33 @@ mod tests {
         assert!((held[0] + 1.0).abs() < 1e-15, "{held:?}");
         assert!(held[1].abs() < 1e-15, "{held:?}");
         assert!((held[2] - 0.5).abs() < 1e-15, "{held:?}");
+    }
+
+    /// A position past a limit is refused with the limits as the vehicle states them:
+    /// degrees for a gimbal (6°, not the 6.000000000000001° of the round trip through
+    /// radians), a fraction for a throttle.
+    #[test]
+    fn a_position_past_a_limit_names_the_stated_limits() {
+        let stuck = FailureSpec {
+            effector: "Booster".to_string(),
+            mode: FailureModeSpec::Stuck(StuckPositionSpec {
+                pitch_deg: Some(7.0),
+                fraction: Some(0.5),
+                ..StuckPositionSpec::default()
+            }),
+        };
+        let faults = Failures::new(&booster(), &[stuck]).unwrap_err();
+        let messages: Vec<String> = faults
+            .iter()
+            .map(|fault| format!("{}: {}", fault.path, fault.message))
+            .collect();
+        assert_eq!(
+            messages,
+            [
+                "/failures/0/pitch_deg: must be within the limits [-6°, 6°] of `Dy(engine): 1 Pitch Deflection`, got 7",
+                "/failures/0/fraction: must be within the limits [-0.375, 0.375] of `Delta(throttle) of Engine No: 1`, got 0.5",
+            ]
+        );
     }
 
     #[test]
