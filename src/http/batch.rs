@@ -31,6 +31,7 @@ use axum::body::{Body, Bytes};
 use axum::http::{HeaderValue, header};
 use axum::response::Response;
 use mixlogic_core::dof::DofSet;
+use mixlogic_core::effectiveness::Output;
 use mixlogic_core::mixing::MixingError;
 use mixlogic_core::trajectory::{Continuity, PointState, SummaryBuilder, continuity};
 use std::collections::{HashMap, VecDeque};
@@ -232,8 +233,9 @@ fn compute_chunk(
 ) -> ChunkOutcome {
     let mut head = Vec::new();
     let mut indices = range.clone();
+    let mut outputs = None;
     for index in indices.by_ref() {
-        let point = point(service, batch, asked, index, handle);
+        let point = point(service, batch, asked, index, handle, &mut outputs);
         let done = known(&point);
         head.push(point);
         if done {
@@ -247,7 +249,7 @@ fn compute_chunk(
     let (mut cache_hits, mut cache_misses) = (0, 0);
     let mut first_written = true;
     for index in indices {
-        let point = point(service, batch, asked, index, handle);
+        let point = point(service, batch, asked, index, handle, &mut outputs);
         // Points follow the head only when it ends at a point that was not faulty.
         let before = last_known.as_ref().or(head.last());
         let checks = before
@@ -303,13 +305,16 @@ struct Refused {
     error: AppError,
 }
 
-/// Point `index` of `batch`, through the cache.
+/// Point `index` of `batch`, through the cache. `outputs` are the outputs of the chunk's
+/// last point with a result, which a result computed now shares when it has the same, and
+/// which become its own.
 fn point(
     service: &MixingService,
     batch: &Batch,
     asked: &Asked,
     index: usize,
     handle: &tokio::runtime::Handle,
+    outputs: &mut Option<Arc<[Output]>>,
 ) -> Point {
     let t = batch.time(index);
     let problem = match batch.problem(index) {
@@ -333,9 +338,10 @@ fn point(
         .unwrap_or_else(PoisonError::into_inner)
         .entry(key)
         .or_insert_with(|| service.is_cached(&key));
-    match handle.block_on(service.lookup(key, &problem)) {
+    match handle.block_on(service.lookup(key, &problem, outputs.as_ref())) {
         Ok(lookup) => {
             let (result, _) = lookup.into_parts();
+            *outputs = Some(Arc::clone(&result.report.mixing.effectiveness.outputs));
             let state = PointState::of(&result.report);
             Point {
                 index,

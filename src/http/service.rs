@@ -20,6 +20,7 @@ use http_body::{Frame, SizeHint};
 use mixlogic_core::allocation::problem::{
     AllocateError, AllocationProblem, WhatIfProblem, allocate, what_if,
 };
+use mixlogic_core::effectiveness::Output;
 use mixlogic_core::format::Heading;
 use mixlogic_core::mixing::MixingError;
 use mixlogic_core::{MixingProblem, compute};
@@ -143,14 +144,24 @@ impl MixingService {
     }
 
     /// The cached result of `problem`, whose key is `key`, or the one computed for it now
-    /// (once, however many ask at the same time).
+    /// (once, however many ask at the same time). A result computed now whose outputs equal
+    /// `outputs` holds those instead of its own list: the points of a trajectory mostly
+    /// have the same outputs, and one list is a third of a `multi_boost_6dof` entry.
     pub async fn lookup(
         &self,
         key: CacheKey,
         problem: &MixingProblem,
+        outputs: Option<&Arc<[Output]>>,
     ) -> Result<Lookup<CachedResult>, MixingError> {
         self.cache
-            .get_or_compute(key, || compute_entry(problem))
+            .get_or_compute(key, || {
+                compute_entry(problem).map(|mut entry| {
+                    if let Some(outputs) = outputs {
+                        entry.report.mixing.effectiveness.share_outputs(outputs);
+                    }
+                    entry
+                })
+            })
             .await
     }
 
@@ -441,6 +452,59 @@ mod tests {
         let bytes = body.collect().await.unwrap().to_bytes();
         assert_eq!(length, Some(bytes.len() as u64));
         serde_json::from_slice(&bytes).unwrap_or_else(|e| panic!("{e}: {bytes:?}"))
+    }
+
+    /// A result computed with the outputs of another that has the same holds those, and one
+    /// whose outputs differ keeps its own; a result found in the cache is the one stored.
+    #[tokio::test]
+    async fn a_computed_result_shares_equal_outputs() {
+        let service = MixingService::new(ResultCache::new(crate::cache::CacheLimits {
+            max_entries: 16,
+            max_bytes: 1 << 24,
+            time_to_live: None,
+        }));
+        let request: Value = serde_json::from_str(REQUEST_EXAMPLES[0].1).expect("example");
+        let problem_of = |mass: f64| {
+            let mut request = request.clone();
+            request["vehicle"]["mass"] = mass.into();
+            parse_problem::<MixingRequest>(request.to_string().as_bytes()).expect("valid")
+        };
+        let outputs = |lookup: Lookup<CachedResult>| {
+            Arc::clone(&lookup.into_parts().0.report.mixing.effectiveness.outputs)
+        };
+        let first = problem_of(1000.0);
+        let shared = outputs(
+            service
+                .lookup(CacheKey::of(&first), &first, None)
+                .await
+                .expect("computed"),
+        );
+        let second = problem_of(1001.0);
+        let found = outputs(
+            service
+                .lookup(CacheKey::of(&second), &second, Some(&shared))
+                .await
+                .expect("computed"),
+        );
+        assert!(Arc::ptr_eq(&shared, &found), "equal outputs are shared");
+        let mut fewer = shared.to_vec();
+        fewer.pop();
+        let fewer: Arc<[Output]> = fewer.into();
+        let third = problem_of(1002.0);
+        let own = outputs(
+            service
+                .lookup(CacheKey::of(&third), &third, Some(&fewer))
+                .await
+                .expect("computed"),
+        );
+        assert!(!Arc::ptr_eq(&own, &fewer) && *own == *shared);
+        let again = outputs(
+            service
+                .lookup(CacheKey::of(&second), &second, Some(&fewer))
+                .await
+                .expect("cached"),
+        );
+        assert!(Arc::ptr_eq(&again, &shared), "the stored result");
     }
 
     /// The answer is the response schema's JSON under the asking request's heading (not the

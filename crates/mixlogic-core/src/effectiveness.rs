@@ -202,13 +202,31 @@ impl fmt::Display for OutputLabel {
     }
 }
 
+impl Effectiveness {
+    /// Holds `outputs` in place of its own list when the two are equal (so that results
+    /// with the same outputs share one), and tells whether it does.
+    pub fn share_outputs(&mut self, outputs: &Arc<[Output]>) -> bool {
+        if Arc::ptr_eq(&self.outputs, outputs) {
+            return true;
+        }
+        let equal = *self.outputs == **outputs;
+        if equal {
+            self.outputs = Arc::clone(outputs);
+        }
+        equal
+    }
+}
+
 /// A over the selected directions, and the outputs in Flixan's order (section 4 of docs/method.md):
 /// pitch deflections of all double-gimbal engines in engine order, then their yaw deflections, then
 /// single-gimbal deflections, then throttles, then surfaces.
 #[derive(Debug, Clone)]
 pub struct Effectiveness {
     pub dofs: DofSet,
-    pub outputs: Vec<Output>,
+    /// Shared, not copied, where two results have the same outputs: the points of a
+    /// trajectory, whose outputs change only where an engine goes off or a patch changes
+    /// the effectors, hold one list (a third of a `multi_boost_6dof` result's memory).
+    pub outputs: Arc<[Output]>,
     /// Rows: `dofs` in canonical order; columns: `outputs`.
     pub matrix: Mat<f64>,
 }
@@ -505,14 +523,54 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
     }
     Effectiveness {
         dofs,
-        outputs,
+        outputs: outputs.into(),
         matrix,
     }
 }
 
 #[cfg(test)]
 mod tests {
-    use super::Bounds;
+    use super::{Bounds, CommandLimits, Effectiveness, EffectorRef, Output, OutputKind};
+    use crate::dof::{Dof, DofSet};
+    use faer::Mat;
+    use std::sync::Arc;
+
+    fn throttles(names: &[&str]) -> Effectiveness {
+        Effectiveness {
+            dofs: DofSet::new(&[Dof::Pitch]).expect("DOFs"),
+            outputs: names
+                .iter()
+                .enumerate()
+                .map(|(index, name)| Output {
+                    kind: OutputKind::Throttle,
+                    effector: EffectorRef::Engine(index),
+                    effector_name: Arc::from(*name),
+                    max: 0.5,
+                    bounds: Bounds::SYMMETRIC,
+                    limits: CommandLimits::symmetric(0.5),
+                    unit: None,
+                })
+                .collect(),
+            matrix: Mat::zeros(1, names.len()),
+        }
+    }
+
+    /// Equal outputs are shared, different ones kept; sharing changes no output.
+    #[test]
+    fn equal_outputs_are_shared() {
+        let first = throttles(&["E1", "E2"]);
+        let mut second = throttles(&["E1", "E2"]);
+        assert!(!Arc::ptr_eq(&first.outputs, &second.outputs));
+        assert!(second.share_outputs(&first.outputs));
+        assert!(Arc::ptr_eq(&first.outputs, &second.outputs));
+        assert!(second.share_outputs(&first.outputs), "shared already");
+        for names in [&["E1", "E3"][..], &["E1"]] {
+            let mut other = throttles(names);
+            let own = Arc::clone(&other.outputs);
+            assert!(!other.share_outputs(&first.outputs), "{names:?}");
+            assert!(Arc::ptr_eq(&own, &other.outputs), "{names:?}");
+        }
+    }
 
     #[test]
     fn limits_normalize_by_the_larger_magnitude() {

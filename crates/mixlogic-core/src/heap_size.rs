@@ -13,6 +13,7 @@ use crate::saturation::SaturationCheck;
 use crate::{MixingReport, Reconfigured};
 use faer::Mat;
 use std::mem::size_of;
+use std::sync::Arc;
 
 /// Bytes a value owns on the heap, beyond its own `size_of`.
 pub trait HeapSize {
@@ -53,6 +54,16 @@ impl HeapSize for OutputState {
 impl<T: HeapSize> HeapSize for Vec<T> {
     fn heap_bytes(&self) -> usize {
         self.len() * size_of::<T>() + self.iter().map(HeapSize::heap_bytes).sum::<usize>()
+    }
+}
+
+/// A shared slice is charged in full to each holder: an overestimate where it is shared,
+/// which keeps a weight independent of what else is held.
+impl<T: HeapSize> HeapSize for Arc<[T]> {
+    fn heap_bytes(&self) -> usize {
+        2 * size_of::<usize>()
+            + self.len() * size_of::<T>()
+            + self.iter().map(HeapSize::heap_bytes).sum::<usize>()
     }
 }
 

@@ -291,7 +291,7 @@ pub fn mix(effectiveness: Effectiveness, options: &MixingOptions) -> Result<Mixi
     let mut matrix = normalized.clone();
     for j in 0..m {
         let column = matrix.col_as_slice_mut(j);
-        for (entry, output) in column.iter_mut().zip(&effectiveness.outputs) {
+        for (entry, output) in column.iter_mut().zip(effectiveness.outputs.iter()) {
             *entry *= output.max;
         }
     }

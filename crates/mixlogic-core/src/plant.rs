@@ -174,7 +174,7 @@ impl GivenEffectiveness {
     pub fn effectiveness(&self) -> Effectiveness {
         let m = self.dofs.len();
         let mut matrix = Mat::zeros(m, self.outputs.len());
-        let outputs = self
+        let outputs: Vec<Output> = self
             .outputs
             .iter()
             .enumerate()
@@ -199,7 +199,7 @@ impl GivenEffectiveness {
             .collect();
         Effectiveness {
             dofs: self.dofs,
-            outputs,
+            outputs: outputs.into(),
             matrix,
         }
     }

@@ -1,5 +1,6 @@
 //! What Kmix does with a given demand once effector limits are taken into account.
 
+use super::effectiveness::Output;
 use super::mixing::Mixing;
 use super::tolerances::{SATURATION_SLACK, is_round_off};
 
@@ -49,7 +50,7 @@ impl Mixing {
             .collect();
         let normalized: Vec<f64> = linear.iter().zip(base).map(|(v, b)| b + v).collect();
         let utilization = self.utilization(&normalized);
-        let outputs = &self.effectiveness.outputs;
+        let outputs: &[Output] = &self.effectiveness.outputs;
         let peak = linear.iter().fold(0.0_f64, |peak, v| peak.max(v.abs()));
         let base_outside = base.iter().zip(outputs).any(|(b, output)| {
             *b < output.bounds.lower - SATURATION_SLACK
@@ -101,7 +102,7 @@ impl Mixing {
         let peak = normalized.iter().fold(0.0_f64, |peak, u| peak.max(u.abs()));
         normalized
             .iter()
-            .zip(&self.effectiveness.outputs)
+            .zip(self.effectiveness.outputs.iter())
             .map(|(&u, output)| {
                 if is_round_off(u, peak, normalized.len()) {
                     return 0.0;
@@ -132,10 +133,10 @@ impl Mixing {
         let (n, m) = self.normalized.shape();
         let commands = normalized
             .iter()
-            .zip(&self.effectiveness.outputs)
+            .zip(self.effectiveness.outputs.iter())
             .map(|(u, output)| u * output.max)
             .collect();
-        let outputs = &self.effectiveness.outputs;
+        let outputs: &[Output] = &self.effectiveness.outputs;
         let saturated: Vec<usize> = (0..n)
             .filter(|&i| utilization[i] > 1.0 + SATURATION_SLACK)
             .collect();

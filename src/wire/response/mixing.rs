@@ -434,7 +434,11 @@ impl OutputDocument {
                 )
             })
         }
-        a.mixing.effectiveness.outputs == b.mixing.effectiveness.outputs && flags(a).eq(flags(b))
+        let (outputs_a, outputs_b) = (
+            &a.mixing.effectiveness.outputs,
+            &b.mixing.effectiveness.outputs,
+        );
+        (Arc::ptr_eq(outputs_a, outputs_b) || outputs_a == outputs_b) && flags(a).eq(flags(b))
     }
 }
 

@@ -102,17 +102,16 @@ pub(crate) fn reconfigure(
         .collect();
     let offset_commands = offset_normalized
         .iter()
-        .zip(&effectiveness.outputs)
+        .zip(effectiveness.outputs.iter())
         .map(|(u, output)| u * output.max)
         .collect();
-    let offset_within_limits =
-        offset_normalized
-            .iter()
-            .zip(&effectiveness.outputs)
-            .all(|(u, output)| {
-                *u >= output.bounds.lower - SATURATION_SLACK
-                    && *u <= output.bounds.upper + SATURATION_SLACK
-            });
+    let offset_within_limits = offset_normalized
+        .iter()
+        .zip(effectiveness.outputs.iter())
+        .all(|(u, output)| {
+            *u >= output.bounds.lower - SATURATION_SLACK
+                && *u <= output.bounds.upper + SATURATION_SLACK
+        });
     Ok(Reconfiguration {
         states,
         diagnostics: Diagnostics {
@@ -481,7 +480,7 @@ impl Allocator {
         let relative_error = (demand_norm > 0.0).then(|| norm(&error) / demand_norm);
         let commands = normalized
             .iter()
-            .zip(&self.effectiveness.outputs)
+            .zip(self.effectiveness.outputs.iter())
             .map(|(u, output)| u * output.max)
             .collect();
         let position = &self.position.limits;

@@ -314,7 +314,8 @@ mod tests {
                 output(OutputKind::PitchGimbal, "Booster", 6f64.to_radians()),
                 output(OutputKind::YawGimbal, "Booster", 6f64.to_radians()),
                 output(OutputKind::Throttle, "Booster", 0.375),
-            ],
+            ]
+            .into(),
             matrix: Mat::from_fn(1, 3, |_, column| column as f64 + 1.0),
         }
     }

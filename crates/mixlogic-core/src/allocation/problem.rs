@@ -7,7 +7,7 @@ use super::limits::Setting;
 use super::weights::Weights;
 use super::what_if::{FailureWhatIf, failure_what_if};
 use super::{Allocation, AllocationError, AllocationOptions, Allocator, GammaScaling, Method};
-use crate::effectiveness::Effectiveness;
+use crate::effectiveness::{Effectiveness, Output};
 use crate::input_error::{Faults, FieldPath, InputError, InputErrors};
 use crate::mixing::MixingError;
 use crate::tolerances::SATURATION_SLACK;
@@ -177,7 +177,7 @@ fn normalized_commands(
     effectiveness: &Effectiveness,
     values: &[f64],
 ) -> Option<Vec<f64>> {
-    let outputs = &effectiveness.outputs;
+    let outputs: &[Output] = &effectiveness.outputs;
     if values.len() != outputs.len() {
         faults.push(
             at,
@@ -295,7 +295,7 @@ fn check_commands(
                     previous,
                     step: rates
                         .iter()
-                        .zip(&effectiveness.outputs)
+                        .zip(effectiveness.outputs.iter())
                         .map(|(rate, output)| rate * dt / output.max)
                         .collect(),
                 }),
