@@ -303,7 +303,9 @@ pub struct MixingReport {
     /// failed outputs exactly 0).
     pub mixing: Mixing,
     /// The reconfiguration for the problem's failures and weights; `None` without them.
-    pub reconfiguration: Option<Reconfigured>,
+    /// Boxed: most results have none, and a cached result is half the size without its
+    /// room.
+    pub reconfiguration: Option<Box<Reconfigured>>,
     /// One check per requested demand, in request order.
     pub saturation: Vec<SaturationCheck>,
     /// Warnings about the vehicle and the matrix.
@@ -407,7 +409,7 @@ pub fn compute(problem: &MixingProblem) -> Result<MixingReport, MixingError> {
                 reconfiguration,
                 weights: weights.clone(),
             };
-            (mixing, Some(reconfigured))
+            (mixing, Some(Box::new(reconfigured)))
         }
     };
     let base = reconfiguration
