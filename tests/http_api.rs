@@ -561,6 +561,57 @@ async fn saturation_checks_every_demand() {
     assert_eq!(refused["errors"][0]["pointer"], "/demands");
 }
 
+/// The byte limit counts what a result holds: a batch point's entry, whose document is
+/// never written, weighs its report alone, so that a cache of 30 kB holds three
+/// `multi_boost_6dof` points (about 7 kB each; 22 kB had the document been counted) and
+/// answers the same batch again from the cache; a request that has the document written
+/// counts it from then on, and the least recently used entry makes room for it.
+#[tokio::test]
+async fn the_cache_counts_what_a_result_holds() {
+    let server = Server::start(Config {
+        cache: CacheLimits {
+            max_entries: 100,
+            max_bytes: 30_000,
+            time_to_live: None,
+        },
+        ..Config::default()
+    })
+    .await;
+    let base: Value = serde_json::from_slice(&fixture("multi_boost_6dof")).expect("JSON");
+    let points: Vec<Value> = (0..3)
+        .map(|k| json!({"t": k as f64, "patch": {"mass": 100_000.0 + k as f64}}))
+        .collect();
+    let batch =
+        json!({"dofs": base["dofs"], "vehicle": base["vehicle"], "points": points}).to_string();
+    let hits = |text: String| {
+        let answer: Value = serde_json::from_str(&text).expect("JSON");
+        answer["summary"]["cache_hits"].as_u64().expect("a count")
+    };
+    let first = server.post_json("/v1/mixing/batch", batch.clone()).await;
+    assert_eq!(hits(first.text().await.expect("text")), 0);
+    let held = server.metric("mixlogic_cache_bytes").await;
+    assert_eq!(server.metric("mixlogic_cache_entries").await, 3);
+    assert!(held < 3 * 10_000, "{held} bytes for three points");
+    let again = server.post_json("/v1/mixing/batch", batch).await;
+    assert_eq!(hits(again.text().await.expect("text")), 3);
+    // The whole document of the last point: written, counted, and the oldest entry evicted.
+    let mut single = base.clone();
+    single["vehicle"]["mass"] = json!(100_002.0);
+    let answer = server.post_json("/v1/mixing", single.to_string()).await;
+    assert_eq!(header(&answer, "x-cache"), "hit");
+    let document = answer.bytes().await.expect("body").len() as u64;
+    let now = server.metric("mixlogic_cache_bytes").await;
+    assert!(now <= 30_000, "{now}");
+    assert_eq!(server.metric("mixlogic_cache_entries").await, 2);
+    // The two points left, one with its document; the answer's heading and cache fields
+    // (under 300 bytes) are not stored.
+    let point = held / 3;
+    assert!(
+        now >= 2 * point + document - 300,
+        "{now} bytes held after a {document}-byte document"
+    );
+}
+
 #[tokio::test]
 async fn faulty_requests_get_problem_documents() {
     let server = Server::start(Config {

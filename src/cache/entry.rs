@@ -32,6 +32,8 @@ pub struct CachedResult {
 pub struct Members {
     pub bytes: Bytes,
     pub spans: Vec<Span>,
+    /// The bytes of the buffers they were written into, as allocated.
+    allocated_bytes: usize,
 }
 
 /// Bytes a serialized number takes in a result document, about (shortest round-trip form
@@ -69,9 +71,11 @@ impl CachedResult {
         let mut written = Vec::with_capacity(self.document_estimate());
         let mut spans = Vec::with_capacity(SPANS);
         write(&self.report, &mut written, &mut spans)?;
+        let allocated_bytes = written.capacity() + spans.capacity() * std::mem::size_of::<Span>();
         Ok(self.document.get_or_init(|| Members {
             bytes: Bytes::from(written),
             spans,
+            allocated_bytes,
         }))
     }
 
@@ -113,17 +117,18 @@ impl CachedResult {
     }
 }
 
-/// The entry's own size, the report's heap and the document. The document may not be
-/// written yet, and the weight must not change once the entry is in, so it counts by its
-/// estimate (the capacity it is written into).
+/// The entry's own size, the report's heap and, once written, the document. An entry whose
+/// document is never written (a batch point's, a `?fields=` selection's) weighs what it
+/// holds: for `multi_boost_6dof` about 7 kB, not the 22 kB it would with the document. So
+/// the weight grows when the document is written: the service then reweighs the entry
+/// ([`super::ResultCache::reweigh`]).
 impl Weigh for CachedResult {
     fn weight_bytes(&self) -> u64 {
         let total = std::mem::size_of::<Self>()
             + self.report.heap_bytes()
             + self.heading.name.len()
             + self.heading.title.len()
-            + self.document_estimate()
-            + SPANS * std::mem::size_of::<Span>();
+            + self.written().map_or(0, |members| members.allocated_bytes);
         total as u64
     }
 }

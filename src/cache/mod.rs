@@ -21,8 +21,9 @@ use tokio::sync::OnceCell;
 
 /// What a cached value costs the byte limit.
 pub trait Weigh {
-    /// The value's size in bytes, as counted against [`CacheLimits::max_bytes`]; it must not
-    /// change while the value is held.
+    /// The value's size in bytes, as counted against [`CacheLimits::max_bytes`]. It may
+    /// change while the value is held (a result writes its document on first use) only if
+    /// whoever changes it then calls [`ResultCache::reweigh`].
     fn weight_bytes(&self) -> u64;
 }
 
@@ -169,6 +170,31 @@ impl<V: Weigh> Contents<V> {
     }
 }
 
+impl<V: Weigh> Contents<V> {
+    /// Takes the weight of the value under `key` again, then evicts the least recently used
+    /// values until the byte limit holds (the value itself last, when it alone is over the
+    /// limit). Returns the evicted values, to be dropped once the lock is released; nothing
+    /// when `key` is not held.
+    fn reweigh(&mut self, key: &CacheKey, limits: &CacheLimits) -> Vec<Held<V>> {
+        let mut evicted = Vec::new();
+        let Some(held) = self.values.peek_mut(key) else {
+            return evicted;
+        };
+        let weight_bytes = held.value.weight_bytes();
+        self.bytes = self.bytes - held.weight_bytes + weight_bytes;
+        held.weight_bytes = weight_bytes;
+        while self.bytes > limits.max_bytes {
+            let Some((_, oldest)) = self.values.pop_lru() else {
+                break;
+            };
+            self.bytes -= oldest.weight_bytes;
+            self.evictions += 1;
+            evicted.push(oldest);
+        }
+        evicted
+    }
+}
+
 /// The cache of computed values: least recently used entries go first once either limit
 /// is reached, and each key is computed once however many requests ask for it together.
 ///
@@ -276,6 +302,14 @@ impl<V: Weigh, R: Clone, S: BuildHasher + Default> ResultCache<V, R, S> {
     /// The time that decides expiry, when entries expire at all.
     fn now(&self) -> Option<Instant> {
         self.limits.time_to_live.map(|_| Instant::now())
+    }
+
+    /// Counts the value under `key` by its weight now, after it changed (see
+    /// [`Weigh::weight_bytes`]), evicting the least recently used values if it grew past the
+    /// byte limit; nothing when `key` is not held (evicted meanwhile).
+    pub fn reweigh(&self, key: &CacheKey) {
+        let evicted = lock(&self.contents).reweigh(key, &self.limits);
+        drop(evicted);
     }
 
     /// The cached value under `key`, if any (not counted as a hit).
@@ -429,6 +463,56 @@ mod tests {
                 .expect("computes");
             assert!(matches!(lookup, Lookup::Miss(_)), "value {index}");
         }
+    }
+
+    /// A value that grows while held, as a result writing its document.
+    #[derive(Debug)]
+    struct Growing(std::sync::atomic::AtomicU64);
+
+    impl Weigh for Growing {
+        fn weight_bytes(&self) -> u64 {
+            self.0.load(Ordering::Relaxed)
+        }
+    }
+
+    /// Reweighing counts a value by its weight now and evicts the least recently used
+    /// others (and at last the value itself) until the byte limit holds; an absent key
+    /// changes nothing.
+    #[tokio::test]
+    async fn a_value_that_grows_is_counted_when_reweighed() {
+        let cache: ResultCache<Growing> = ResultCache::new(CacheLimits {
+            max_entries: 100,
+            max_bytes: 1_000,
+            time_to_live: None,
+        });
+        let mut values = Vec::new();
+        for index in 0..4 {
+            let lookup = cache
+                .get_or_compute(key(index), || Ok::<_, ()>(Growing(100.into())))
+                .await
+                .expect("computes");
+            values.push(lookup.into_parts().0);
+        }
+        assert_eq!(cache.snapshot().bytes, 400);
+        values[3].0.store(250, Ordering::Relaxed);
+        assert_eq!(cache.snapshot().bytes, 400, "not counted until reweighed");
+        cache.reweigh(&key(3));
+        assert_eq!(cache.snapshot().bytes, 550);
+        cache.reweigh(&key(99));
+        assert_eq!(cache.snapshot().bytes, 550, "no such key");
+        // Grown past the limit: the least recently used go first.
+        values[3].0.store(850, Ordering::Relaxed);
+        cache.reweigh(&key(3));
+        let snapshot = cache.snapshot();
+        assert_eq!((snapshot.entries, snapshot.bytes), (2, 950), "{snapshot:?}");
+        assert!(cache.contains(&key(3)) && cache.contains(&key(2)));
+        assert!(!cache.contains(&key(0)) && !cache.contains(&key(1)));
+        // Over the limit alone: nothing is held.
+        values[3].0.store(1_001, Ordering::Relaxed);
+        cache.reweigh(&key(3));
+        let snapshot = cache.snapshot();
+        assert_eq!((snapshot.entries, snapshot.bytes), (0, 0), "{snapshot:?}");
+        assert_eq!(snapshot.evictions, 4);
     }
 
     #[tokio::test]

@@ -82,7 +82,7 @@ impl MixingService {
                 return Err(AppError::PreconditionFailed);
             }
             if let Some(result) = self.cache.hit(&key) {
-                return represent(&key, &result, &heading, true, representation, etag);
+                return self.represent(&key, &result, &heading, true, representation, etag);
             }
         }
         let problem = parse_checked::<MixingRequest>(body)?;
@@ -102,7 +102,7 @@ impl MixingService {
             name: problem.name,
             title: problem.title,
         };
-        let response = represent(&key, &result, &heading, cached, representation, etag);
+        let response = self.represent(&key, &result, &heading, cached, representation, etag);
         if cached {
             let heading = Arc::new(heading);
             self.cache.remember_body(
@@ -135,7 +135,26 @@ impl MixingService {
         if if_none_match.matches(&etag, || true) {
             return Ok(not_modified(&etag));
         }
-        represent(&key, &result, &result.heading, true, representation, etag)
+        self.represent(&key, &result, &result.heading, true, representation, etag)
+    }
+
+    /// [`represent`], and the entry reweighed when its document was written for it: the
+    /// cache then counts the document's bytes.
+    fn represent(
+        &self,
+        key: &CacheKey,
+        result: &Arc<CachedResult>,
+        heading: &Heading,
+        cached: bool,
+        representation: Representation,
+        etag: String,
+    ) -> Result<Response, AppError> {
+        let unwritten = result.written().is_none();
+        let response = represent(key, result, heading, cached, representation, etag);
+        if unwritten && result.written().is_some() {
+            self.cache.reweigh(key);
+        }
+        response
     }
 
     /// Whether a result is cached under `key` now (not counted as a hit).
