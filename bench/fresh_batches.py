@@ -7,7 +7,9 @@ its minor page faults, read from /proc) and the medians per build.
 
 The batch body is trajectory_batch.py's, as in batch_bench.sh, each batch with flight
 conditions of its own. A fresh process's first batch pays for memory the process has never
-had (the cache's entries, the written chunks): this is where that shows.
+had (the cache's entries, the written chunks): this is where that shows. Run one round
+after the machine has been idle (`sleep 25; python3 bench/fresh_batches.py BINARY 1`) to see
+what the first touch of huge pages that the host took back costs (README, Configuration).
 """
 import json
 import os
