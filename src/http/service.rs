@@ -82,7 +82,7 @@ impl MixingService {
                 return Err(AppError::PreconditionFailed);
             }
             if let Some(result) = self.cache.hit(&key) {
-                return self.represent(&key, &result, &heading, true, representation, etag);
+                return self.represent_counted(&key, &result, &heading, true, representation, etag);
             }
         }
         let problem = parse_checked::<MixingRequest>(body)?;
@@ -102,7 +102,8 @@ impl MixingService {
             name: problem.name,
             title: problem.title,
         };
-        let response = self.represent(&key, &result, &heading, cached, representation, etag);
+        let response =
+            self.represent_counted(&key, &result, &heading, cached, representation, etag);
         if cached {
             let heading = Arc::new(heading);
             self.cache.remember_body(
@@ -135,12 +136,12 @@ impl MixingService {
         if if_none_match.matches(&etag, || true) {
             return Ok(not_modified(&etag));
         }
-        self.represent(&key, &result, &result.heading, true, representation, etag)
+        self.represent_counted(&key, &result, &result.heading, true, representation, etag)
     }
 
     /// [`represent`], and the entry reweighed when its document was written for it: the
     /// cache then counts the document's bytes.
-    fn represent(
+    fn represent_counted(
         &self,
         key: &CacheKey,
         result: &Arc<CachedResult>,
