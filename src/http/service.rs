@@ -82,7 +82,15 @@ impl MixingService {
                 return Err(AppError::PreconditionFailed);
             }
             if let Some(result) = self.cache.hit(&key) {
-                return self.represent_counted(&key, &result, &heading, true, representation, etag);
+                return represent(
+                    &self.cache,
+                    &key,
+                    &result,
+                    &heading,
+                    true,
+                    representation,
+                    etag,
+                );
             }
         }
         let problem = parse_checked::<MixingRequest>(body)?;
@@ -102,8 +110,15 @@ impl MixingService {
             name: problem.name,
             title: problem.title,
         };
-        let response =
-            self.represent_counted(&key, &result, &heading, cached, representation, etag);
+        let response = represent(
+            &self.cache,
+            &key,
+            &result,
+            &heading,
+            cached,
+            representation,
+            etag,
+        );
         if cached {
             let heading = Arc::new(heading);
             self.cache.remember_body(
@@ -136,26 +151,15 @@ impl MixingService {
         if if_none_match.matches(&etag, || true) {
             return Ok(not_modified(&etag));
         }
-        self.represent_counted(&key, &result, &result.heading, true, representation, etag)
-    }
-
-    /// [`represent`], and the entry reweighed when its document was written for it: the
-    /// cache then counts the document's bytes.
-    fn represent_counted(
-        &self,
-        key: &CacheKey,
-        result: &Arc<CachedResult>,
-        heading: &Heading,
-        cached: bool,
-        representation: Representation,
-        etag: String,
-    ) -> Result<Response, AppError> {
-        let unwritten = result.written().is_none();
-        let response = represent(key, result, heading, cached, representation, etag);
-        if unwritten && result.written().is_some() {
-            self.cache.reweigh(key);
-        }
-        response
+        represent(
+            &self.cache,
+            &key,
+            &result,
+            &result.heading,
+            true,
+            representation,
+            etag,
+        )
     }
 
     /// Whether a result is cached under `key` now (not counted as a hit).
@@ -313,7 +317,10 @@ fn set_entity_headers(response: &mut Response, etag: &str) {
     );
 }
 
+/// `result` (held in `cache` under `key`) in `representation`, with its cache headers. When
+/// its JSON document is written for this answer, the cache counts it from then on.
 fn represent(
+    cache: &ResultCache<CachedResult, Remembered>,
     key: &CacheKey,
     result: &Arc<CachedResult>,
     heading: &Heading,
@@ -322,10 +329,14 @@ fn represent(
     etag: String,
 ) -> Result<Response, AppError> {
     let (content_type, body) = match representation {
-        Representation::Json(fields) => (
-            "application/json",
-            Body::new(document_body(result, heading, key, cached, fields)?),
-        ),
+        Representation::Json(fields) => {
+            let unwritten = result.written().is_none();
+            let body = document_body(result, heading, key, cached, fields)?;
+            if unwritten && result.written().is_some() {
+                cache.reweigh(key);
+            }
+            ("application/json", Body::new(body))
+        }
         Representation::Text(format) => (
             match format {
                 mixlogic_core::format::TextFormat::Csv => "text/csv; charset=utf-8",
@@ -489,41 +500,26 @@ mod tests {
             request["vehicle"]["mass"] = mass.into();
             parse_problem::<MixingRequest>(request.to_string().as_bytes()).expect("valid")
         };
-        let outputs = |lookup: Lookup<CachedResult>| {
-            Arc::clone(&lookup.into_parts().0.report.mixing.effectiveness.outputs)
-        };
-        let first = problem_of(1000.0);
-        let shared = outputs(
-            service
-                .lookup(CacheKey::of(&first), &first, None)
-                .await
-                .expect("computed"),
-        );
-        let second = problem_of(1001.0);
-        let found = outputs(
-            service
-                .lookup(CacheKey::of(&second), &second, Some(&shared))
-                .await
-                .expect("computed"),
-        );
+        /// The outputs of `problem`'s result, computed with `like` to share.
+        async fn outputs(
+            service: &MixingService,
+            problem: &MixingProblem,
+            like: Option<&Arc<[Output]>>,
+        ) -> Arc<[Output]> {
+            let lookup = service.lookup(CacheKey::of(problem), problem, like).await;
+            let (result, _) = lookup.expect("a result").into_parts();
+            Arc::clone(&result.report.mixing.effectiveness.outputs)
+        }
+        let (first, second, third) = (problem_of(1000.0), problem_of(1001.0), problem_of(1002.0));
+        let shared = outputs(&service, &first, None).await;
+        let found = outputs(&service, &second, Some(&shared)).await;
         assert!(Arc::ptr_eq(&shared, &found), "equal outputs are shared");
         let mut fewer = shared.to_vec();
         fewer.pop();
         let fewer: Arc<[Output]> = fewer.into();
-        let third = problem_of(1002.0);
-        let own = outputs(
-            service
-                .lookup(CacheKey::of(&third), &third, Some(&fewer))
-                .await
-                .expect("computed"),
-        );
+        let own = outputs(&service, &third, Some(&fewer)).await;
         assert!(!Arc::ptr_eq(&own, &fewer) && *own == *shared);
-        let again = outputs(
-            service
-                .lookup(CacheKey::of(&second), &second, Some(&fewer))
-                .await
-                .expect("cached"),
-        );
+        let again = outputs(&service, &second, Some(&fewer)).await;
         assert!(Arc::ptr_eq(&again, &shared), "the stored result");
     }
 
