@@ -9,7 +9,7 @@
 
 use super::MixingReport;
 use super::dof::{Dof, DofSet};
-use super::effectiveness::{CommandLimits, EffectorRef, OutputKind};
+use super::effectiveness::{CommandLimits, EffectorRef, Output, OutputKind};
 use super::input_error::{Faults, FieldPath, InputErrors};
 use super::tolerances::{
     DEFAULT_DOMINANT_GAIN_FRACTION, DEFAULT_JUMP_RELATIVE_CHANGE, MAX_DOMINANT_GAIN_FRACTION,
@@ -86,17 +86,14 @@ impl Default for ContinuityOptions {
 pub enum PointState {
     /// A full-rank mixing.
     Mixed {
-        /// Identity of each output row: two points' rows correspond when their identities
-        /// and their `effectors` are the same.
-        outputs: Vec<Identity>,
-        /// The effector of each output row, by name.
-        effectors: Vec<Arc<str>>,
+        /// The output rows, shared with the result (the points of a trajectory mostly hold
+        /// one list): two points' rows correspond when each is the same output (effector
+        /// and kind) of an effector of the same name. Each carries its limits [δmin, δmax]
+        /// as stated (rad or fraction): Kmix rows divided by δscale = max(|δmin|, |δmax|)
+        /// are Kn rows, shares of the limit, comparable across kinds.
+        outputs: Arc<[Output]>,
         /// Per output row, whether its engine is off (zero thrust); empty when none is.
         off: Vec<bool>,
-        /// Each output's limits [δmin, δmax] as stated (rad or fraction). Kmix rows divided
-        /// by δscale = max(|δmin|, |δmax|) are Kn rows, shares of the limit, comparable
-        /// across kinds.
-        limits: Vec<CommandLimits>,
         /// Kmix, row-major, outputs × DOFs: row i is `matrix[i * n..(i + 1) * n]` for n
         /// DOFs.
         matrix: Vec<f64>,
@@ -117,25 +114,8 @@ impl PointState {
         let mixing = &report.mixing;
         let matrix = &mixing.matrix;
         PointState::Mixed {
-            outputs: mixing
-                .effectiveness
-                .outputs
-                .iter()
-                .map(|output| (output.effector, output.kind))
-                .collect(),
-            effectors: mixing
-                .effectiveness
-                .outputs
-                .iter()
-                .map(|output| Arc::clone(&output.effector_name))
-                .collect(),
+            outputs: Arc::clone(&mixing.effectiveness.outputs),
             off: report.off.clone(),
-            limits: mixing
-                .effectiveness
-                .outputs
-                .iter()
-                .map(|output| output.limits)
-                .collect(),
             matrix: {
                 let mut rows = Vec::with_capacity(matrix.nrows() * matrix.ncols());
                 for i in 0..matrix.nrows() {
@@ -233,41 +213,53 @@ struct Effector<'a> {
     off: bool,
 }
 
-/// The rows of a mixed point: identities, effector names, limits and off flags (empty when
-/// none).
+/// The rows of a mixed point: its outputs and their off flags (empty when none).
 #[derive(Clone, Copy)]
 struct Rows<'a> {
-    outputs: &'a [Identity],
-    effectors: &'a [Arc<str>],
-    limits: &'a [CommandLimits],
+    outputs: &'a [Output],
     off: &'a [bool],
 }
 
 /// The effectors of a mixed point in output order, each once.
 fn effectors_of(rows: Rows<'_>) -> Vec<Effector<'_>> {
     let mut listed: Vec<Effector<'_>> = Vec::new();
-    for (row, ((identity, name), limits)) in rows
-        .outputs
-        .iter()
-        .zip(rows.effectors)
-        .zip(rows.limits)
-        .enumerate()
-    {
+    for (row, output) in rows.outputs.iter().enumerate() {
         let off = rows.off.get(row).copied().unwrap_or(false);
+        let (name, identity) = (&output.effector_name, identity_of(output));
         match listed.iter_mut().find(|effector| effector.name == name) {
             Some(effector) => {
-                effector.outputs.push(*identity);
-                effector.limits.push(*limits);
+                effector.outputs.push(identity);
+                effector.limits.push(output.limits);
             }
             None => listed.push(Effector {
                 name,
-                outputs: vec![*identity],
-                limits: vec![*limits],
+                outputs: vec![identity],
+                limits: vec![output.limits],
                 off,
             }),
         }
     }
     listed
+}
+
+fn identity_of(output: &Output) -> Identity {
+    (output.effector, output.kind)
+}
+
+/// Whether the rows of two points correspond one to one: row for row the same output of an
+/// effector of the same name (a patch that renames an engine, or swaps two in the
+/// vehicle's list, keeps the pairs of index and kind but moves the rows to other effectors).
+fn same_rows(before: &[Output], after: &[Output]) -> bool {
+    before.len() == after.len()
+        && before
+            .iter()
+            .zip(after)
+            .all(|(a, b)| identity_of(a) == identity_of(b) && a.effector_name == b.effector_name)
+}
+
+/// Whether two points state the same limits, row for row.
+fn same_limits(before: &[Output], after: &[Output]) -> bool {
+    before.len() == after.len() && before.iter().zip(after).all(|(a, b)| a.limits == b.limits)
 }
 
 /// What changed in the effectors of two mixed points.
@@ -331,18 +323,14 @@ pub fn continuity(
     let (
         PointState::Mixed {
             outputs: outputs_before,
-            effectors: effectors_before,
             off: off_before,
-            limits,
             matrix: before,
             condition_number: condition_before,
             ..
         },
         PointState::Mixed {
             outputs: outputs_after,
-            effectors: effectors_after,
             off: off_after,
-            limits: limits_after,
             matrix: after,
             condition_number: condition_after,
             ..
@@ -359,22 +347,18 @@ pub fn continuity(
             after: *condition_after,
         });
     }
-    // Rows correspond when each is the same output of the same effector, by name too: a
-    // patch that renames an engine, or swaps two in the vehicle's list, keeps the pairs of
-    // index and kind but moves the rows to other effectors.
-    let comparable = outputs_before == outputs_after && effectors_before == effectors_after;
-    if !comparable || off_before != off_after || limits != limits_after {
+    // One list of outputs (the usual case along a trajectory) has the same rows and limits.
+    let shared = Arc::ptr_eq(outputs_before, outputs_after);
+    let comparable = shared || same_rows(outputs_before, outputs_after);
+    let relimited = !shared && !same_limits(outputs_before, outputs_after);
+    if !comparable || off_before != off_after || relimited {
         let change = outputs_change(
             Rows {
                 outputs: outputs_before,
-                effectors: effectors_before,
-                limits,
                 off: off_before,
             },
             Rows {
                 outputs: outputs_after,
-                effectors: effectors_after,
-                limits: limits_after,
                 off: off_after,
             },
         );
@@ -391,7 +375,7 @@ pub fn continuity(
     // One pass over the rows: the squared norms of the matrix before and of the difference
     // (summed in row-major order), and per row its norm before and after and its change.
     let (mut reference_squared, mut difference_squared) = (0.0, 0.0);
-    let mut row_norms = Vec::with_capacity(limits.len());
+    let mut row_norms = Vec::with_capacity(outputs_before.len());
     let mut peak_before = [0.0f64; Dof::ALL.len()];
     let mut peak_after = [0.0f64; Dof::ALL.len()];
     for (row_before, row_after) in before
@@ -422,9 +406,9 @@ pub fn continuity(
     }
     // Significance is judged on Kn rows (Kmix rows over their limits): a throttle row in
     // fractions and a gimbal row in radians are not comparable, their shares of a limit are.
-    let scales = limits
+    let scales = outputs_before
         .iter()
-        .map(|limits| limits.min.abs().max(limits.max.abs()));
+        .map(|output| output.limits.min.abs().max(output.limits.max.abs()));
     let (largest_before, largest_after) = row_norms.iter().zip(scales.clone()).fold(
         (0.0f64, 0.0f64),
         |(largest_before, largest_after), ((norm_before, norm_after, _), limit)| {
@@ -656,14 +640,29 @@ impl SummaryBuilder {
 mod tests {
     use super::*;
 
+    /// Throttles of engines 0, 1, … named `names`, each within ±1.
+    fn throttles(names: &[&str]) -> Arc<[Output]> {
+        names
+            .iter()
+            .enumerate()
+            .map(|(i, name)| Output {
+                kind: OutputKind::Throttle,
+                effector: EffectorRef::Engine(i),
+                effector_name: Arc::from(*name),
+                max: 1.0,
+                bounds: crate::effectiveness::Bounds::SYMMETRIC,
+                limits: CommandLimits::symmetric(1.0),
+                unit: None,
+            })
+            .collect()
+    }
+
     fn mixed(matrix: Vec<Vec<f64>>, condition_number: f64) -> PointState {
+        let names: Vec<String> = (0..matrix.len()).map(|i| format!("E{i}")).collect();
+        let names: Vec<&str> = names.iter().map(String::as_str).collect();
         PointState::Mixed {
-            outputs: (0..matrix.len())
-                .map(|i| (EffectorRef::Engine(i), OutputKind::Throttle))
-                .collect(),
-            effectors: (0..matrix.len()).map(|i| format!("E{i}").into()).collect(),
+            outputs: throttles(&names),
             off: Vec::new(),
-            limits: vec![CommandLimits::symmetric(1.0); matrix.len()],
             max_demand: vec![1.0; matrix[0].len()],
             matrix: matrix.concat(),
             condition_number,
@@ -769,8 +768,6 @@ mod tests {
         let a = mixed(vec![vec![1.0], vec![0.5], vec![0.2]], 10.0);
         let PointState::Mixed {
             outputs,
-            effectors,
-            limits,
             max_demand,
             ..
         } = a.clone()
@@ -778,10 +775,8 @@ mod tests {
             unreachable!()
         };
         let off = PointState::Mixed {
-            outputs: outputs.clone(),
-            effectors: effectors.clone(),
+            outputs: Arc::clone(&outputs),
             off: vec![false, true, false],
-            limits: limits.clone(),
             matrix: vec![1.2, 0.0, 0.25],
             condition_number: 10.0,
             max_demand: max_demand.clone(),
@@ -807,10 +802,8 @@ mod tests {
         assert!(back_on.iter().any(|f| matches!(f,
             ContinuityFlag::OutputsChanged(change) if change.went_on == [Arc::<str>::from("E1")])));
         let replaced = PointState::Mixed {
-            outputs: outputs[..2].to_vec(),
-            effectors: vec!["E0".into(), "F9".into()],
+            outputs: throttles(&["E0", "F9"]),
             off: Vec::new(),
-            limits: limits[..2].to_vec(),
             matrix: vec![1.0, 0.5],
             condition_number: 10.0,
             max_demand,
@@ -847,10 +840,10 @@ mod tests {
         let with_effectors = |names: [&str; 3]| {
             let mut state = a.clone();
             if let PointState::Mixed {
-                effectors, matrix, ..
+                outputs, matrix, ..
             } = &mut state
             {
-                *effectors = names.map(Arc::from).to_vec();
+                *outputs = throttles(&names);
                 *matrix = vec![0.5, 1.0, 0.2];
             }
             state
@@ -914,10 +907,8 @@ mod tests {
         let no_flags = Continuity::default();
         for (t, demand, condition) in [(0.0, 3.0, 5.0), (1.0, 1.5, 50.0), (2.0, 2.0, 7.0)] {
             let state = PointState::Mixed {
-                outputs: vec![(EffectorRef::Engine(0), OutputKind::Throttle)],
-                effectors: vec!["E0".into()],
+                outputs: throttles(&["E0"]),
                 off: Vec::new(),
-                limits: vec![CommandLimits::symmetric(1.0)],
                 matrix: vec![1.0],
                 condition_number: condition,
                 max_demand: vec![demand],
