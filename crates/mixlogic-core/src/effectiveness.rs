@@ -528,9 +528,28 @@ pub fn effectiveness(vehicle: &Vehicle, dofs: DofSet) -> Effectiveness {
     }
 }
 
+/// Throttles of engines 0, 1, … named `names`, each within ±1: the outputs of the tests'
+/// simplest vehicles.
+#[cfg(test)]
+pub(crate) fn throttle_outputs(names: &[&str]) -> Arc<[Output]> {
+    names
+        .iter()
+        .enumerate()
+        .map(|(index, name)| Output {
+            kind: OutputKind::Throttle,
+            effector: EffectorRef::Engine(index),
+            effector_name: Arc::from(*name),
+            max: 1.0,
+            bounds: Bounds::SYMMETRIC,
+            limits: CommandLimits::symmetric(1.0),
+            unit: None,
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
-    use super::{Bounds, CommandLimits, Effectiveness, EffectorRef, Output, OutputKind};
+    use super::{Bounds, Effectiveness, throttle_outputs};
     use crate::dof::{Dof, DofSet};
     use faer::Mat;
     use std::sync::Arc;
@@ -538,19 +557,7 @@ mod tests {
     fn throttles(names: &[&str]) -> Effectiveness {
         Effectiveness {
             dofs: DofSet::new(&[Dof::Pitch]).expect("DOFs"),
-            outputs: names
-                .iter()
-                .enumerate()
-                .map(|(index, name)| Output {
-                    kind: OutputKind::Throttle,
-                    effector: EffectorRef::Engine(index),
-                    effector_name: Arc::from(*name),
-                    max: 0.5,
-                    bounds: Bounds::SYMMETRIC,
-                    limits: CommandLimits::symmetric(0.5),
-                    unit: None,
-                })
-                .collect(),
+            outputs: throttle_outputs(names),
             matrix: Mat::zeros(1, names.len()),
         }
     }

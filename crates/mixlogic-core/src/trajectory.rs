@@ -639,29 +639,13 @@ impl SummaryBuilder {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// Throttles of engines 0, 1, … named `names`, each within ±1.
-    fn throttles(names: &[&str]) -> Arc<[Output]> {
-        names
-            .iter()
-            .enumerate()
-            .map(|(i, name)| Output {
-                kind: OutputKind::Throttle,
-                effector: EffectorRef::Engine(i),
-                effector_name: Arc::from(*name),
-                max: 1.0,
-                bounds: crate::effectiveness::Bounds::SYMMETRIC,
-                limits: CommandLimits::symmetric(1.0),
-                unit: None,
-            })
-            .collect()
-    }
+    use crate::effectiveness::throttle_outputs;
 
     fn mixed(matrix: Vec<Vec<f64>>, condition_number: f64) -> PointState {
         let names: Vec<String> = (0..matrix.len()).map(|i| format!("E{i}")).collect();
         let names: Vec<&str> = names.iter().map(String::as_str).collect();
         PointState::Mixed {
-            outputs: throttles(&names),
+            outputs: throttle_outputs(&names),
             off: Vec::new(),
             max_demand: vec![1.0; matrix[0].len()],
             matrix: matrix.concat(),
@@ -802,7 +786,7 @@ mod tests {
         assert!(back_on.iter().any(|f| matches!(f,
             ContinuityFlag::OutputsChanged(change) if change.went_on == [Arc::<str>::from("E1")])));
         let replaced = PointState::Mixed {
-            outputs: throttles(&["E0", "F9"]),
+            outputs: throttle_outputs(&["E0", "F9"]),
             off: Vec::new(),
             matrix: vec![1.0, 0.5],
             condition_number: 10.0,
@@ -843,7 +827,7 @@ mod tests {
                 outputs, matrix, ..
             } = &mut state
             {
-                *outputs = throttles(&names);
+                *outputs = throttle_outputs(&names);
                 *matrix = vec![0.5, 1.0, 0.2];
             }
             state
@@ -907,7 +891,7 @@ mod tests {
         let no_flags = Continuity::default();
         for (t, demand, condition) in [(0.0, 3.0, 5.0), (1.0, 1.5, 50.0), (2.0, 2.0, 7.0)] {
             let state = PointState::Mixed {
-                outputs: throttles(&["E0"]),
+                outputs: throttle_outputs(&["E0"]),
                 off: Vec::new(),
                 matrix: vec![1.0],
                 condition_number: condition,
