@@ -149,11 +149,9 @@ impl<V: Weigh> Contents<V> {
         while self.values.len() as u64 >= limits.max_entries
             || self.bytes + weight_bytes > limits.max_bytes
         {
-            let Some((_, oldest)) = self.values.pop_lru() else {
+            let Some(oldest) = self.evict_oldest() else {
                 break;
             };
-            self.bytes -= oldest.weight_bytes;
-            self.evictions += 1;
             evicted.push(oldest);
         }
         let expires_at = limits.time_to_live.zip(now).map(|(ttl, now)| now + ttl);
@@ -184,14 +182,20 @@ impl<V: Weigh> Contents<V> {
         self.bytes = self.bytes - held.weight_bytes + weight_bytes;
         held.weight_bytes = weight_bytes;
         while self.bytes > limits.max_bytes {
-            let Some((_, oldest)) = self.values.pop_lru() else {
+            let Some(oldest) = self.evict_oldest() else {
                 break;
             };
-            self.bytes -= oldest.weight_bytes;
-            self.evictions += 1;
             evicted.push(oldest);
         }
         evicted
+    }
+
+    /// Removes the least recently used value, counted as evicted; `None` when empty.
+    fn evict_oldest(&mut self) -> Option<Held<V>> {
+        let (_, oldest) = self.values.pop_lru()?;
+        self.bytes -= oldest.weight_bytes;
+        self.evictions += 1;
+        Some(oldest)
     }
 }
 
