@@ -5,6 +5,7 @@ use crate::common::{fixture, pointers};
 use crate::common::Server;
 use mixlogic::cache::CacheLimits;
 use mixlogic::config::Config;
+use mixlogic::http::batch::{CHUNK_POINTS, chunks_ahead};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
 
@@ -279,8 +280,10 @@ async fn stream_points(server: &Server, points: usize) -> usize {
 }
 
 /// NDJSON streams one line per point, in order, arriving in several chunks, then the
-/// summary. (That memory stays bounded for 20,000 points is measured on the release server
-/// by `bench/batch_bench.sh`: a debug build takes a minute for that many.)
+/// summary; the batch has more chunks than it keeps started at once, so later chunks start
+/// as earlier ones are written. (That memory stays bounded for 20,000 points is measured on
+/// the release server by `bench/batch_bench.sh`: a debug build takes a minute for that
+/// many.)
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn ndjson_streams_one_line_per_point_in_order() {
     let config = Config {
@@ -292,6 +295,7 @@ async fn ndjson_streams_one_line_per_point_in_order() {
         ..Config::default()
     };
     let server = Server::start(config).await;
-    let streamed = stream_points(&server, 2_000).await;
-    assert!(streamed > 2_000 * 1_000, "{streamed} bytes");
+    let points = (chunks_ahead() + 2) * CHUNK_POINTS + CHUNK_POINTS / 2;
+    let streamed = stream_points(&server, points).await;
+    assert!(streamed > points * 1_000, "{streamed} bytes");
 }

@@ -2,12 +2,12 @@
 //! the flight-condition cache and streamed back in order.
 //!
 //! The points are cut into chunks of [`CHUNK_POINTS`]. Each chunk is computed on tokio's
-//! blocking pool (never on an async worker), at most [`chunks_in_flight`] at a time in a
-//! batch and as many across all batches, and
-//! written to the response in order as soon as it and its predecessors are done, through a
-//! channel of the same bound: memory stays bounded by the chunks in flight whatever the
-//! batch size, and a client that reads slowly slows the computation down rather than
-//! piling results up.
+//! blocking pool (never on an async worker), at most [`chunks_computing`] at a time across
+//! all batches, and written to the response in order as soon as it and its predecessors
+//! are done. A batch keeps at most [`chunks_ahead`] chunks started and not yet written, and
+//! sends them through a channel of [`chunks_computing`] places: memory stays bounded by the
+//! chunks in flight whatever the batch size, and a client that reads slowly slows the
+//! computation down rather than piling results up.
 //!
 //! A point's continuity is checked against the last point before it whose request was not
 //! faulty (a point with a result, or a rank-deficient one with its rank): a faulty point
@@ -47,20 +47,30 @@ use tokio_stream::wrappers::ReceiverStream;
 /// lines of a stream leave early.
 pub const CHUNK_POINTS: usize = 256;
 
-/// Chunks computed or waiting to be written at once: two per core, so that every core has
-/// work while the chunk at the head of the line is written. Read once: the standard library
-/// asks the operating system (and its cgroup files) each time.
-pub fn chunks_in_flight() -> usize {
-    static CHUNKS_IN_FLIGHT: LazyLock<usize> =
+/// Chunks computed at once across all batches: two per core, so that every core has work
+/// while a chunk's thread waits (on a page fault, on the cache's lock), and so that
+/// concurrent batches share the cores (and the blocking threads, each with its own
+/// allocator pages) instead of adding theirs. One per core computed batches 4 to 8 % slower
+/// (`bench/batch_pairs.py`). Read once: the standard library asks the operating system (and
+/// its cgroup files) each time.
+pub fn chunks_computing() -> usize {
+    static CHUNKS_COMPUTING: LazyLock<usize> =
         LazyLock::new(|| 2 * std::thread::available_parallelism().map_or(2, usize::from));
-    *CHUNKS_IN_FLIGHT
+    *CHUNKS_COMPUTING
 }
 
-/// Chunks computed at once across all batches: as many as one batch keeps in flight, so
-/// that concurrent batches share the cores (and the blocking threads, each with its own
-/// allocator pages) instead of adding theirs.
+/// Chunks a batch keeps started and not yet written: twice [`chunks_computing`], so that the
+/// cores go on with the chunks after it while the chunk at the head of the line, which must
+/// be written first, is still being computed. With as many as are computed, a core idled
+/// whenever the head chunk finished last, and batches took 5 to 6 % longer
+/// (`bench/batch_pairs.py`).
+pub fn chunks_ahead() -> usize {
+    2 * chunks_computing()
+}
+
+/// The permits of [`chunks_computing`], which every batch's chunks share.
 static COMPUTING: LazyLock<Arc<Semaphore>> =
-    LazyLock::new(|| Arc::new(Semaphore::new(chunks_in_flight())));
+    LazyLock::new(|| Arc::new(Semaphore::new(chunks_computing())));
 
 /// Bytes the buffer of a chunk's first point is given: a `multi_boost_6dof` point (24
 /// outputs, 6 DOFs) takes about 4 kB.
@@ -96,7 +106,7 @@ fn known(point: &Point) -> bool {
 
 /// The answer to a checked batch: a streamed body in `framing`.
 pub fn respond(service: MixingService, batch: Batch, framing: Framing) -> Response {
-    let (sender, receiver) = mpsc::channel(chunks_in_flight());
+    let (sender, receiver) = mpsc::channel(chunks_computing());
     tokio::spawn(write_batch(service, Arc::new(batch), framing, sender));
     let stream = ReceiverStream::new(receiver).map(Ok::<Bytes, Infallible>);
     let mut response = Response::new(Body::from_stream(stream));
@@ -133,7 +143,7 @@ async fn write_batch(
     let mut next = 0;
     let mut last_known: Option<Point> = None;
     loop {
-        while in_flight.len() < chunks_in_flight() && next < batch.len() {
+        while in_flight.len() < chunks_ahead() && next < batch.len() {
             let range = next..(next + CHUNK_POINTS).min(batch.len());
             next = range.end;
             let (service, batch, asked) = (service.clone(), Arc::clone(&batch), Arc::clone(&asked));
