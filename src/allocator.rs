@@ -1,5 +1,6 @@
-//! How long the allocator (mimalloc, the `mixlogic` binary's global allocator) keeps memory
-//! that has been freed before it returns it to the operating system.
+//! How the allocator (mimalloc, the `mixlogic` binary's global allocator) deals with the
+//! operating system's memory: how long it keeps memory that has been freed before it returns
+//! it, and whether its memory comes in transparent huge pages.
 //!
 //! mimalloc returns a free block to the system 10 ms after it is freed, by default. A batch
 //! frees its written chunks (about a megabyte each) and, once the cache is full, an evicted
@@ -13,8 +14,17 @@
 //! it allocates or frees again. A whole segment handed back to mimalloc's arena waits the
 //! delay times `arena_purge_mult` (10, left as it is): 10 s.
 //!
-//! This is the crate's one `unsafe` code: two calls into mimalloc's C API, which take and
-//! return plain integers.
+//! Huge pages: mimalloc asks for transparent huge pages (2 MiB) on the memory it maps. A
+//! service that caches results keeps taking memory it never had (a cold 10,000-point batch
+//! about 90 MB), and on a virtual machine whose host takes back free memory a fresh huge page
+//! costs the host's zeroing of all of it: there a cold batch's time doubled and varied by a
+//! factor of two from one process to the next, where 4 KiB pages, which the guest mostly
+//! finds among pages it has kept, gave steady times (README, Configuration). So the process
+//! turns huge pages off, as mimalloc's own `MIMALLOC_ALLOW_THP=0` does, unless that variable
+//! is set.
+//!
+//! This is the crate's one `unsafe` code: two calls into mimalloc's C API and two `prctl`
+//! calls, which take and return plain integers.
 
 use std::ffi::c_long;
 
@@ -39,6 +49,47 @@ pub fn keep_freed_memory() {
         .all(|variable| std::env::var_os(variable).is_none())
     {
         set_purge_delay_ms(PURGE_DELAY_MS);
+    }
+}
+
+/// The environment variable from which mimalloc reads whether it may use transparent huge
+/// pages when the process starts (`0` turns them off; mimalloc's own default is on). When it
+/// is set, the choice it gives stands.
+pub const HUGE_PAGES_VARIABLE: &str = "MIMALLOC_ALLOW_THP";
+
+/// Turns transparent huge pages off for the whole process (Linux's `PR_SET_THP_DISABLE`,
+/// what mimalloc does for `MIMALLOC_ALLOW_THP=0`), unless [`HUGE_PAGES_VARIABLE`] is set.
+/// The kernel then serves even the memory mimalloc mapped before with 4 KiB pages. Elsewhere
+/// than on Linux, does nothing.
+pub fn use_small_pages() {
+    if std::env::var_os(HUGE_PAGES_VARIABLE).is_none() {
+        set_huge_pages_disabled();
+    }
+}
+
+/// Whether transparent huge pages are off for this process (always `false` elsewhere than
+/// on Linux).
+pub fn huge_pages_disabled() -> bool {
+    #[cfg(target_os = "linux")]
+    {
+        #[expect(unsafe_code, reason = "a prctl call")]
+        // SAFETY: PR_GET_THP_DISABLE reads a flag of the calling process; its other arguments
+        // must be 0, and it takes no pointer.
+        let flag = unsafe { libc::prctl(libc::PR_GET_THP_DISABLE, 0, 0, 0, 0) };
+        flag == 1
+    }
+    #[cfg(not(target_os = "linux"))]
+    false
+}
+
+fn set_huge_pages_disabled() {
+    #[cfg(target_os = "linux")]
+    {
+        #[expect(unsafe_code, reason = "a prctl call")]
+        // SAFETY: PR_SET_THP_DISABLE sets a flag of the calling process; its last three
+        // arguments must be 0, and it takes no pointer. A kernel without it (before 3.15)
+        // refuses it with EINVAL, which leaves the process as it was.
+        let _ = unsafe { libc::prctl(libc::PR_SET_THP_DISABLE, 1, 0, 0, 0) };
     }
 }
 
@@ -109,6 +160,75 @@ mod tests {
         assert_eq!(purge_delay_ms(), ms(before), "the delay at start");
         keep_freed_memory();
         assert_eq!(purge_delay_ms(), ms(after), "the delay once set");
+    }
+
+    /// How a parent test tells its child process to check the pages: whether huge pages are
+    /// off before and after `use_small_pages`, as `before,after`.
+    const CHILD_EXPECTS_PAGES: &str = "MIXLOGIC_ALLOCATOR_TEST_EXPECTS_PAGES";
+
+    /// Runs `child_checks_the_pages` alone in a child process, with [`HUGE_PAGES_VARIABLE`]
+    /// set to `variable` (or unset), and asserts that it ran and found huge pages off
+    /// `before` and then `after`.
+    fn pages_in_a_child_process(variable: Option<&str>, before: bool, after: bool) {
+        let mut child = std::process::Command::new(std::env::current_exe().expect("test binary"));
+        child.args([
+            "--exact",
+            "allocator::tests::child_checks_the_pages",
+            "--ignored",
+            "--quiet",
+        ]);
+        child.env(CHILD_EXPECTS_PAGES, format!("{before},{after}"));
+        match variable {
+            Some(value) => child.env(HUGE_PAGES_VARIABLE, value),
+            None => child.env_remove(HUGE_PAGES_VARIABLE),
+        };
+        let child = child.output().expect("the test binary runs");
+        let stdout = String::from_utf8_lossy(&child.stdout);
+        assert!(child.status.success(), "{stdout}");
+        assert!(
+            stdout.contains("1 passed"),
+            "the child ran no test: {stdout}"
+        );
+    }
+
+    #[test]
+    #[ignore = "run in child processes by the tests below"]
+    fn child_checks_the_pages() {
+        let Ok(expects) = std::env::var(CHILD_EXPECTS_PAGES) else {
+            return;
+        };
+        let (before, after) = expects.split_once(',').expect("before,after");
+        let off = |text: &str| text.parse::<bool>().expect("true or false");
+        assert_eq!(
+            huge_pages_disabled(),
+            off(before),
+            "huge pages off at start"
+        );
+        use_small_pages();
+        assert_eq!(
+            huge_pages_disabled(),
+            off(after),
+            "huge pages off once chosen"
+        );
+    }
+
+    #[test]
+    #[cfg(target_os = "linux")]
+    fn without_the_variable_huge_pages_are_turned_off() {
+        pages_in_a_child_process(None, false, true);
+    }
+
+    #[test]
+    #[cfg(target_os = "linux")]
+    fn huge_pages_asked_for_stay_on() {
+        pages_in_a_child_process(Some("1"), false, false);
+    }
+
+    #[test]
+    #[cfg(target_os = "linux")]
+    fn huge_pages_refused_by_the_variable_are_off_from_the_start() {
+        // mimalloc itself turns them off when it starts.
+        pages_in_a_child_process(Some("0"), true, true);
     }
 
     #[test]

@@ -48,6 +48,7 @@ enum Command {
 
 fn main() -> ExitCode {
     mixlogic::allocator::keep_freed_memory();
+    mixlogic::allocator::use_small_pages();
     let arguments = Arguments::parse();
     match arguments.command {
         Command::Compute { requests, format } => {

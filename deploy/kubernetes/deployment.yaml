@@ -48,7 +48,7 @@ spec:
               value: json
             # The cache is bounded in bytes well inside the memory limit below: with this
             # limit, five cold 10,000-point batches and one of 100,000 points left the
-            # process at 254 MiB resident (README, Configuration).
+            # process at 242 MiB resident (README, Configuration).
             - name: MIXLOGIC_CACHE_MAX_BYTES
               value: "134217728"
           resources:
