@@ -27,7 +27,9 @@ CONNECTIONS="${CONNECTIONS:-64}"
 CACHE_MAX_BYTES="${CACHE_MAX_BYTES:-4194304}"
 CACHE_MAX_ENTRIES="${CACHE_MAX_ENTRIES:-200}"
 # With batches in the mix (each answer up to 160 kB, 64 connections) the server's resident
-# memory levels off between 57 and 77 MiB in runs on the 2-core machine; 25 MiB without them.
+# memory levelled off between 57 and 77 MiB in runs on the 2-core machine over huge pages,
+# 25 MiB without batches; over 4 KiB pages (the default since) it stays below that and
+# rises slowly as the allocator's segments are touched: 37 MiB after 15 s, 45 MiB at 180 s.
 RSS_BOUND_MB="${RSS_BOUND_MB:-96}"
 TIMEOUT_MS="${TIMEOUT_MS:-3000}"
 BODY_LIMIT=65536
