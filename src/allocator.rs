@@ -116,100 +116,86 @@ fn set_purge_delay_ms(delay: c_long) {
 mod tests {
     use super::*;
 
-    /// How a parent test tells its child process what to check: the purge delay before and
-    /// after `keep_freed_memory`, ms, as `before,after`. Without it (as under
-    /// `--include-ignored`), the child half checks nothing.
+    /// How a parent test tells its child process what to check, as `before,after`: the
+    /// purge delay (ms) before and after `keep_freed_memory`, or whether huge pages are off
+    /// before and after `use_small_pages`. Without it (as under `--include-ignored`), the
+    /// child halves check nothing.
     const CHILD_EXPECTS: &str = "MIXLOGIC_ALLOCATOR_TEST_EXPECTS";
 
-    /// Runs `child_checks_the_delay` alone in a child process of this test binary, with the
-    /// purge delay variables unset but for `variable` (a name and its value), and asserts
-    /// that it ran and found the delay `before` and then `after`. The allocator's options
-    /// are the process's: each case needs a process of its own.
-    fn in_a_child_process(variable: Option<(&str, &str)>, before: c_long, after: c_long) {
-        let mut child = std::process::Command::new(std::env::current_exe().expect("test binary"));
-        child.args([
-            "--exact",
-            "allocator::tests::child_checks_the_delay",
-            "--ignored",
-            "--quiet",
-        ]);
-        child.env(CHILD_EXPECTS, format!("{before},{after}"));
-        for unset in PURGE_DELAY_VARIABLES {
-            child.env_remove(unset);
+    /// Runs the ignored test `child` alone in a child process of this test binary, with the
+    /// environment variables `unset` removed and then `set` set, and `expects` (`before,after`)
+    /// in [`CHILD_EXPECTS`]; asserts that it ran and passed. The allocator's options and the
+    /// kernel's flag are the process's: each case needs a process of its own.
+    fn in_a_child_process(child: &str, unset: &[&str], set: Option<(&str, &str)>, expects: String) {
+        let mut command = std::process::Command::new(std::env::current_exe().expect("test binary"));
+        command.args(["--exact", child, "--ignored", "--quiet"]);
+        command.env(CHILD_EXPECTS, expects);
+        for variable in unset {
+            command.env_remove(variable);
         }
-        if let Some((variable, value)) = variable {
-            child.env(variable, value);
+        if let Some((variable, value)) = set {
+            command.env(variable, value);
         }
-        let child = child.output().expect("the test binary runs");
-        let stdout = String::from_utf8_lossy(&child.stdout);
-        assert!(child.status.success(), "{stdout}");
+        let output = command.output().expect("the test binary runs");
+        let stdout = String::from_utf8_lossy(&output.stdout);
+        assert!(output.status.success(), "{stdout}");
         assert!(
             stdout.contains("1 passed"),
             "the child ran no test: {stdout}"
+        );
+    }
+
+    /// The `before,after` pair the parent asked the child to find, each read by `read`;
+    /// `None` outside a child process.
+    fn expected<T>(read: impl Fn(&str) -> T) -> Option<(T, T)> {
+        let expects = std::env::var(CHILD_EXPECTS).ok()?;
+        let (before, after) = expects.split_once(',').expect("before,after");
+        Some((read(before), read(after)))
+    }
+
+    /// The purge delay in a child process: [`PURGE_DELAY_VARIABLES`] unset but for
+    /// `variable` (a name and its value), found `before` and then `after`.
+    fn delay_in_a_child_process(variable: Option<(&str, &str)>, before: c_long, after: c_long) {
+        in_a_child_process(
+            "allocator::tests::child_checks_the_delay",
+            &PURGE_DELAY_VARIABLES,
+            variable,
+            format!("{before},{after}"),
         );
     }
 
     #[test]
     #[ignore = "run in child processes by the tests below"]
     fn child_checks_the_delay() {
-        let Ok(expects) = std::env::var(CHILD_EXPECTS) else {
+        let Some((before, after)) = expected(|text| text.parse::<c_long>().expect("a delay in ms"))
+        else {
             return;
         };
-        let (before, after) = expects.split_once(',').expect("before,after");
-        let ms = |text: &str| text.parse::<c_long>().expect("a delay in ms");
-        assert_eq!(purge_delay_ms(), ms(before), "the delay at start");
+        assert_eq!(purge_delay_ms(), before, "the delay at start");
         keep_freed_memory();
-        assert_eq!(purge_delay_ms(), ms(after), "the delay once set");
+        assert_eq!(purge_delay_ms(), after, "the delay once set");
     }
 
-    /// How a parent test tells its child process to check the pages: whether huge pages are
-    /// off before and after `use_small_pages`, as `before,after`.
-    const CHILD_EXPECTS_PAGES: &str = "MIXLOGIC_ALLOCATOR_TEST_EXPECTS_PAGES";
-
-    /// Runs `child_checks_the_pages` alone in a child process, with [`HUGE_PAGES_VARIABLE`]
-    /// set to `variable` (or unset), and asserts that it ran and found huge pages off
-    /// `before` and then `after`.
+    /// The pages in a child process: [`HUGE_PAGES_VARIABLE`] set to `variable` (or unset),
+    /// huge pages found off `before` and then `after`.
     fn pages_in_a_child_process(variable: Option<&str>, before: bool, after: bool) {
-        let mut child = std::process::Command::new(std::env::current_exe().expect("test binary"));
-        child.args([
-            "--exact",
+        in_a_child_process(
             "allocator::tests::child_checks_the_pages",
-            "--ignored",
-            "--quiet",
-        ]);
-        child.env(CHILD_EXPECTS_PAGES, format!("{before},{after}"));
-        match variable {
-            Some(value) => child.env(HUGE_PAGES_VARIABLE, value),
-            None => child.env_remove(HUGE_PAGES_VARIABLE),
-        };
-        let child = child.output().expect("the test binary runs");
-        let stdout = String::from_utf8_lossy(&child.stdout);
-        assert!(child.status.success(), "{stdout}");
-        assert!(
-            stdout.contains("1 passed"),
-            "the child ran no test: {stdout}"
+            &[HUGE_PAGES_VARIABLE],
+            variable.map(|value| (HUGE_PAGES_VARIABLE, value)),
+            format!("{before},{after}"),
         );
     }
 
     #[test]
     #[ignore = "run in child processes by the tests below"]
     fn child_checks_the_pages() {
-        let Ok(expects) = std::env::var(CHILD_EXPECTS_PAGES) else {
+        let Some((before, after)) = expected(|text| text.parse::<bool>().expect("a bool")) else {
             return;
         };
-        let (before, after) = expects.split_once(',').expect("before,after");
-        let off = |text: &str| text.parse::<bool>().expect("true or false");
-        assert_eq!(
-            huge_pages_disabled(),
-            off(before),
-            "huge pages off at start"
-        );
+        assert_eq!(huge_pages_disabled(), before, "huge pages off at start");
         use_small_pages();
-        assert_eq!(
-            huge_pages_disabled(),
-            off(after),
-            "huge pages off once chosen"
-        );
+        assert_eq!(huge_pages_disabled(), after, "huge pages off once chosen");
     }
 
     #[test]
@@ -234,17 +220,17 @@ mod tests {
     #[test]
     fn option_fifteen_is_the_purge_delay() {
         // mimalloc reads option 15 from the variable, and the delay it gives stands.
-        in_a_child_process(Some(("MIMALLOC_PURGE_DELAY", "777")), 777, 777);
+        delay_in_a_child_process(Some(("MIMALLOC_PURGE_DELAY", "777")), 777, 777);
     }
 
     #[test]
     fn a_delay_under_the_former_name_stands() {
-        in_a_child_process(Some(("MIMALLOC_RESET_DELAY", "555")), 555, 555);
+        delay_in_a_child_process(Some(("MIMALLOC_RESET_DELAY", "555")), 555, 555);
     }
 
     #[test]
     fn without_the_variable_the_delay_is_set() {
         // From mimalloc's own default, 10 ms.
-        in_a_child_process(None, 10, PURGE_DELAY_MS);
+        delay_in_a_child_process(None, 10, PURGE_DELAY_MS);
     }
 }
