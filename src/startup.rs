@@ -126,7 +126,13 @@ pub fn run(args: &ServeArgs) -> Result<(), String> {
             .await
             .map_err(|error| format!("cannot listen on {}: {error}", args.addr))?;
         let config = Config::from(args);
-        tracing::info!(addr = %args.addr, ?config, "listening");
+        tracing::info!(
+            addr = %args.addr,
+            ?config,
+            allocator_purge_delay_ms = crate::allocator::purge_delay_ms(),
+            huge_pages_off = crate::allocator::huge_pages_disabled(),
+            "listening"
+        );
         serve_with(
             listener,
             app(&config),
