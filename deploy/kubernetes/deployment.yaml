@@ -51,6 +51,12 @@ spec:
             # process at 242 MiB resident (README, Configuration).
             - name: MIXLOGIC_CACHE_MAX_BYTES
               value: "134217728"
+            # Transparent huge pages stay off unless this is set: on nodes that are virtual
+            # machines whose host takes free memory back, fresh huge pages made cold
+            # batches up to twice as slow; where the host does not, "1" may pay (README,
+            # Configuration).
+            # - name: MIMALLOC_ALLOW_THP
+            #   value: "1"
           resources:
             requests:
               cpu: 500m
