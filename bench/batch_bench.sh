@@ -64,7 +64,8 @@ def post(body, accept, query=""):
         if not chunk:
             break
         size += len(chunk)
-        tail = (tail + chunk)[-4096:]
+        # The last 4 kB (where the summary is), without copying each megabyte read.
+        tail = (tail + chunk[-4096:])[-4096:]
     elapsed = time.perf_counter() - start
     post.status = response.status
     hits = re.search(rb'"cache_hits":(\d+)', tail)
