@@ -62,7 +62,7 @@ pub fn chunks_computing() -> usize {
 /// Chunks a batch keeps started and not yet written: twice [`chunks_computing`], so that the
 /// cores go on with the chunks after it while the chunk at the head of the line, which must
 /// be written first, is still being computed. With as many as are computed, a core idled
-/// whenever the head chunk finished last, and batches took 5 to 6 % longer
+/// whenever the head chunk finished last, and batches took 2 to 6 % longer
 /// (`bench/batch_pairs.py`).
 pub fn chunks_ahead() -> usize {
     2 * chunks_computing()
